@@ -30,7 +30,8 @@ from weldpath.environment import Environment, build_environment
 from weldpath.environment.virtual import snap_joint
 from weldpath.errors import JointError, NoPathError
 from weldpath.inputs import Joint, Workpiece, load_workpiece, read_joints
-from weldpath.legs import LegMatrix, nearest_pairs, plan_legs, refine_legs
+from weldpath.legs import LegMatrix, coarse_estimates, nearest_pairs, plan_legs, refine_legs
+from weldpath.legs.matrix import straight_matrix
 from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint
 from weldpath.sequencing.base import (
     SequenceProblem,
@@ -81,11 +82,16 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     env = build_environment(workpiece, joints, p.environment) if workpiece is not None else None
     t_env = time.perf_counter() - t0
     route = Route.of(env, joints, p)
-    lazy = env is not None and p.legs.lazy(route.n, exact=proves_optimality(p, len(route.ids)))
+    exact = proves_optimality(p, len(route.ids))
+    lazy = env is not None and p.legs.lazy(route.n, exact=exact)
+    legs = straight_matrix(route.points, route.ids)
+    if lazy and env is not None and p.legs.estimates and not exact:
+        legs.estimate = coarse_estimates(env, route.points)
     legs = plan_legs(env, route.points, route.ids, p.local, p.local_params, seed, p.legs,
-                     pairs=route.initial_pairs(p) if lazy else None, executor=executor,
-                     progress=progress)
-    solve = Solver(route, p, seed)
+                     pairs=route.initial_pairs(p, legs) if lazy else None, base=legs,
+                     executor=executor, progress=progress,
+                     label="legs, round 1" if lazy else "legs")
+    solve = Solver(route, p, seed, lower_bounds=exact or legs.estimate is None)
     if lazy:
         legs = refine_legs(env, legs, solve.used_pairs, p.local, p.local_params, seed, p.legs,
                            executor=executor, progress=progress)
@@ -94,7 +100,7 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     check_reachable(problem, result, legs)
     order = route.joint_order(result, problem)
     t_bound = time.perf_counter()
-    bound, optimal = solve.bound(problem, result)
+    bound, optimal = solve.bound(legs, result)
     times = {"environment": t_env, "legs": float(legs.stats["time_s"]),
              "sequence": solve.time_s, "bound": time.perf_counter() - t_bound}
     times["total"] = time.perf_counter() - t0
@@ -153,9 +159,11 @@ class Route:
             ids = (*ids, HOME)
         return cls(ids, pts, len(joints), start, p.home is not None)
 
-    def initial_pairs(self, p: PlanParams) -> list[tuple[int, int]]:
-        """Lazy mode: each joint's nearest neighbours plus every home leg."""
-        pairs = nearest_pairs(self.points[: self.n], p.legs.neighbours)
+    def initial_pairs(self, p: PlanParams, legs: LegMatrix) -> list[tuple[int, int]]:
+        """Lazy mode: each joint's nearest neighbours (by the collision-aware estimate when
+        there is one, else by straight line) plus every home leg."""
+        near = legs.estimate if legs.estimate is not None else legs.dist
+        pairs = nearest_pairs(near[: self.n, : self.n], p.legs.neighbours)
         if self.has_home:
             pairs += [(i, self.n) for i in range(self.n)]
         return pairs
@@ -200,22 +208,27 @@ class Solver:
     any route), so the optimum leaves home for the start joint; ``C`` is taken off the bound.
     """
 
-    def __init__(self, route: Route, p: PlanParams, seed: int) -> None:
+    def __init__(self, route: Route, p: PlanParams, seed: int, lower_bounds: bool = True
+                 ) -> None:
         self.route, self.p, self.seed = route, p, seed
+        self.lower_bounds = lower_bounds  #: sequence unplanned pairs on their lower bounds
         self.time_s = 0.0
         self.rounds = 0
         self.offset = 0.0
         self.last: tuple[SequenceProblem, SequenceResult] | None = None
 
-    def problem(self, legs: LegMatrix) -> SequenceProblem:
+    def problem(self, legs: LegMatrix, bounds: bool = False) -> SequenceProblem:
+        """The sequencing problem on ``legs``; ``bounds``: on the matrix of lower bounds
+        (planned lengths, straight lines elsewhere) that plan bounds are computed on."""
         r, n = self.route, self.route.n
-        d = legs.dist
+        d = legs.dist if bounds else legs.sequencing_matrix(self.lower_bounds)
         if not r.has_home:
             return SequenceProblem(d, r.ids, start=r.start, closed=self.p.closed)
         base = SequenceProblem(d[:n, :n], r.ids[:n])
         h = np.array(d[n, :n], dtype=np.float64)
-        if r.start is not None:
-            finite = d[np.isfinite(d)]
+        if r.start is not None:  # (from the larger matrix, so it is the same for both)
+            big = legs.sequencing_matrix(self.lower_bounds)
+            finite = big[np.isfinite(big)]
             self.offset = (n + 2) * float(finite.max(initial=1.0)) + 1.0
             h = h + self.offset
             h[r.start] -= self.offset
@@ -241,13 +254,17 @@ class Solver:
             nodes.append(nodes[0])
         return list(itertools.pairwise(nodes))
 
-    def bound(self, problem: SequenceProblem, result: SequenceResult) -> tuple[float, bool]:
-        """(lower bound, proven optimal): the optimum when the sequencer proved it, else the
-        1-tree bound of ``problem`` (exact DP for small problems, which may prove it too)."""
-        if result.optimal and math.isfinite(result.length):
+    def bound(self, legs: LegMatrix, result: SequenceResult) -> tuple[float, bool]:
+        """(lower bound, proven optimal) of the route over ``legs``: the optimum when the
+        sequencer proved it on the matrix of lower bounds, else the 1-tree bound of that matrix
+        (exact DP for small problems, which may prove it too). Estimates and capped legs never
+        enter it: unplanned and capped pairs count at their straight-line length."""
+        same = self.lower_bounds and not legs.capped
+        if same and result.optimal and math.isfinite(result.length):
             return result.length - self.offset, True
         from weldpath.sequencing.bound import lower_bound
 
+        problem = self.problem(legs, bounds=True)
         length = result.length - self.offset
         if self.offset:  # home + start: bound the home tour without the start (a relaxation)
             n = self.route.n

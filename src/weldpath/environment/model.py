@@ -13,9 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from weldpath.environment.clearance import ClearanceChecker
+from weldpath.environment.coarse import CoarseGraph
 from weldpath.environment.grid import GridParams, VoxelGrid, build_grid
 from weldpath.environment.virtual import VirtualJoint, snap_joints
-from weldpath.errors import JointError
+from weldpath.errors import JointError, ParameterError
 from weldpath.inputs.joints import Joint, joints_array
 from weldpath.inputs.mesh import Workpiece
 
@@ -34,11 +35,21 @@ class EnvironmentParams:
         Largest distance, in cells, from a joint to its virtual joint (default 3).
     far_warning_cells
         Warn about joints farther than this many cells from every surface (default 2).
+    coarse_block
+        Side in cells of the blocks of the coarse level (:mod:`weldpath.environment.coarse`)
+        that guides the default planner and lazy leg planning (default 16: 80 mm at 5 mm
+        cells; on a hollow cabin 8 needed 0.6x the expansions of 16 but 6.7x the regions;
+        0 = no coarse level).
     """
 
     grid: GridParams = field(default_factory=GridParams)
     max_snap: int = 3
     far_warning_cells: float = 2.0
+    coarse_block: int = 16
+
+    def __post_init__(self) -> None:
+        if self.coarse_block < 0:
+            raise ParameterError(f"coarse_block must be >= 0 (0 = off), got {self.coarse_block}")
 
 
 @dataclass(frozen=True)
@@ -53,6 +64,7 @@ class Environment:
     params: EnvironmentParams
     time_s: float = 0.0
     warnings: tuple[str, ...] = ()
+    coarse: CoarseGraph | None = None  #: the coarse level of the grid, if built
 
     @property
     def clearance(self) -> float:
@@ -99,6 +111,8 @@ def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, .
             log.warning(msg)
             warnings.append(msg)
     virtual = snap_joints(grid, joints, params.max_snap)
+    coarse = (CoarseGraph.build(grid.flags, grid.origin, grid.cell, params.coarse_block)
+              if params.coarse_block > 0 else None)
     elapsed = time.perf_counter() - t0
     return Environment(grid, checker, tuple(joints), virtual, workpiece, params, elapsed,
-                       tuple(warnings))
+                       tuple(warnings), coarse)

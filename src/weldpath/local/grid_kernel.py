@@ -18,6 +18,7 @@ from collections import OrderedDict
 import numpy as np
 from numba import njit
 
+from weldpath.environment.coarse import region_at
 from weldpath.environment.motion import (
     MOVES,
     cell_centre,
@@ -109,16 +110,36 @@ def _heuristic(mode: int, di: int, dj: int, dk: int, cell: float) -> float:
     return cell * math.sqrt(a * a + b * b + c * c)
 
 
+@njit(cache=True, inline="always")
+def _guided(h: float, i: int, j: int, k: int, guide: tuple) -> float:
+    """The heuristic ``h`` raised to the coarse-level distance of cell ``(i, j, k)``'s region
+    to the goal (:mod:`weldpath.environment.coarse`); ``floor`` for regions the bounded coarse
+    search did not settle."""
+    labels, offsets, block, gdist, floor = guide
+    r = region_at(labels, offsets, block, i, j, k)
+    if r < 0:
+        return h
+    d = gdist[r]
+    if not d < np.inf:
+        d = floor
+    return max(h, d)
+
+
 @njit(cache=True)
 def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float, mesh: tuple,
            memo: np.ndarray, s_idx: np.ndarray, t_idx: np.ndarray, mode: int, dsel: np.ndarray,
            weight: float, max_expansions: int, g: np.ndarray, f: np.ndarray,
            parent: np.ndarray, seen: np.ndarray, closed: np.ndarray, heap: np.ndarray,
-           hpos: np.ndarray, stamp: int) -> tuple[int, int, int]:
+           hpos: np.ndarray, stamp: int, guide: tuple, use_guide: bool
+           ) -> tuple[int, int, int, float]:
     """Best-first search from cell ``s_idx`` to ``t_idx`` over the moves ``MOVES[dsel]``;
-    returns (outcome, expansions, line-of-sight tests). The path is left in ``parent`` (flat
-    indices; the start is its own parent). ``mesh`` is the checker's ``arrays()``, ``memo`` the
-    environment's move memo (:func:`weldpath.environment.motion.move_memo`)."""
+    returns (outcome, expansions, line-of-sight tests, smallest f left open). The path is left
+    in ``parent`` (flat indices; the start is its own parent). ``mesh`` is the checker's
+    ``arrays()``, ``memo`` the environment's move memo
+    (:func:`weldpath.environment.motion.move_memo`). With ``use_guide`` the heuristic is raised
+    to the coarse-level distance (``guide`` = (labels, offsets, block, distances, floor), see
+    :func:`_guided`): it is then no longer admissible, but leads the search along the corridor
+    the coarse level found instead of flooding every cell nearer the goal as the crow flies."""
     nx, ny, nz = flags.shape
     syz = ny * nz
     tris, centres, radii, bstart, items, bmin, bsize, dims, cap2, seen_t, stamp_t = mesh
@@ -132,7 +153,10 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
     p1 = np.empty(3)
     seen[s] = stamp
     g[s] = 0.0
-    f[s] = weight * _heuristic(mode, s_idx[0] - ti, s_idx[1] - tj, s_idx[2] - tk, cell)
+    h0 = _heuristic(mode, s_idx[0] - ti, s_idx[1] - tj, s_idx[2] - tk, cell)
+    if use_guide:
+        h0 = _guided(h0, s_idx[0], s_idx[1], s_idx[2], guide)
+    f[s] = weight * h0
     parent[s] = s
     heap[0] = s
     hpos[s] = 0
@@ -180,11 +204,11 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
                 parent[u] = bp
                 g[u] = best
         if u == t:
-            return FOUND, expansions, los
+            return FOUND, expansions, los, f[u]
         closed[u] = stamp
         expansions += 1
         if max_expansions > 0 and expansions >= max_expansions:
-            return STOPPED, expansions, los
+            return STOPPED, expansions, los, f[heap[0]] if size > 0 else np.inf
         pu = parent[u]
         pi, rem = divmod(pu, syz)
         pj, pk = divmod(rem, nz)
@@ -211,13 +235,16 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
             if cand < g[v]:
                 g[v] = cand
                 parent[v] = par
-                f[v] = cand + weight * _heuristic(mode, vi - ti, vj - tj, vk - tk, cell)
+                hv = _heuristic(mode, vi - ti, vj - tj, vk - tk, cell)
+                if use_guide:
+                    hv = _guided(hv, vi, vj, vk, guide)
+                f[v] = cand + weight * hv
                 if hpos[v] < 0:
                     heap[size] = v
                     hpos[v] = size
                     size += 1
                 _sift_up(heap, hpos, hpos[v], f, g)
-    return NO_PATH, expansions, los
+    return NO_PATH, expansions, los, np.inf
 
 
 @njit(cache=True)

@@ -19,6 +19,7 @@ follow :mod:`weldpath.environment.motion`; results are deterministic.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from weldpath.environment import ClearanceChecker, Environment
+from weldpath.environment.coarse import CoarseGraph
 from weldpath.environment.labelling import BLOCKED
 from weldpath.environment.motion import (
     join_endpoint,
@@ -107,6 +109,11 @@ class AnyAngleParams:
         search's optimum, and on the paper scene's 105 legs the final paths were as short as
         with 1.0 (0.02 % vs 0.04 % mean excess over the best variant) with half the expansions;
         1.5 flipped some legs to the wrong side of the part, +19 %).
+    guided
+        Guide the search by the environment's coarse level (:mod:`weldpath.environment.coarse`,
+        default True): legs between unconnected regions are NO_PATH at once, and long detours
+        follow the coarse corridor instead of flooding the free space (on a hollow cabin, a
+        2.2 m detour out through a window: 7.6 M expansions, 63 s unguided).
     """
 
     shortcut: bool = True
@@ -116,6 +123,7 @@ class AnyAngleParams:
     tighten_rounds: int = 4
     weight: float = 1.1
     straight_first: bool = True
+    guided: bool = True
 
     def __post_init__(self) -> None:
         if self.max_expansions < 0:
@@ -128,6 +136,14 @@ class AnyAngleParams:
             raise ParameterError("tighten_rounds must be >= 0 (0 = off)")
         if not (math.isfinite(self.weight) and self.weight >= 1.0):
             raise ParameterError("weight must be >= 1")
+
+
+#: Expansions of the plain search tried before a guided one (:func:`plan_grid`, ``guided``).
+PROBE_EXPANSIONS = 20_000
+
+#: The ``guide`` argument of the kernel when the search is not guided (never read).
+_NO_GUIDE = (np.zeros((1, 1, 1), dtype=np.uint8), np.zeros(1, dtype=np.int64), 1,
+             np.zeros(1), 0.0)
 
 
 @dataclass(frozen=True)
@@ -143,11 +159,18 @@ class GridSearchResult:
 
 def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
                 checker: ClearanceChecker, start_idx: np.ndarray, goal_idx: np.ndarray,
-                mode: int, max_expansions: int = 0, weight: float = 1.0) -> GridSearchResult:
+                mode: int, max_expansions: int = 0, weight: float = 1.0,
+                coarse: CoarseGraph | None = None) -> GridSearchResult:
     """Search a bare labelled grid (``flags`` (nx, ny, nz) uint8 as in ``labelling``) between
     two cell indices. ``mode`` is ASTAR6, ASTAR26 or LAZY_THETA; ``weight`` > 1 inflates the
     heuristic (the path cost is then within ``weight`` times the optimum of the search).
     Works without a mesh when ``checker`` is :func:`weldpath.environment.motion.empty_checker`.
+
+    With ``coarse`` (the grid's :class:`~weldpath.environment.coarse.CoarseGraph`) a leg whose
+    ends lie in unconnected regions is NO_PATH without a search, and the search is guided by
+    the coarse distance to the goal (found by a coarse Dijkstra from the goal that stops a
+    little past the start's region): the cost of a leg then follows the corridor it takes,
+    not the volume of free space nearer the goal as the crow flies.
     """
     if mode not in MODE_NAMES:
         raise ParameterError(f"unknown search mode {mode}")
@@ -160,14 +183,22 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
     for idx, bad in ((s, PathStatus.INVALID_START), (t, PathStatus.INVALID_GOAL)):
         if np.any(idx < 0) or np.any(idx >= shape) or flags[tuple(idx)] & BLOCKED:
             return GridSearchResult(bad, np.empty((0, 3), dtype=np.int64), 0, 0)
+    guide = _NO_GUIDE
+    if coarse is not None:
+        if not coarse.joins(s, t):
+            return GridSearchResult(PathStatus.NO_PATH, np.empty((0, 3), dtype=np.int64), 0, 0)
+        rs, rt = (int(r) for r in coarse.region_of(np.stack([s, t])))
+        gdist, floor = coarse.distances(np.array([rt]), targets=np.array([rs]),
+                                        slack=2.0 * coarse.block * cell)
+        guide = (coarse.labels, coarse.offsets, coarse.block, gdist, floor)
     ws = workspace(flags.size)
     stamp = ws.next_stamp()
     memo = move_memo(flags, origin, cell, clearance, checker)
     mesh = motion_index(checker, clearance, cell).arrays()
-    outcome, expansions, los = search(
+    outcome, expansions, los, _ = search(
         flags, np.asarray(origin, dtype=np.float64), float(cell), float(clearance), mesh, memo, s,
         t, mode, move_set(mode), float(weight), int(max_expansions), ws.g, ws.f,
-        ws.parent, ws.seen, ws.closed, ws.heap, ws.hpos, stamp)
+        ws.parent, ws.seen, ws.closed, ws.heap, ws.hpos, stamp, guide, coarse is not None)
     if outcome != FOUND:
         status = PathStatus.NO_PATH if outcome == NO_PATH else PathStatus.STOPPED
         return GridSearchResult(status, np.empty((0, 3), dtype=np.int64), expansions, los)
@@ -180,7 +211,7 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
 def plan_grid(env: Environment, start: np.ndarray, goal: np.ndarray, mode: int,
               max_expansions: int = 0, shortcut: ShortcutParams | None = None,
               tighten: TightenParams | None = None, weight: float = 1.0,
-              straight_first: bool = False) -> PathResult:
+              straight_first: bool = False, guided: bool = False) -> PathResult:
     """Grid search in ``env`` between world positions ``start`` and ``goal`` (3,) mm, optionally
     followed by the secondary optimisation and tightening. ``start == goal`` gives FOUND with
     the two identical waypoints ``[start, goal]`` and length 0. With ``straight_first`` an
@@ -198,8 +229,7 @@ def plan_grid(env: Environment, start: np.ndarray, goal: np.ndarray, mode: int,
         pts = np.stack([a, b])
         return PathResult(PathStatus.FOUND, pts, polyline_length(pts), time.perf_counter() - t0,
                           name, stats={"expansions": 0.0, "los_tests": 1.0, "straight": 1.0})
-    res = search_grid(grid.flags, grid.origin, grid.cell, env.clearance, env.checker, ia, ib,
-                      mode, max_expansions, weight)
+    res = _search(env, ia, ib, mode, max_expansions, weight, guided)
     stats = {"expansions": float(res.expansions), "los_tests": float(res.los_tests)}
     if res.status is PathStatus.FOUND:  # the cells are traversable: only the joins can fail
         if join_endpoint(env, a, tol) is None:
@@ -223,6 +253,29 @@ def plan_grid(env: Environment, start: np.ndarray, goal: np.ndarray, mode: int,
         stats.update(tr.stats())
     return PathResult(PathStatus.FOUND, pts, polyline_length(pts), time.perf_counter() - t0,
                       name, iterations=res.expansions, stats=stats)
+
+
+def _search(env: Environment, ia: np.ndarray, ib: np.ndarray, mode: int, max_expansions: int,
+            weight: float, guided: bool) -> GridSearchResult:
+    """The grid search of :func:`plan_grid`. ``guided`` (with a coarse level): NO_PATH at once
+    between unconnected regions; else a plain search with a budget of
+    :data:`PROBE_EXPANSIONS`, which settles local legs exactly as an unguided search does, and
+    only if that runs out the search guided by the coarse level, for the long detours."""
+    grid, coarse = env.grid, env.coarse
+    run = functools.partial(search_grid, grid.flags, grid.origin, grid.cell, env.clearance,
+                            env.checker, ia, ib, mode, weight=weight)
+    if not guided or coarse is None:
+        return run(max_expansions)
+    if not coarse.joins(ia, ib):
+        return GridSearchResult(PathStatus.NO_PATH, np.empty((0, 3), dtype=np.int64), 0, 0)
+    probe = PROBE_EXPANSIONS if max_expansions == 0 else min(PROBE_EXPANSIONS, max_expansions)
+    res = run(probe)
+    if res.status is not PathStatus.STOPPED or probe == max_expansions:
+        return res
+    guided_res = run(max_expansions, coarse=coarse)
+    return GridSearchResult(guided_res.status, guided_res.cells,
+                            res.expansions + guided_res.expansions,
+                            res.los_tests + guided_res.los_tests)
 
 
 def _attach(pts: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
@@ -266,4 +319,4 @@ def plan_lazy_theta(env: Environment, start: np.ndarray, goal: np.ndarray,
         if params.tighten_rounds > 0:
             tt = TightenParams(max_rounds=params.tighten_rounds)
     return plan_grid(env, start, goal, LAZY_THETA, params.max_expansions, sc, tt, params.weight,
-                     params.straight_first)
+                     params.straight_first, params.guided)

@@ -16,22 +16,15 @@ import os
 from collections.abc import Iterable
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from weldpath.environment import Environment
+from weldpath.legs.matrix import SOURCES, Leg
 from weldpath.local import PLANNERS
 
 log = logging.getLogger(__name__)
-
-
-class CachedLeg(NamedTuple):
-    """What the cache keeps of a leg."""
-
-    length: float
-    waypoints: np.ndarray
-    source: str
 
 
 @functools.lru_cache(maxsize=1)
@@ -41,7 +34,7 @@ def code_fingerprint() -> str:
 
     root = Path(weldpath.__file__).parent
     h = hashlib.sha256(weldpath.__version__.encode())
-    for pkg in ("environment", "local"):
+    for pkg in ("environment", "local", "legs"):
         for f in sorted((root / pkg).glob("*.py")):
             h.update(f.name.encode())
             h.update(f.read_bytes())
@@ -106,34 +99,37 @@ class LegCache:
     """
 
     def __init__(self, path: Path,
-                 legs: dict[bytes, tuple[np.ndarray, np.ndarray, CachedLeg]]) -> None:
+                 legs: dict[bytes, tuple[np.ndarray, np.ndarray, Leg]]) -> None:
         self.path = path
         self.legs = legs
 
     @classmethod
     def open(cls, folder: Path, context: str) -> LegCache:
         path = folder / f"{context}.npz"
-        legs: dict[bytes, tuple[np.ndarray, np.ndarray, CachedLeg]] = {}
+        legs: dict[bytes, tuple[np.ndarray, np.ndarray, Leg]] = {}
         if path.exists():
             try:
                 with np.load(path, allow_pickle=False) as z:
                     a, b, length, off, wp, src = (z[k] for k in (
                         "a", "b", "length", "offsets", "waypoints", "source"))
                 for k in range(len(length)):
-                    leg = CachedLeg(float(length[k]), wp[off[k]:off[k + 1]].copy(), str(src[k]))
+                    if str(src[k]) not in SOURCES:
+                        raise ValueError(f"unknown leg source {src[k]!r}")
+                    leg = Leg(float(length[k]), wp[off[k]:off[k + 1]].copy(), str(src[k]))
                     legs[leg_key(a[k], b[k])] = (a[k], b[k], leg)
-            except (OSError, ValueError, KeyError) as exc:
-                log.warning("ignoring unreadable leg cache %s: %s", path, exc)
+            except Exception as exc:  # any unreadable file is only a lost cache
+                log.warning("ignoring unreadable leg cache %s (%s: %s); it will be rebuilt",
+                            path, type(exc).__name__, exc)
                 legs = {}
         return cls(path, legs)
 
-    def get(self, a: np.ndarray, b: np.ndarray) -> CachedLeg | None:
+    def get(self, a: np.ndarray, b: np.ndarray) -> Leg | None:
         hit = self.legs.get(leg_key(a, b))
         return hit[2] if hit is not None else None
 
-    def add(self, items: Iterable[tuple[np.ndarray, np.ndarray, CachedLeg]]) -> None:
+    def add(self, items: Iterable[tuple[np.ndarray, np.ndarray, Leg]]) -> None:
         for a, b, leg in items:
-            self.legs[leg_key(a, b)] = (a, b, CachedLeg(*leg))
+            self.legs[leg_key(a, b)] = (a, b, Leg(leg.length, leg.waypoints, leg.source))
 
     def save(self) -> None:
         """Write atomically; a cache that cannot be written only costs a warning."""

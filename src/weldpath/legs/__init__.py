@@ -1,0 +1,30 @@
+"""Legs: the collision-free path between pairs of (virtual) joints, and the leg matrix.
+
+* :mod:`~weldpath.legs.matrix`: the :class:`Leg` type and the :class:`LegMatrix`;
+* :mod:`~weldpath.legs.planning`: one leg, and batches of legs over a pool;
+* :mod:`~weldpath.legs.lazy`: lazy mode, planning only the legs an order uses;
+* :mod:`~weldpath.legs.estimate`: collision-aware estimates from the coarse level;
+* :mod:`~weldpath.legs.cache`: the on-disk leg cache.
+"""
+
+from weldpath.legs.estimate import coarse_estimates, nearest_pairs
+from weldpath.legs.lazy import refine_legs
+from weldpath.legs.matrix import Leg, LegMatrix, Pair, straight_matrix
+from weldpath.legs.params import LEG_MODES, LegParams
+from weldpath.legs.planning import leg_rng, plan_leg, plan_legs, straight_is_clear
+
+__all__ = [
+    "LEG_MODES",
+    "Leg",
+    "LegMatrix",
+    "LegParams",
+    "Pair",
+    "coarse_estimates",
+    "leg_rng",
+    "nearest_pairs",
+    "plan_leg",
+    "plan_legs",
+    "refine_legs",
+    "straight_is_clear",
+    "straight_matrix",
+]

@@ -1,0 +1,132 @@
+"""The leg type and the leg matrix: what is known of the path between every pair of joints.
+
+This is the cost matrix of the paper's equation (1): ``L[i, j]`` is the shortest safe path the
+local planner finds between joints ``i`` and ``j`` (equation 2). Legs are symmetric, so each
+unordered pair is planned once and reversed for the other direction.
+
+For a pair the matrix holds one of four states:
+
+* **planned** (``exact``): ``dist`` is the planned length (``inf``: no collision-free path);
+* **capped**: the planner's search budget ran out; ``dist`` keeps the straight-line lower
+  bound and the pair is not planned again;
+* **unplanned** (lazy mode): ``dist`` is the straight-line distance, a valid lower bound, and
+  ``estimate`` (when set) a collision-aware estimate from the coarse level
+  (:mod:`weldpath.legs.estimate`) that guides the sequencer but bounds nothing.
+
+``dist`` is therefore always a lower bound of what the leg would cost, and is what plan bounds
+are computed on; :meth:`LegMatrix.sequencing_matrix` is what sequencers see.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Pair = tuple[int, int]
+
+#: How a leg was found.
+SOURCES: tuple[str, ...] = ("straight", "planner", "none", "capped")
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One planned leg from ``a`` to ``b`` (its canonical direction); what the cache keeps.
+
+    ``source``: "straight" (the straight segment keeps the clearance), "planner", "none" (no
+    collision-free path) or "capped" (the search budget ran out before a path was found).
+    """
+
+    length: float  #: mm; inf when no path was found
+    waypoints: np.ndarray  #: (k, 3) from a to b inclusive; (0, 3) without a path
+    source: str
+    iterations: int = 0
+    time_s: float = 0.0
+
+    @property
+    def found(self) -> bool:
+        return math.isfinite(self.length)
+
+
+@dataclass
+class LegMatrix:
+    """Leg lengths and paths between ``points`` (n, 3), indexed like ``ids`` (see the module
+    docstring for the states of a pair).
+
+    ``paths`` holds the waypoints of planned pairs ``i < j``, from ``i`` to ``j``, and
+    ``sources`` how each planned leg was found.
+    """
+
+    ids: tuple[str, ...]
+    points: np.ndarray
+    dist: np.ndarray
+    exact: np.ndarray
+    paths: dict[Pair, np.ndarray] = field(default_factory=dict)
+    sources: dict[Pair, str] = field(default_factory=dict)
+    stats: dict[str, float] = field(default_factory=dict)
+    estimate: np.ndarray | None = None  #: (n, n) collision-aware guide for unplanned pairs
+    capped: set[Pair] = field(default_factory=set)
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    def path(self, i: int, j: int) -> np.ndarray:
+        """(k, 3) waypoints from point ``i`` to point ``j``."""
+        if i == j:
+            return self.points[i][None, :].copy()
+        pts = self.paths.get((min(i, j), max(i, j)))
+        if pts is None:  # straight legs of a plan without mesh are not stored
+            if not (self.exact[i, j] and math.isfinite(self.dist[i, j])):
+                raise KeyError(f"leg {self.ids[i]}-{self.ids[j]} has no path")
+            return np.stack([self.points[i], self.points[j]])
+        return pts if i < j else pts[::-1].copy()
+
+    def source(self, i: int, j: int) -> str:
+        """How the leg between ``i`` and ``j`` was found ("" if not planned)."""
+        default = "straight" if self.exact[i, j] and (i, j) not in self.paths else ""
+        return self.sources.get((min(i, j), max(i, j)), default)
+
+    def missing_pairs(self) -> list[tuple[str, str]]:
+        """Planned pairs with no collision-free path, then capped pairs, as id pairs."""
+        i, j = np.nonzero(np.triu(self.exact & np.isinf(self.dist), 1))
+        out = [(self.ids[a], self.ids[b]) for a, b in zip(i, j)]
+        return out + [(self.ids[a], self.ids[b]) for a, b in sorted(self.capped)]
+
+    def unplanned(self, pairs: Iterable[Pair]) -> list[Pair]:
+        """Those of ``pairs`` not planned yet (as ``i < j``; capped pairs count as planned)."""
+        out = {(min(a, b), max(a, b)) for a, b in pairs if a != b}
+        return sorted(p for p in out if not self.exact[p] and p not in self.capped)
+
+    def set_leg(self, i: int, j: int, leg: Leg, forward: bool) -> None:
+        """Record ``leg`` for the pair ``i < j``; ``forward``: its waypoints run from ``i``."""
+        self.sources[(i, j)] = leg.source
+        if leg.source == "capped":
+            self.capped.add((i, j))
+            return
+        self.dist[i, j] = self.dist[j, i] = leg.length
+        self.exact[i, j] = self.exact[j, i] = True
+        if leg.found:
+            self.paths[(i, j)] = leg.waypoints if forward else leg.waypoints[::-1].copy()
+
+    def sequencing_matrix(self, lower_bounds: bool) -> np.ndarray:
+        """The (n, n) matrix a sequencer works on: planned lengths, ``inf`` for capped pairs,
+        and for unplanned pairs the straight-line lower bound (``lower_bounds``: a sequencer
+        that proves optimality needs them) or else the collision-aware estimate."""
+        d = self.dist.copy()
+        if not lower_bounds and self.estimate is not None:
+            guess = np.maximum(d, self.estimate)
+            np.copyto(d, guess, where=~self.exact)
+        for a, b in self.capped:
+            d[a, b] = d[b, a] = math.inf
+        return d
+
+
+def straight_matrix(points: np.ndarray, ids: Sequence[str]) -> LegMatrix:
+    """Straight-line lengths between ``points`` (n, 3), nothing planned yet (all lower bounds)."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
+    n = len(pts)
+    return LegMatrix(tuple(ids), pts, d, np.eye(n, dtype=bool))

@@ -1,0 +1,79 @@
+"""Parameters of leg planning (:mod:`weldpath.legs`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from weldpath.errors import ParameterError
+
+LEG_MODES: tuple[str, ...] = ("auto", "all", "neighbours")
+
+
+@dataclass(frozen=True)
+class LegParams:
+    """How the leg matrix is computed (none of these change a planned leg except
+    ``straight_first``; ``mode``, ``neighbours`` and ``estimates`` change which legs are
+    planned, and so possibly the order found).
+
+    Attributes
+    ----------
+    straight_first
+        Use the straight segment when it keeps the clearance, without running the planner.
+        Turn it off to reproduce the paper, whose ACO/SO-ACO plan every leg on the grid.
+    mode
+        ``"all"``: every pair. ``"neighbours"``: lazy mode (:func:`weldpath.legs.refine_legs`).
+        ``"auto"`` (default): lazy when the sequencer proves optimality (the lazy result is
+        then the same optimum, usually from a small fraction of the legs) or from
+        ``all_pairs_below`` joints on; all pairs otherwise.
+    neighbours
+        Lazy mode: exact legs planned up front to this many nearest joints of each joint
+        (nearest by the collision-aware estimate when there is one, else by straight line).
+    all_pairs_below
+        ``auto`` switches to the lazy mode from this many joints on (default 60: all pairs of
+        60 joints are 1,770 legs; on a car body a leg across the body is a detour of metres).
+    max_rounds
+        Lazy mode: give up refining after this many sequence/plan rounds.
+    estimates
+        Lazy mode with a sequencer that does not prove optimality: sequence unplanned pairs on
+        the coarse level's collision-aware estimate (:mod:`weldpath.legs.estimate`) instead of
+        the straight line (default True). Bounds always use the straight line.
+    cache
+        Read and write the on-disk leg cache.
+    cache_dir
+        Cache folder; default ``$WELDPATH_CACHE/legs`` or ``~/.cache/weldpath/legs``.
+    workers
+        Worker processes; ``None`` = CPU count, 1 = in this process.
+    batch_size
+        Legs per task; ``None`` picks about four batches per worker (at most 256 legs).
+    serial_below
+        Plan in this process when fewer legs than this are left to plan.
+    """
+
+    straight_first: bool = True
+    mode: str = "auto"
+    neighbours: int = 3
+    all_pairs_below: int = 60
+    max_rounds: int = 100
+    estimates: bool = True
+    cache: bool = True
+    cache_dir: str | None = None
+    workers: int | None = None
+    batch_size: int | None = None
+    serial_below: int = 24
+
+    def __post_init__(self) -> None:
+        if self.mode not in LEG_MODES:
+            raise ParameterError(f"legs mode must be one of {', '.join(LEG_MODES)}, "
+                                 f"got {self.mode!r}")
+        if self.neighbours < 1 or self.all_pairs_below < 2 or self.max_rounds < 1:
+            raise ParameterError("legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1")
+        if self.workers is not None and self.workers < 1:
+            raise ParameterError(f"workers must be >= 1, got {self.workers}")
+        if self.batch_size is not None and self.batch_size < 1:
+            raise ParameterError(f"batch_size must be >= 1, got {self.batch_size}")
+
+    def lazy(self, n: int, exact: bool = False) -> bool:
+        """True if ``n`` joints are planned in the lazy neighbours mode; ``exact``: the
+        sequencer will prove its order optimal."""
+        return self.mode == "neighbours" or (self.mode == "auto" and (
+            exact or n >= self.all_pairs_below))

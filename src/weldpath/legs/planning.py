@@ -1,0 +1,226 @@
+"""Planning legs: one leg, and batches of legs in this process or over a pool of workers.
+
+* **Straight first** (``LegParams.straight_first``, default on): if the straight segment
+  between the two points keeps the clearance (exact segment-vs-triangle test), it *is* the
+  shortest possible leg and the planner is not run.
+* **Parallel batches**: legs are planned in batches over a process pool (the environment is
+  shipped once per worker by the pool initializer), serially when there are few, or on any
+  :class:`concurrent.futures.Executor` the caller passes.
+* **The disk cache** (:mod:`weldpath.legs.cache`): legs are keyed by their end points inside a
+  context (mesh, grid, planner, parameters, seed, code), so re-sequencing a job plans nothing.
+  Legs finished before an interruption (Ctrl-C) are cached too.
+
+Each leg's random generator is spawned from the plan seed and the leg's two end points, so the
+result depends neither on the number of workers nor on the order of the joints.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from weldpath.environment import Environment
+from weldpath.legs.cache import LegCache, cache_dir, canonical, context_key, leg_key
+from weldpath.legs.matrix import Leg, LegMatrix, Pair, straight_matrix
+from weldpath.legs.params import LegParams
+from weldpath.local import PLANNERS, PathStatus, polyline_length
+
+log = logging.getLogger(__name__)
+
+Ends = tuple[np.ndarray, np.ndarray]
+
+
+def leg_rng(seed: int, a: np.ndarray, b: np.ndarray) -> np.random.Generator:
+    """The generator of the leg between ``a`` and ``b``: spawned from the plan seed and the
+    two end points, so it is the same however the legs are batched or the joints ordered."""
+    digest = hashlib.sha256(np.concatenate([a, b]).astype(np.float64).tobytes()).digest()
+    words = [int.from_bytes(digest[k:k + 4], "little") for k in range(0, 16, 4)]
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=tuple(words)))
+
+
+def straight_is_clear(env: Environment, a: np.ndarray, b: np.ndarray) -> bool:
+    """True if segment ``ab`` passes the planners' exact segment rule
+    (:func:`weldpath.environment.motion.segment_acceptable_in`): it keeps the clearance, or at
+    least the distance of its closer end, and never touches the mesh."""
+    from weldpath.environment.motion import segment_acceptable_in
+
+    return segment_acceptable_in(env, a, b)
+
+
+def plan_leg(env: Environment | None, a: np.ndarray, b: np.ndarray, planner: str,
+             planner_params: Any, seed: int, straight_first: bool = True) -> Leg:
+    """One leg from ``a`` to ``b``: the straight segment if it keeps the clearance (and
+    ``straight_first``), else the planner's path ("capped" when its search budget ran out).
+    Without an environment: straight."""
+    t0 = time.perf_counter()
+    seg = np.stack([a, b])
+    if env is None:
+        return Leg(polyline_length(seg), seg, "straight")
+    if straight_first and straight_is_clear(env, a, b):
+        return Leg(polyline_length(seg), seg, "straight", 0, time.perf_counter() - t0)
+    res = PLANNERS[planner].function(env, a, b, planner_params, leg_rng(seed, a, b))
+    if not res.found:
+        source = "capped" if res.status is PathStatus.STOPPED else "none"
+        return Leg(math.inf, np.empty((0, 3)), source, res.iterations, time.perf_counter() - t0)
+    pts = np.asarray(res.waypoints, dtype=np.float64).reshape(-1, 3)
+    return Leg(float(res.length), pts, "planner", res.iterations, time.perf_counter() - t0)
+
+
+def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], planner: str,
+              planner_params: Any, seed: int, params: LegParams,
+              pairs: Iterable[Pair] | None = None, base: LegMatrix | None = None,
+              executor: Executor | None = None, progress: bool = False,
+              label: str = "legs") -> LegMatrix:
+    """Plan the legs between ``points`` (n, 3): all pairs, or only ``pairs`` on top of ``base``.
+
+    Without an environment (no mesh) every leg is the straight segment. Cached legs are read
+    from and new legs written to the disk cache when ``params.cache``. ``executor``: any
+    :class:`concurrent.futures.Executor` to run the batches on (the environment then travels
+    with every batch); default a process pool of ``params.workers``. ``label`` names the
+    progress bar (e.g. the lazy round).
+    """
+    t0 = time.perf_counter()
+    legs = base if base is not None else straight_matrix(points, ids)
+    if env is None:  # no mesh: every leg is its straight segment, all of them at once
+        legs.exact[:] = True
+        legs.stats.update(legs=legs.n * (legs.n - 1) // 2, cached=0, planned=0, no_path=0.0,
+                          straight=legs.n * (legs.n - 1) // 2, planner_time_s=0.0,
+                          time_s=time.perf_counter() - t0)
+        return legs
+    n = legs.n
+    wanted = legs.unplanned(pairs if pairs is not None else
+                            ((i, j) for i in range(n) for j in range(i + 1, n)))
+    keys = [canonical(legs.points[i], legs.points[j]) for i, j in wanted]
+    cache = None
+    if params.cache and wanted:
+        cache = LegCache.open(cache_dir(params.cache_dir),
+                              context_key(env, planner, planner_params, seed,
+                                          params.straight_first))
+    found: dict[bytes, Leg] = {}
+    todo: list[Ends] = []
+    for a, b in keys:
+        key = leg_key(a, b)
+        hit = cache.get(a, b) if cache is not None else None
+        if hit is not None:
+            found[key] = hit
+        elif key not in found:
+            found[key] = Leg(math.nan, np.empty((0, 3)), "todo")
+            todo.append((a, b))
+    n_cached = len(found) - len(todo)
+    task = (planner, planner_params, int(seed), params.straight_first)
+    done: list[tuple[np.ndarray, np.ndarray, Leg]] = []
+    try:
+        for (a, b), leg in zip(todo, _run(env, todo, task, params, executor, progress, label)):
+            found[leg_key(a, b)] = leg
+            done.append((a, b, leg))
+    finally:  # interrupted or not, what was planned is kept
+        if cache is not None and done:
+            cache.add(done)
+            cache.save()
+    counts = dict.fromkeys(("straight", "planner", "none", "capped"), 0)
+    for (i, j), (a, b) in zip(wanted, keys):
+        legs.set_leg(i, j, found[leg_key(a, b)], forward=np.array_equal(a, legs.points[i]))
+    for _, _, leg in done:
+        counts[leg.source] += 1
+    st = legs.stats
+    for name, value in (("legs", len(wanted)), ("cached", n_cached),
+                        ("straight", counts["straight"]), ("planned", counts["planner"]),
+                        ("capped", counts["capped"]),
+                        ("planner_time_s", sum(leg.time_s for _, _, leg in done)),
+                        ("time_s", time.perf_counter() - t0)):
+        st[name] = st.get(name, 0) + value
+    st["no_path"] = float(len(legs.missing_pairs()) - len(legs.capped))
+    log.info("%s: %d needed, %d from cache, %d straight, %d planned, %d without path, "
+             "%d capped", label, len(wanted), n_cached, counts["straight"], counts["planner"],
+             counts["none"], counts["capped"])
+    return legs
+
+
+# -- planning in this process or on workers --------------------------------------------------
+
+_WORKER_ENV: Environment | None = None
+
+
+def _init_worker(env: Environment | None) -> None:
+    """Pool initializer: keep the environment; Ctrl-C is the parent's to handle."""
+    global _WORKER_ENV
+    _WORKER_ENV = env
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _plan_batch(batch: list[Ends], task: tuple, env: Environment | None = None) -> list[Leg]:
+    env = env if env is not None else _WORKER_ENV
+    planner, pparams, seed, straight_first = task
+    return [plan_leg(env, a, b, planner, pparams, seed, straight_first) for a, b in batch]
+
+
+def _pool_context() -> Any:
+    """``fork`` where the platform has it (the environment is then shared, not copied),
+    else the platform's default (spawn on macOS and Windows)."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods and sys.platform != "darwin"
+                                       else None)
+
+
+def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
+         executor: Executor | None, progress: bool, label: str) -> Iterator[Leg]:
+    """Plan ``todo`` serially or in batches on a pool; yields the legs in input order.
+
+    On an interruption the pool's pending batches are cancelled and its workers stopped
+    before the exception goes on (the caller caches what was yielded)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(todo), unit="leg", desc=label, file=sys.stderr, leave=False,
+               disable=not (progress and sys.stderr.isatty()))
+    workers = params.workers or os.cpu_count() or 1
+    try:
+        if not todo or (executor is None and (workers == 1 or len(todo) < params.serial_below)):
+            for a, b in todo:
+                yield plan_leg(env, a, b, *task)
+                bar.update(1)
+            return
+        size = params.batch_size or max(1, min(256, math.ceil(len(todo) / (4 * workers))))
+        batches = [todo[k:k + size] for k in range(0, len(todo), size)]
+        own = executor is None
+        pool = executor or ProcessPoolExecutor(
+            max_workers=min(workers, len(batches)), mp_context=_pool_context(),
+            initializer=_init_worker, initargs=(env,))
+        futures: list[Future] = []
+        try:
+            futures = [pool.submit(_plan_batch, bt, task, None if own else env) for bt in batches]
+            for fut in futures:
+                part = fut.result()
+                yield from part
+                bar.update(len(part))
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            if own:
+                _stop(pool)
+            raise
+        finally:
+            if own:
+                pool.shutdown(wait=True, cancel_futures=True)
+    finally:
+        bar.close()
+
+
+def _stop(pool: Executor) -> None:
+    """Terminate a process pool's workers at once (an interruption: their batches are lost)."""
+    procs = getattr(pool, "_processes", None) or {}
+    for proc in list(procs.values()):
+        if proc.is_alive():
+            proc.terminate()
+    for proc in list(procs.values()):
+        proc.join(timeout=2.0)
