@@ -2,8 +2,9 @@
 
 Checks, each reported with the leg and the numbers when it fails:
 
-* ``sequence``: every joint is visited exactly once, no unknown ids; home/closed conventions
-  (with home the legs run home -> ... -> home; closed adds the leg back to the first joint);
+* ``sequence``: every joint is either visited exactly once or listed once in ``unreachable``
+  (skipped, with its reason), never both; no unknown ids; home/closed conventions (with home
+  the legs run home -> ... -> home; closed adds the leg back to the first joint);
 * ``legs``: leg k goes from the k-th to the (k+1)-th stop of the route, ends where leg k+1
   starts, and starts/ends at the virtual joints of its ids (or at home);
 * ``length``: each stated leg length equals its polyline length, and ``total_length`` the sum
@@ -61,6 +62,8 @@ class CheckReport:
     failures: list[Failure] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     checked: dict[str, Any] = field(default_factory=dict)
+    #: joints the plan skips as unreachable: ``{"id", "reason"}`` each
+    unreachable: list[dict[str, str]] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -73,7 +76,8 @@ class CheckReport:
         return {"ok": self.ok, "failures": [{"check": f.check, "leg": f.leg,
                                              "message": f.message, "values": f.values}
                                             for f in self.failures],
-                "warnings": list(self.warnings), "checked": dict(self.checked)}
+                "warnings": list(self.warnings), "checked": dict(self.checked),
+                "unreachable": [dict(u) for u in self.unreachable]}
 
 
 def check_plan(plan: Plan, clearance: float | None = None, check_meshes: bool = True
@@ -89,6 +93,8 @@ def check_plan(plan: Plan, clearance: float | None = None, check_meshes: bool = 
         check_clearance(plan, float(need or 0.0), report)
     report.checked["legs"] = len(plan.legs)
     report.checked["joints"] = len(plan.joints)
+    report.checked["unreachable"] = len(plan.unreachable)
+    report.unreachable = [{"id": u.id, "reason": u.reason} for u in plan.unreachable]
     return report
 
 
@@ -105,9 +111,21 @@ def check_sequence(plan: Plan, report: CheckReport) -> list[str] | None:
             report.fail("sequence", f"sequence visits {jid!r}, which is not a joint")
         elif count > 1:
             report.fail("sequence", f"joint {jid} is visited {count} times")
-    for jid in ids:
-        if jid not in seq:
-            report.fail("sequence", f"joint {jid} is never visited")
+    skipped = [u.id for u in plan.unreachable]
+    for jid, count in _counts(skipped).items():
+        if jid not in known:
+            report.fail("sequence", f"unreachable lists {jid!r}, which is not a joint")
+        elif count > 1:
+            report.fail("sequence", f"joint {jid} is listed {count} times as unreachable")
+    visited, listed = set(seq), set(skipped)
+    for j in plan.joints:
+        if j.id in visited and j.id in listed:
+            report.fail("sequence", f"joint {j.id} is visited but also listed as unreachable")
+        elif j.id not in visited and j.id not in listed:
+            report.fail("sequence", f"joint {j.id} is never visited (nor listed as "
+                        "unreachable)")
+        elif j.id in visited and j.virtual is None:
+            report.fail("sequence", f"joint {j.id} is visited but has no virtual joint")
     if plan.home is not None and plan.closed:
         report.fail("sequence", "a plan with home must not also be closed")
     if not seq:
@@ -127,7 +145,7 @@ def check_sequence(plan: Plan, report: CheckReport) -> list[str] | None:
 
 def check_legs(plan: Plan, route: list[str] | None, report: CheckReport) -> None:
     """Legs follow the route, join up, and start/end at the virtual joints of their ids."""
-    virtual = {j.id: j.virtual for j in plan.joints}
+    virtual = {j.id: j.virtual for j in plan.joints if j.virtual is not None}
     if plan.home is not None:
         virtual[HOME] = plan.home
     for k, leg in enumerate(plan.legs):

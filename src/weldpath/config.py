@@ -17,7 +17,7 @@ TOML layout (every key optional; see docs/configuration.md)::
     [sequence]           # or [global]: sequencer = NAME, then its fields
     sequencer = "pso"
     [legs]               # LegParams fields
-    [plan]               # start, closed, home = [x, y, z], seed
+    [plan]               # start, closed, home = [x, y, z], seed, skip_unreachable
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from weldpath.local import DEFAULT_PLANNER, PLANNERS
 DEFAULT_SEQUENCER = "auto"
 SECTIONS = ("grid", "local", "sequence", "legs", "plan")
 _ENV_KEYS = ("max_snap", "far_warning_cells")
-_PLAN_KEYS = ("start", "closed", "home", "seed")
+_PLAN_KEYS = ("start", "closed", "home", "seed", "skip_unreachable")
 
 
 def sequencer_params_type(name: str) -> type:
@@ -70,6 +70,10 @@ class PlanParams:
         cell when there is a mesh). Implies a round trip, so it excludes ``closed``.
     seed
         Seeds every random choice (per-leg generators, the sequencer).
+    skip_unreachable
+        Plan the other joints when some cannot be reached (no virtual joint, or no
+        collision-free leg to any other joint) and list them in ``Plan.unreachable``; without
+        it such joints raise one :class:`~weldpath.errors.UnreachableJointsError` naming all.
     """
 
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
@@ -82,6 +86,7 @@ class PlanParams:
     closed: bool = False
     home: tuple[float, float, float] | None = None
     seed: int = 0
+    skip_unreachable: bool = False
 
     def __post_init__(self) -> None:
         spec = PLANNERS[self.local]  # ParameterError naming the choices
@@ -121,7 +126,7 @@ class PlanParams:
             "legs": _fields(self.legs),
             "plan": {"start": self.start, "closed": self.closed,
                      "home": list(self.home) if self.home is not None else None,
-                     "seed": self.seed},
+                     "seed": self.seed, "skip_unreachable": self.skip_unreachable},
         }
 
     def to_toml(self) -> str:
@@ -160,9 +165,10 @@ class PlanParams:
             legs = _build(LegParams, data.get("legs", {}), "[legs]", source)
             plan_d = {k: v for k, v in data.get("plan", {}).items() if v is not None}
             _check_keys(plan_d, _PLAN_KEYS, "[plan]", source)
-            if not isinstance(plan_d.get("closed", False), bool):
-                raise InputError(f"[plan] closed must be true or false, got {plan_d['closed']!r}",
-                                 path=source)
+            for key in ("closed", "skip_unreachable"):
+                if not isinstance(plan_d.get(key, False), bool):
+                    raise InputError(f"[plan] {key} must be true or false, got "
+                                     f"{plan_d[key]!r}", path=source)
             return cls(environment=env, local=local, local_params=local_params,
                        sequencer=sequencer, sequencer_params=seq_params, legs=legs, **plan_d)
         except InputError:

@@ -6,6 +6,13 @@ these into a one-line message and exit code 2, never a traceback.
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from weldpath.plan_data import Unreachable
+
 
 class WeldpathError(Exception):
     """Base class of every error weldpath raises on purpose."""
@@ -33,6 +40,34 @@ class JointError(InputError):
                  line: int | None = None) -> None:
         self.joint_id = joint_id
         super().__init__(message, path=path, line=line)
+
+
+class UnreachableJointsError(JointError):
+    """Joints the torch cannot reach (no virtual joint, or no collision-free leg), all of them.
+
+    ``unreachable`` lists every such joint with its reason, in joint order; the message names
+    the first :attr:`SHOWN` and counts the rest, and says how to go on. ``joint_id`` is the
+    first one (as for any :class:`JointError`).
+    """
+
+    SHOWN = 20  #: joints named in the message
+
+    def __init__(self, unreachable: Sequence[Unreachable], note: str = "") -> None:
+        self.unreachable = tuple(unreachable)
+        n = len(self.unreachable)
+        counts = Counter(u.reason for u in self.unreachable)
+        kinds = ", ".join(f"{c} {reason}" for reason, c in counts.items())
+        lines = [f"{n} joint{'s' if n != 1 else ''} cannot be reached by the torch ({kinds}):"]
+        lines += [f"  joint {u.id}: {u.reason}" for u in self.unreachable[: self.SHOWN]]
+        if n > self.SHOWN:
+            lines.append(f"  ... and {n - self.SHOWN} more")
+        if note:
+            lines.append(note)
+        lines.append("plan the other joints with --skip-unreachable (skip_unreachable = true; "
+                     "the plan lists the skipped ones), or fix these joints (position, normal), "
+                     "lower the clearance or raise max_snap")
+        super().__init__("\n".join(lines),
+                         joint_id=self.unreachable[0].id if self.unreachable else None)
 
 
 class GridTooLargeError(WeldpathError):

@@ -31,7 +31,7 @@ from weldpath.environment.virtual import snap_joint
 from weldpath.errors import JointError, NoPathError
 from weldpath.inputs import Joint, Workpiece, load_workpiece, read_joints
 from weldpath.legs import LegMatrix, nearest_pairs, plan_legs, refine_legs
-from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint
+from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint, Unreachable
 from weldpath.sequencing.base import (
     SequenceProblem,
     SequenceResult,
@@ -39,6 +39,7 @@ from weldpath.sequencing.base import (
     strip_node,
     with_home,
 )
+from weldpath.unreachable import check_start, drop_isolated, in_joint_order
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +54,9 @@ def plan(workpiece: Workpiece | None, joints: Sequence[Joint], params: PlanParam
     ``seed`` overrides ``params.seed``; ``executor`` runs the leg batches (default: a fork
     process pool); ``progress`` shows a progress bar on a terminal. Raises
     :class:`~weldpath.errors.NoPathError` naming the joint pairs when no order avoids the legs
-    without a collision-free path.
+    without a collision-free path, and :class:`~weldpath.errors.UnreachableJointsError` naming
+    every joint without a virtual joint or without any collision-free leg, unless
+    ``params.skip_unreachable`` (then the plan lists them in ``Plan.unreachable``).
     """
     return run_stages(workpiece, joints, params, seed, executor, progress).plan
 
@@ -78,13 +81,18 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     p = params or PlanParams()
     seed = p.seed if seed is None else int(seed)
     t0 = time.perf_counter()
-    env = build_environment(workpiece, joints, p.environment) if workpiece is not None else None
+    env = (build_environment(workpiece, joints, p.environment, p.skip_unreachable)
+           if workpiece is not None else None)
     t_env = time.perf_counter() - t0
-    route = Route.of(env, joints, p)
+    unreachable = env.unreachable if env is not None else ()
+    check_start(p, unreachable)
+    route = Route.of(env, env.joints if env is not None else joints, p)
     lazy = env is not None and p.legs.lazy(route.n, exact=proves_optimality(p, len(route.ids)))
     legs = plan_legs(env, route.points, route.ids, p.local, p.local_params, seed, p.legs,
                      pairs=route.initial_pairs(p) if lazy else None, executor=executor,
                      progress=progress)
+    route, legs, isolated = drop_isolated(env, route, legs, p, seed, executor, progress)
+    unreachable = in_joint_order(joints, (*unreachable, *isolated))
     solve = Solver(route, p, seed)
     if lazy:
         legs = refine_legs(env, legs, solve.used_pairs, p.local, p.local_params, seed, p.legs,
@@ -99,7 +107,7 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
              "sequence": solve.time_s, "bound": time.perf_counter() - t_bound}
     times["total"] = time.perf_counter() - t0
     plan_ = assemble(env, joints, route, legs, order, result, bound, optimal, p, seed, times,
-                     workpiece)
+                     workpiece, unreachable)
     return Stages(plan_, env, route, legs, problem, result, solve)
 
 
@@ -175,6 +183,13 @@ class Route:
                 order.remove(self.start)
                 order.insert(0, self.start)
         return tuple(order)
+
+    def subset(self, keep: Sequence[int]) -> Route:
+        """The route through the points ``keep`` (increasing indices; home, if any, last)."""
+        joints = [i for i in keep if i < self.n]
+        start = joints.index(self.start) if self.start is not None else None
+        return Route(tuple(self.ids[i] for i in keep), self.points[list(keep)].copy(),
+                     len(joints), start, self.has_home)
 
     def nodes(self, order: Sequence[int], closed: bool) -> list[int]:
         """Point indices the route passes, with home at both ends or the first joint again."""
@@ -276,8 +291,10 @@ def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegM
 def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, legs: LegMatrix,
              order: Sequence[int], result: SequenceResult, bound: float, optimal: bool,
              p: PlanParams, seed: int, times: dict[str, float],
-             workpiece: Workpiece | None) -> Plan:
-    """The :class:`Plan`: legs along the route, totals, provenance and statistics."""
+             workpiece: Workpiece | None, unreachable: Sequence[Unreachable] = ()) -> Plan:
+    """The :class:`Plan`: legs along the route, totals, provenance and statistics.
+
+    ``joints`` are all the job's joints; those in ``unreachable`` get no virtual joint."""
     nodes = route.nodes(order, p.closed)
     plan_legs_: list[Leg] = []
     for a, b in itertools.pairwise(nodes):
@@ -286,8 +303,10 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
         clear = env.checker.polyline_clearance(wp) if env is not None else None
         plan_legs_.append(Leg(route.ids[a], route.ids[b], float(legs.dist[a, b]), wp, source,
                               clear))
-    pj = tuple(PlanJoint(j.id, np.asarray(j.position, dtype=np.float64), route.points[i].copy(),
-                         j.normal) for i, j in enumerate(joints))
+    at = {jid: i for i, jid in enumerate(route.ids[: route.n])}
+    pj = tuple(PlanJoint(j.id, np.asarray(j.position, dtype=np.float64),
+                         route.points[at[j.id]].copy() if j.id in at else None, j.normal)
+               for j in joints)
     meshes = tuple(MeshRef(_mesh_path(s.path), s.sha256) for s in workpiece.sources
                    ) if workpiece is not None else ()
     total = float(sum(leg.length for leg in plan_legs_))
@@ -304,6 +323,7 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
         home=route.points[route.n].copy() if route.has_home else None,
         times=times,
         statistics=statistics(env, legs, result),
+        unreachable=tuple(unreachable),
     )
 
 

@@ -20,8 +20,31 @@ class PlanJoint:
 
     id: str
     position: np.ndarray  #: (3,) mm, on the metal
-    virtual: np.ndarray  #: (3,) mm, the free cell centre the torch plans from
+    #: (3,) mm, the free cell centre the torch plans from; ``None`` for an unreachable joint
+    virtual: np.ndarray | None
     normal: np.ndarray | None = None
+
+
+#: Why a joint has no virtual joint (:func:`weldpath.environment.virtual.classify_joints`) or
+#: no collision-free leg (:func:`weldpath.pipeline.isolated_joints`).
+REASON_SEALED = "inside a sealed space"
+REASON_SHELL = "inside the obstacle shell"
+REASON_OUTSIDE = "outside the grid"
+REASON_NORMAL_SIDE = "no free cell on its normal side within max_snap"
+REASON_NO_LEG = "no collision-free leg to any other joint"
+REASONS = (REASON_SEALED, REASON_SHELL, REASON_OUTSIDE, REASON_NORMAL_SIDE, REASON_NO_LEG)
+
+
+@dataclass(frozen=True)
+class Unreachable:
+    """A joint the torch cannot weld, and why (one of :data:`REASONS`).
+
+    With ``skip_unreachable`` such joints are left out of the sequence and listed in
+    :attr:`Plan.unreachable`, so a plan never drops a joint silently.
+    """
+
+    id: str
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -66,6 +89,8 @@ class Plan:
     times: dict[str, float] = field(default_factory=dict)
     statistics: dict[str, Any] = field(default_factory=dict)
     schema: str = SCHEMA
+    #: joints left out of the sequence (``skip_unreachable``), in joint order, with the reason
+    unreachable: tuple[Unreachable, ...] = ()
 
     @property
     def gap(self) -> float | None:

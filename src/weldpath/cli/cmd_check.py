@@ -10,10 +10,11 @@ from weldpath.cli.common import print_json
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("check", help="verify a plan file (sequence, legs, lengths, clearance)",
-                       description="Verify a plan from any source: every joint visited once, "
-                       "legs joined up and starting/ending at the virtual joints, lengths equal "
-                       "to the polylines, and every segment keeping the clearance from the "
-                       "meshes (exact segment-vs-triangle distances). Exit 0 if OK, 1 if not.")
+                       description="Verify a plan from any source: every joint visited once "
+                       "(or listed once as unreachable), legs joined up and starting/ending at "
+                       "the virtual joints, lengths equal to the polylines, and every segment "
+                       "keeping the clearance from the meshes (exact segment-vs-triangle "
+                       "distances). Exit 0 if OK, 1 if not.")
     p.add_argument("plan", type=Path, metavar="PLAN.json", help="plan file to check")
     p.add_argument("--clearance", type=float, metavar="MM",
                    help="clearance to require (default: the plan's parameters.clearance)")
@@ -32,6 +33,11 @@ def run(args: argparse.Namespace) -> int:
         return 0 if report.ok else 1
     for w in report.warnings:
         print(f"warning: {w}")
+    if report.unreachable:
+        n = len(report.unreachable)
+        ids = ", ".join(f"{u['id']} ({u['reason']})" for u in report.unreachable[:10])
+        more = f" ... and {n - 10} more" if n > 10 else ""
+        print(f"unreachable: {n} joint{'s' if n != 1 else ''} not welded: {ids}{more}")
     for f in report.failures:
         print(f"FAIL {f}")
     c = report.checked
@@ -40,7 +46,9 @@ def run(args: argparse.Namespace) -> int:
               f"{c['triangles']} triangles)" if isinstance(clear, float)
               and c.get("min_distance") is not None else "")
     if report.ok:
-        print(f"OK: {args.plan}: {c.get('joints', 0)} joints, {c.get('legs', 0)} legs{detail}")
+        skipped = f" ({c['unreachable']} unreachable)" if c.get("unreachable") else ""
+        print(f"OK: {args.plan}: {c.get('joints', 0)} joints{skipped}, {c.get('legs', 0)} legs"
+              f"{detail}")
         return 0
     print(f"{len(report.failures)} check(s) failed: {args.plan}")
     return 1

@@ -24,6 +24,7 @@ from weldpath.cli.cmd_plan import (
     execute,
     params_from_args,
     print_summary,
+    unreachable_list,
 )
 from weldpath.cli.common import add_grid_args, print_json
 
@@ -64,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"scene": args.scene, "rows": rows,
                     "files": {k: str(v) for k, v in done.files.items()},
-                    "times": done.plan.times})
+                    "times": done.plan.times, "unreachable": unreachable_list(done.plan)})
         return 0
     print(f"scene {args.scene}: {scene.description}")
     print_summary(done)

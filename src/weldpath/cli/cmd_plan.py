@@ -63,6 +63,9 @@ def add_algorithm_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--no-straight-first", dest="straight_first", action="store_false",
                    default=None, help="run the local planner even where the straight segment "
                    "is clear (reproduces the paper's ACO legs)")
+    g.add_argument("--skip-unreachable", action="store_true", default=None,
+                   help="plan the other joints when some cannot be reached (no free cell near "
+                   "them, or no collision-free leg); the plan lists them under 'unreachable'")
     g.add_argument("--config", type=Path, metavar="FILE",
                    help="TOML configuration (or a plan.json to repeat its run)")
 
@@ -100,7 +103,7 @@ def params_from_args(args: argparse.Namespace) -> PlanParams:
         over["local"]["planner"] = args.local
     if args.sequencer is not None:
         over["sequence"]["sequencer"] = args.sequencer
-    for key in ("start", "closed", "seed"):
+    for key in ("start", "closed", "seed", "skip_unreachable"):
         if getattr(args, key) is not None:
             over["plan"][key] = getattr(args, key)
     if args.home is not None:
@@ -221,7 +224,21 @@ def summary(done: Outputs) -> dict[str, Any]:
             "closed": p.closed, "home": None if p.home is None else [float(v) for v in p.home],
             "times": p.times, "legs": p.statistics.get("legs", {}),
             "sequencer": p.statistics.get("sequencer", {}).get("name"),
+            "unreachable": unreachable_list(p),
             "files": {k: str(v) for k, v in done.files.items()}}
+
+
+def unreachable_list(p: Plan) -> list[dict[str, str]]:
+    """The skipped joints as ``[{"id", "reason"}]`` (the plan file's ``unreachable``)."""
+    return [{"id": u.id, "reason": u.reason} for u in p.unreachable]
+
+
+def unreachable_line(p: Plan, shown: int = 10) -> str:
+    """``N joints skipped (not welded): a (reason), b (reason), ... and k more``."""
+    n = len(p.unreachable)
+    ids = ", ".join(f"{u.id} ({u.reason})" for u in p.unreachable[:shown])
+    more = f" ... and {n - shown} more" if n > shown else ""
+    return f"{n} joint{'s' if n != 1 else ''} skipped, not welded: {ids}{more}"
 
 
 def print_summary(done: Outputs) -> None:
@@ -233,6 +250,8 @@ def print_summary(done: Outputs) -> None:
         seq += f"-{p.sequence[0]}"
     legs = p.statistics.get("legs", {})
     print(f"sequence     {seq}")
+    if p.unreachable:
+        print(f"unreachable  {unreachable_line(p)}")
     bound = ""
     if p.optimal:
         bound = " (optimal for these legs)"

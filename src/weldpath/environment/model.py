@@ -14,10 +14,11 @@ import numpy as np
 
 from weldpath.environment.clearance import ClearanceChecker
 from weldpath.environment.grid import GridParams, VoxelGrid, build_grid
-from weldpath.environment.virtual import VirtualJoint, snap_joints
-from weldpath.errors import JointError
+from weldpath.environment.virtual import VirtualJoint, classify_joints
+from weldpath.errors import JointError, UnreachableJointsError
 from weldpath.inputs.joints import Joint, joints_array
 from weldpath.inputs.mesh import Workpiece
+from weldpath.plan_data import Unreachable
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +44,11 @@ class EnvironmentParams:
 
 @dataclass(frozen=True)
 class Environment:
-    """Everything a local planner needs, built once per job."""
+    """Everything a local planner needs, built once per job.
+
+    ``joints`` and ``virtual`` hold the joints that have a virtual joint, in input order;
+    ``unreachable`` the others (only when built with ``skip_unreachable``).
+    """
 
     grid: VoxelGrid
     checker: ClearanceChecker
@@ -53,6 +58,7 @@ class Environment:
     params: EnvironmentParams
     time_s: float = 0.0
     warnings: tuple[str, ...] = ()
+    unreachable: tuple[Unreachable, ...] = ()
 
     @property
     def clearance(self) -> float:
@@ -78,9 +84,15 @@ class Environment:
 
 
 def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, ...],
-                      params: EnvironmentParams | None = None) -> Environment:
+                      params: EnvironmentParams | None = None, skip_unreachable: bool = False
+                      ) -> Environment:
     """Grid model of the space around ``workpiece``, its exact clearance checker, and the
-    virtual weld joint of every joint (paper section 3, steps 1-4)."""
+    virtual weld joint of every joint (paper section 3, steps 1-4).
+
+    Joints without a virtual joint raise one :class:`UnreachableJointsError` listing all of
+    them; with ``skip_unreachable`` they are left out of the environment's joints instead and
+    listed in :attr:`Environment.unreachable` (with a warning).
+    """
     params = params or EnvironmentParams()
     t0 = time.perf_counter()
     gp = params.grid
@@ -98,7 +110,18 @@ def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, .
                    f"every surface (over {params.far_warning_cells:g} cells): is it on the part?")
             log.warning(msg)
             warnings.append(msg)
-    virtual = snap_joints(grid, joints, params.max_snap)
+    snapped = classify_joints(grid, joints, params.max_snap)
+    lost = tuple(s for s in snapped if isinstance(s, Unreachable))
+    if lost and not skip_unreachable:
+        raise UnreachableJointsError(lost, note=f"(max_snap {params.max_snap} cells = "
+                                     f"{params.max_snap * gp.cell:g} mm)")
+    if lost:
+        msg = (f"{len(lost)} joint(s) without a virtual joint are skipped: "
+               + ", ".join(u.id for u in lost[:20]) + (" ..." if len(lost) > 20 else ""))
+        log.warning(msg)
+        warnings.append(msg)
+    kept = tuple(j for j, s in zip(joints, snapped) if not isinstance(s, Unreachable))
+    virtual = tuple(s for s in snapped if isinstance(s, VirtualJoint))
     elapsed = time.perf_counter() - t0
-    return Environment(grid, checker, tuple(joints), virtual, workpiece, params, elapsed,
-                       tuple(warnings))
+    return Environment(grid, checker, kept, virtual, workpiece, params, elapsed,
+                       tuple(warnings), lost)

@@ -2,7 +2,7 @@
 
 Part and clamps as shaded meshes (one trace each, toggled from the legend), the torch path as a
 line coloured along the route, joints with their ids and visiting order on hover, virtual
-joints, start and home.
+joints, start and home, and the joints skipped as unreachable (orange crosses, with the reason).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from weldpath.outputs.atomic import atomic_path
 from weldpath.plan_data import Plan
 
 MESH_COLOURS = ("#b9c0c8", "#e0a458", "#8fbf8f", "#c49bd6", "#9fc5e8", "#f4cccc")
+UNREACHABLE_COLOUR = "#ff7f0e"  #: joints skipped as unreachable
 
 
 def torch_side_eye(positions: np.ndarray, virtual: np.ndarray) -> dict[str, float]:
@@ -57,9 +58,11 @@ def write_plan_html(plan: Plan, workpiece: Workpiece | None, path: str | os.Path
             line={"width": 6, "color": along, "colorscale": "Plasma"},
             hovertemplate="%{x:.1f}, %{y:.1f}, %{z:.1f} mm<extra>path</extra>"))
     order = {jid: k + 1 for k, jid in enumerate(plan.sequence)}
-    pos = np.array([j.position for j in plan.joints]).reshape(-1, 3)
-    virt = np.array([j.virtual for j in plan.joints]).reshape(-1, 3)
-    labels = [f"{j.id} (#{order.get(j.id, '?')})" for j in plan.joints]
+    reasons = {u.id: u.reason for u in plan.unreachable}
+    welded = [j for j in plan.joints if j.id not in reasons and j.virtual is not None]
+    pos = np.array([j.position for j in welded]).reshape(-1, 3)
+    virt = np.array([j.virtual for j in welded]).reshape(-1, 3)
+    labels = [f"{j.id} (#{order.get(j.id, '?')})" for j in welded]
     traces.append(go.Scatter3d(
         x=pos[:, 0], y=pos[:, 1], z=pos[:, 2], mode="markers+text", name="weld joints",
         text=labels, textposition="top center", textfont={"size": 11, "color": "#7a0000"},
@@ -67,7 +70,18 @@ def write_plan_html(plan: Plan, workpiece: Workpiece | None, path: str | os.Path
     traces.append(go.Scatter3d(
         x=virt[:, 0], y=virt[:, 1], z=virt[:, 2], mode="markers", name="virtual joints",
         marker={"size": 2.5, "color": "#111111", "symbol": "diamond"}, visible="legendonly"))
-    if plan.sequence:
+    skipped = [j for j in plan.joints if j.id in reasons]
+    if skipped:
+        up = np.array([j.position for j in skipped]).reshape(-1, 3)
+        text = [f"{j.id}: unreachable, {reasons[j.id]}" for j in skipped]
+        traces.append(go.Scatter3d(
+            x=up[:, 0], y=up[:, 1], z=up[:, 2], mode="markers+text",
+            name=f"unreachable joints ({len(skipped)}, not welded)",
+            text=[j.id for j in skipped], textposition="top center",
+            textfont={"size": 11, "color": UNREACHABLE_COLOUR},
+            marker={"size": 6, "color": UNREACHABLE_COLOUR, "symbol": "x"},
+            hovertext=text, hoverinfo="text"))
+    if plan.sequence and plan.joint(plan.sequence[0]).virtual is not None:
         s = plan.joint(plan.sequence[0]).virtual
         traces.append(go.Scatter3d(x=[s[0]], y=[s[1]], z=[s[2]], mode="markers", name="start",
                                    marker={"size": 8, "color": "#2ca02c", "symbol": "diamond"}))
@@ -77,9 +91,14 @@ def write_plan_html(plan: Plan, workpiece: Workpiece | None, path: str | os.Path
                                    marker={"size": 7, "color": "black", "symbol": "square"}))
     bound = "optimal" if plan.optimal else (f"gap {100 * plan.gap:.2f} % to the lower bound"
                                              if plan.gap is not None else "")
+    skip = ""
+    if plan.unreachable:
+        ids = ", ".join(u.id for u in plan.unreachable[:10])
+        more = f" and {len(plan.unreachable) - 10} more" if len(plan.unreachable) > 10 else ""
+        skip = f"; {len(plan.unreachable)} unreachable joints not welded: {ids}{more}"
     fig = go.Figure(traces)
     fig.update_layout(
-        title=f"{title}: {plan.total_length:.2f} mm, {len(plan.sequence)} joints ({bound})",
+        title=f"{title}: {plan.total_length:.2f} mm, {len(plan.sequence)} joints ({bound}){skip}",
         scene={"aspectmode": "data", "xaxis_title": "X (mm)", "yaxis_title": "Y (mm)",
                "zaxis_title": "Z (mm)", "camera": {"eye": torch_side_eye(pos, virt)}},
         legend={"itemsizing": "constant"}, margin={"l": 0, "r": 0, "t": 40, "b": 0})

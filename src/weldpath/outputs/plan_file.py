@@ -18,7 +18,7 @@ import numpy as np
 
 from weldpath.errors import PlanFileError
 from weldpath.outputs.atomic import atomic_write_text
-from weldpath.plan_data import SCHEMA, Leg, MeshRef, Plan, PlanJoint
+from weldpath.plan_data import SCHEMA, Leg, MeshRef, Plan, PlanJoint, Unreachable
 
 
 def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
@@ -31,6 +31,7 @@ def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> 
         "parameters": _clean(plan.parameters),
         "joints": [_joint(j) for j in plan.joints],
         "sequence": list(plan.sequence),
+        "unreachable": [{"id": u.id, "reason": u.reason} for u in plan.unreachable],
         "closed": plan.closed,
         "home": _vec(plan.home) if plan.home is not None else None,
         "legs": [{"from": leg.from_id, "to": leg.to_id, "length": leg.length,
@@ -92,11 +93,24 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         if not isinstance(j, dict):
             raise PlanFileError(f"joints[{k}]: expected an object")
         normal = j.get("normal")
+        if "virtual" not in j:
+            raise PlanFileError(f"{where}virtual: missing")
+        virtual = j["virtual"]
         joints.append(PlanJoint(str(_get(j, "id", (str, int), where)),
                                 _point(j.get("position"), where + "position"),
-                                _point(j.get("virtual"), where + "virtual"),
+                                None if virtual is None else _point(virtual, where + "virtual"),
                                 None if normal is None else _point(normal, where + "normal")))
     sequence = tuple(str(s) for s in _get(data, "sequence", list))
+    unreachable = []
+    raw = data.get("unreachable", [])  # optional: files written before it existed lack it
+    if not isinstance(raw, list):
+        raise PlanFileError(f"unreachable: expected a list, got {type(raw).__name__}")
+    for k, u in enumerate(raw):
+        where = f"unreachable[{k}]."
+        if not isinstance(u, dict):
+            raise PlanFileError(f"unreachable[{k}]: expected an object")
+        unreachable.append(Unreachable(str(_get(u, "id", (str, int), where)),
+                                       _get(u, "reason", str, where)))
     legs = []
     for k, leg in enumerate(_get(data, "legs", list)):
         where = f"legs[{k}]."
@@ -130,6 +144,7 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
                if isinstance(v, int | float)},
         statistics=_get(data, "statistics", dict),
         schema=schema,
+        unreachable=tuple(unreachable),
     )
 
 
@@ -174,7 +189,8 @@ def _vec(v: np.ndarray) -> list[float]:
 
 
 def _joint(j: PlanJoint) -> dict[str, Any]:
-    out: dict[str, Any] = {"id": j.id, "position": _vec(j.position), "virtual": _vec(j.virtual)}
+    out: dict[str, Any] = {"id": j.id, "position": _vec(j.position),
+                           "virtual": None if j.virtual is None else _vec(j.virtual)}
     if j.normal is not None:
         out["normal"] = _vec(j.normal)
     return out

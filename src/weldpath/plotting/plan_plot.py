@@ -31,6 +31,7 @@ VIEWS = ((26.0, -62.0), (88.0, -90.0))
 #: triangles wholly outside the frame (a fixture's base plate, far clamps) are not drawn.
 MARGIN = 0.12
 PATH_CMAP = "plasma"
+UNREACHABLE_COLOR = "#ff7f0e"  #: joints skipped as unreachable (as in the HTML view)
 
 
 def save_plan_figure(plan: Plan, workpiece: Workpiece | None, path: str | os.PathLike[str],
@@ -67,6 +68,9 @@ def save_plan_figure(plan: Plan, workpiece: Workpiece | None, path: str | os.Pat
                Line2D([], [], color="#2ca02c", marker="*", ms=11, lw=0, label="start")]
     if plan.home is not None:
         handles.append(Line2D([], [], color="black", marker="s", lw=0, label="home"))
+    if plan.unreachable:
+        handles.append(Line2D([], [], color=UNREACHABLE_COLOR, marker="x", lw=0,
+                              label=f"unreachable, not welded ({len(plan.unreachable)})"))
     if workpiece is not None:
         names = mesh_names or tuple(os.path.splitext(os.path.basename(str(s.path)))[0]
                                     for s in workpiece.sources)
@@ -106,11 +110,17 @@ def draw_route(ax: Any, plan: Plan, labels: bool = True) -> None:
         wp = np.asarray(leg.waypoints).reshape(-1, 3)
         ax.plot(wp[:, 0], wp[:, 1], wp[:, 2], color=cmap(0.85 * k / n), lw=1.9, zorder=5)
     order = {jid: k + 1 for k, jid in enumerate(plan.sequence)}
-    pos = np.array([j.position for j in plan.joints]).reshape(-1, 3)
+    skipped = {u.id for u in plan.unreachable}
+    welded = [j for j in plan.joints if j.id not in skipped and j.virtual is not None]
+    pos = np.array([j.position for j in welded]).reshape(-1, 3)
     ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], s=22, c=JOINT_COLOR, depthshade=False, zorder=10)
+    lost = np.array([j.position for j in plan.joints if j.id in skipped]).reshape(-1, 3)
+    if len(lost):  # joints skipped as unreachable: not welded
+        ax.scatter(lost[:, 0], lost[:, 1], lost[:, 2], s=40, marker="x", c=UNREACHABLE_COLOR,
+                   depthshade=False, zorder=10)
     if labels:
         big = len(plan.joints) > 60
-        for j in plan.joints:
+        for j in welded:
             text = f" {j.id}" if big else f" {j.id} #{order.get(j.id, '?')}"
             at = j.virtual + 0.6 * (j.virtual - j.position)  # off the metal, torch side
             ax.text(*at, text, color="#7a0000", fontsize=6 if big else 7.5, zorder=11)
