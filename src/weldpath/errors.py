@@ -56,7 +56,7 @@ class UnreachableJointsError(JointError):
         self.unreachable = tuple(unreachable)
         n = len(self.unreachable)
         counts = Counter(u.reason for u in self.unreachable)
-        kinds = ", ".join(f"{c} {reason}" for reason, c in counts.items())
+        kinds = ", ".join(f"{reason}: {c}" for reason, c in counts.items())
         lines = [f"{n} joint{'s' if n != 1 else ''} cannot be reached by the torch ({kinds}):"]
         lines += [f"  joint {u.id}: {u.reason}" for u in self.unreachable[: self.SHOWN]]
         if n > self.SHOWN:

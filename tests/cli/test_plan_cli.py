@@ -99,7 +99,7 @@ def test_bad_config_key_exits_2_naming_it(scene: ClampScene, tmp_path: Path) -> 
 
 
 def test_no_path_exits_3_naming_the_pairs(tmp_path: Path) -> None:
-    s = write_clamp_scene(tmp_path / "s", ((-30, 0), (-30, 10), (30, 5)))
+    s = write_clamp_scene(tmp_path / "s", ((-30, 0), (-30, 10), (30, 5), (30, -5)))
     r = run_cli("plan", "--mesh", s.meshes[0], "--mesh", s.meshes[1], "--joints",
                 s.joints_file, "--local", "straight", "--out", tmp_path / "o", "--no-cache")
     assert r.returncode == 3, r.stderr

@@ -97,11 +97,12 @@ def test_unknown_start_is_an_error(clamp_scene: ClampScene) -> None:
 
 
 def test_pair_without_path_is_reported_by_ids(tmp_path: Path) -> None:
-    """Straight legs only: joint 3 beyond the clamp can reach neither 1 nor 2."""
-    scene = write_clamp_scene(tmp_path, ((-30, 0), (-30, 10), (30, 5)))
+    """Straight legs only: joints 3 and 4 beyond the clamp can reach neither 1 nor 2 (each
+    joint has a leg, so none is unreachable, but no order exists)."""
+    scene = write_clamp_scene(tmp_path, ((-30, 0), (-30, 10), (30, 5), (30, -5)))
     with pytest.raises(NoPathError) as err:
         plan(scene.workpiece, scene.joints, PlanParams(local="straight", legs=quick_legs()))
-    assert set(err.value.pairs) == {("1", "3"), ("2", "3")}
+    assert set(err.value.pairs) == {("1", "3"), ("2", "3"), ("1", "4"), ("2", "4")}
     assert "1-3" in str(err.value) and "2-3" in str(err.value)
 
 
