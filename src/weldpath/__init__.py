@@ -18,7 +18,7 @@ from typing import Any
 
 __version__ = "0.1.0"
 
-from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint
+from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint, Unreachable
 
 _LAZY = {
     "PlanParams": "weldpath.config",
@@ -65,6 +65,7 @@ __all__ = [
     "Plan",
     "PlanJoint",
     "PlanParams",
+    "Unreachable",
     "Workpiece",
     "__version__",
     "check_plan",

@@ -159,7 +159,9 @@ def check_legs(plan: Plan, route: list[str] | None, report: CheckReport) -> None
             continue
         for end, jid, point in (("starts", leg.from_id, wp[0]), ("ends", leg.to_id, wp[-1])):
             if jid not in virtual:
-                report.fail("legs", f"{end} at unknown id {jid!r}", k)
+                known = any(j.id == jid for j in plan.joints)
+                report.fail("legs", f"{end} at joint {jid}, which has no virtual joint" if known
+                            else f"{end} at unknown id {jid!r}", k)
                 continue
             off = float(np.linalg.norm(point - virtual[jid]))
             if off > TOL:

@@ -124,6 +124,14 @@ def test_check_counts_each_joint_once_sequenced_or_unreachable(skipped: Plan) ->
                    check_meshes=False)
     text = " | ".join(map(str, r.failures))
     assert "joint b1 is listed 2 times" in text and "'ghost', which is not a joint" in text
+    # a sequenced joint without a virtual joint
+    first = skipped.sequence[0]
+    joints = tuple(dataclasses.replace(j, virtual=None) if j.id == first else j
+                   for j in skipped.joints)
+    r = check_plan(_tampered(skipped, joints=joints), check_meshes=False)
+    text = " | ".join(map(str, r.failures))
+    assert f"joint {first} is visited but has no virtual joint" in text
+    assert f"at joint {first}, which has no virtual joint" in text
 
 
 def test_weldpath_plan_accepts_skip_unreachable(sealed: ClampScene) -> None:

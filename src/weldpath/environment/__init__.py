@@ -3,7 +3,7 @@
 from weldpath.environment.clearance import ClearanceChecker
 from weldpath.environment.grid import GridParams, VoxelGrid, build_grid
 from weldpath.environment.model import Environment, EnvironmentParams, build_environment
-from weldpath.environment.virtual import VirtualJoint, snap_joints
+from weldpath.environment.virtual import VirtualJoint, classify_joints, snap_joints
 
 __all__ = [
     "ClearanceChecker",
@@ -14,5 +14,6 @@ __all__ = [
     "VoxelGrid",
     "build_environment",
     "build_grid",
+    "classify_joints",
     "snap_joints",
 ]
