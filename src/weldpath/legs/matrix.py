@@ -111,6 +111,20 @@ class LegMatrix:
         if leg.found:
             self.paths[(i, j)] = leg.waypoints if forward else leg.waypoints[::-1].copy()
 
+    def subset(self, keep: Sequence[int]) -> LegMatrix:
+        """The leg matrix between the points ``keep`` (increasing indices), re-indexed."""
+        new = {old: k for k, old in enumerate(keep)}
+        sel = np.ix_(list(keep), list(keep))
+
+        def moved(d: dict) -> dict:
+            return {(new[a], new[b]): v for (a, b), v in d.items() if a in new and b in new}
+
+        return LegMatrix(tuple(self.ids[i] for i in keep), self.points[list(keep)].copy(),
+                         self.dist[sel].copy(), self.exact[sel].copy(), moved(self.paths),
+                         moved(self.sources), dict(self.stats),
+                         None if self.estimate is None else self.estimate[sel].copy(),
+                         {(new[a], new[b]) for a, b in self.capped if a in new and b in new})
+
     def sequencing_matrix(self, lower_bounds: bool) -> np.ndarray:
         """The (n, n) matrix a sequencer works on: planned lengths, ``inf`` for capped pairs,
         and for unplanned pairs the straight-line lower bound (``lower_bounds``: a sequencer
