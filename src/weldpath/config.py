@@ -18,6 +18,7 @@ TOML layout (every key optional; see docs/configuration.md)::
     sequencer = "pso"
     [legs]               # LegParams fields
     [plan]               # start, closed, home = [x, y, z], seed
+    [robot]              # RobotParams fields: TCP limits, weld/gun times, pose reference
 """
 
 from __future__ import annotations
@@ -32,10 +33,11 @@ from weldpath.environment import EnvironmentParams, GridParams
 from weldpath.errors import InputError, ParameterError, WeldpathError
 from weldpath.legs import LegParams
 from weldpath.local import DEFAULT_PLANNER, PLANNERS
+from weldpath.robot.params import RobotParams
 
 #: The sequencer used when none is named.
 DEFAULT_SEQUENCER = "auto"
-SECTIONS = ("grid", "local", "sequence", "legs", "plan")
+SECTIONS = ("grid", "local", "sequence", "legs", "plan", "robot")
 _ENV_KEYS = ("max_snap", "far_warning_cells")
 _PLAN_KEYS = ("start", "closed", "home", "seed")
 
@@ -70,6 +72,8 @@ class PlanParams:
         cell when there is a mesh). Implies a round trip, so it excludes ``closed``.
     seed
         Seeds every random choice (per-leg generators, the sequencer).
+    robot
+        TCP limits, weld and gun times for the cycle time, and the tool-pose rule.
     """
 
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
@@ -82,6 +86,7 @@ class PlanParams:
     closed: bool = False
     home: tuple[float, float, float] | None = None
     seed: int = 0
+    robot: RobotParams = field(default_factory=RobotParams)
 
     def __post_init__(self) -> None:
         spec = PLANNERS[self.local]  # ParameterError naming the choices
@@ -122,6 +127,7 @@ class PlanParams:
             "plan": {"start": self.start, "closed": self.closed,
                      "home": list(self.home) if self.home is not None else None,
                      "seed": self.seed},
+            "robot": _fields(self.robot),
         }
 
     def to_toml(self) -> str:
@@ -163,8 +169,10 @@ class PlanParams:
             if not isinstance(plan_d.get("closed", False), bool):
                 raise InputError(f"[plan] closed must be true or false, got {plan_d['closed']!r}",
                                  path=source)
+            robot = _build(RobotParams, data.get("robot", {}), "[robot]", source)
             return cls(environment=env, local=local, local_params=local_params,
-                       sequencer=sequencer, sequencer_params=seq_params, legs=legs, **plan_d)
+                       sequencer=sequencer, sequencer_params=seq_params, legs=legs,
+                       robot=robot, **plan_d)
         except InputError:
             raise
         except (WeldpathError, TypeError, ValueError) as exc:
@@ -207,6 +215,7 @@ class PlanParams:
             "legs": {f.name for f in fields(LegParams)},
             "local": {f.name for f in fields(PLANNERS[planner].params_type)},
             "sequence": {f.name for f in fields(sequencer_params_type(seq))},
+            "robot": {f.name for f in fields(RobotParams)},
         }
         for key, value in options.items():
             where = [s for s, names in owners.items() if key in names]

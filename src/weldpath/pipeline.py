@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from weldpath import robot
 from weldpath.config import PlanParams
 from weldpath.environment import Environment, build_environment
 from weldpath.environment.virtual import snap_joint
@@ -100,6 +101,8 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     times["total"] = time.perf_counter() - t0
     plan_ = assemble(env, joints, route, legs, order, result, bound, optimal, p, seed, times,
                      workpiece)
+    plan_ = robot.annotate(plan_, p.robot, {j.id: j.reference for j in joints},
+                           workpiece.triangles if workpiece is not None else None)
     return Stages(plan_, env, route, legs, problem, result, solve)
 
 

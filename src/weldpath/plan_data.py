@@ -38,6 +38,36 @@ class Leg:
     waypoints: np.ndarray
     planner: str = ""
     min_clearance: float | None = None
+    time_s: float | None = None  #: motion time along ``waypoints`` (weldpath.robot.cycle_time)
+
+
+@dataclass(frozen=True)
+class WeldPose:
+    """The tool pose at a weld joint (weldpath.robot.poses; conventions in docs/robot-programs.md).
+
+    ``quaternion`` (w, x, y, z) turns the part frame into the tool frame, whose z axis (the
+    electrode) is ``-normal``; ``rotation`` is the turn about that axis in degrees from the
+    documented zero; ``normal_source`` says where the normal came from (``"joint"``, ``"mesh"``,
+    ``"default"``).
+    """
+
+    id: str
+    position: np.ndarray  #: (3,) mm, the weld point (the joint's position)
+    quaternion: np.ndarray  #: (4,) w, x, y, z; unit, w >= 0
+    rotation: float  #: degrees about the tool z axis, in (-180, 180]
+    normal: np.ndarray  #: (3,) the unit normal used; tool z = -normal
+    normal_source: str = "joint"
+
+
+@dataclass(frozen=True)
+class CycleTime:
+    """Seconds for the whole route: motion along the legs, approach/retract, weld and gun."""
+
+    total: float
+    legs: float
+    approach: float
+    weld: float
+    gun: float
 
 
 @dataclass(frozen=True)
@@ -66,6 +96,8 @@ class Plan:
     times: dict[str, float] = field(default_factory=dict)
     statistics: dict[str, Any] = field(default_factory=dict)
     schema: str = SCHEMA
+    poses: tuple[WeldPose, ...] = ()  #: one per joint, in ``joints`` order; () if not computed
+    cycle_time: CycleTime | None = None
 
     @property
     def gap(self) -> float | None:
@@ -78,6 +110,12 @@ class Plan:
         for j in self.joints:
             if j.id == joint_id:
                 return j
+        raise KeyError(joint_id)
+
+    def pose(self, joint_id: str) -> WeldPose:
+        for p in self.poses:
+            if p.id == joint_id:
+                return p
         raise KeyError(joint_id)
 
     def path_points(self) -> np.ndarray:

@@ -27,7 +27,7 @@ def good_plan(clamp_scene: ClampScene) -> Plan:
 def assert_plans_equal(a: Plan, b: Plan) -> None:
     for f in fields(Plan):
         x, y = getattr(a, f.name), getattr(b, f.name)
-        if f.name in ("joints", "legs"):
+        if f.name in ("joints", "legs", "poses"):
             assert len(x) == len(y)
             for u, v in zip(x, y):
                 for g in fields(u):

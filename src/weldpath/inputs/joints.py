@@ -1,4 +1,7 @@
-"""Weld joints from CSV (``id,x,y,z[,nx,ny,nz]``) or JSON.
+"""Weld joints from CSV (``id,x,y,z[,nx,ny,nz][,ax,ay,az]``) or JSON.
+
+``ax,ay,az`` (JSON ``approach_x``) is an optional reference direction for the tool's x axis at
+that joint (see weldpath.robot.poses).
 
 Ids are kept as strings exactly as written. Every error names the file and, for CSV, the
 1-based line number, so a user with 3000 welds can find the bad row.
@@ -20,20 +23,25 @@ from weldpath.errors import InputError, JointError
 
 _REQUIRED = ("id", "x", "y", "z")
 _NORMAL = ("nx", "ny", "nz")
+_REFERENCE = ("ax", "ay", "az")
 
 
 @dataclass(frozen=True)
 class Joint:
-    """One weld joint: its id, position (3,) mm, and optional unit normal on the torch side."""
+    """One weld joint: its id, position (3,) mm, optional unit normal on the torch side and
+    optional unit reference direction for the tool's x axis."""
 
     id: str
     position: np.ndarray
     normal: np.ndarray | None = None
+    reference: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"id": self.id, "position": [float(v) for v in self.position]}
         if self.normal is not None:
             out["normal"] = [float(v) for v in self.normal]
+        if self.reference is not None:
+            out["approach_x"] = [float(v) for v in self.reference]
         return out
 
 
@@ -63,7 +71,19 @@ def _make_joint(raw: dict[str, Any], path: str, line: int | None) -> Joint:
         if norm < 1e-9:
             raise JointError(f"joint {jid}: normal is the zero vector", jid, path, line)
         normal = n / norm
-    return Joint(jid, pos, normal)
+    reference = None
+    present = [raw.get(k) not in (None, "") for k in _REFERENCE]
+    if any(present):
+        if not all(present):
+            raise JointError(f"joint {jid}: give all of ax,ay,az or none", jid, path, line)
+        r = np.array([_number(raw.get(k), f"joint {jid}: {k}", path, line, jid)
+                      for k in _REFERENCE])
+        norm = float(np.linalg.norm(r))
+        if norm < 1e-9:
+            raise JointError(f"joint {jid}: reference direction ax,ay,az is the zero vector",
+                             jid, path, line)
+        reference = r / norm
+    return Joint(jid, pos, normal, reference)
 
 
 def _read_csv(path: Path) -> list[tuple[Joint, int | None]]:
@@ -122,6 +142,12 @@ def _read_json(path: Path) -> list[tuple[Joint, int | None]]:
                 raise JointError(f"joint #{k + 1}: normal must be [nx, ny, nz]",
                                  str(raw.get("id")), str(path))
             raw.update(zip(_NORMAL, nrm))
+        if "approach_x" in raw and raw["approach_x"] is not None:
+            ref = raw.pop("approach_x")
+            if not isinstance(ref, list) or len(ref) != 3:
+                raise JointError(f"joint #{k + 1}: approach_x must be [ax, ay, az]",
+                                 str(raw.get("id")), str(path))
+            raw.update(zip(_REFERENCE, ref))
         out.append((_make_joint(raw, str(path), None), None))
     return out
 

@@ -18,12 +18,12 @@ import numpy as np
 
 from weldpath.errors import PlanFileError
 from weldpath.outputs.atomic import atomic_write_text
-from weldpath.plan_data import SCHEMA, Leg, MeshRef, Plan, PlanJoint
+from weldpath.plan_data import SCHEMA, CycleTime, Leg, MeshRef, Plan, PlanJoint, WeldPose
 
 
 def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """The JSON object of ``plan``; mesh paths relative to ``base_dir`` when given."""
-    return {
+    out = {
         "schema": plan.schema,
         "units": plan.units,
         "workpiece": {"meshes": [{"path": _relative(m.path, base_dir), "sha256": m.sha256}
@@ -44,6 +44,8 @@ def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> 
         "times": _clean(plan.times),
         "statistics": _clean(plan.statistics),
     }
+    _add_robot_fields(out, plan)
+    return out
 
 
 def write_plan(plan: Plan, path: str | os.PathLike[str]) -> Path:
@@ -109,6 +111,7 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
                         _number(leg.get("length"), where + "length"), wp,
                         str(leg.get("planner", "")),
                         None if clear is None else _number(clear, where + "min_clearance")))
+    legs = _read_leg_times(data, legs)
     home = data.get("home")
     bound = data.get("lower_bound")
     optimal = data.get("optimal")
@@ -130,7 +133,76 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
                if isinstance(v, int | float)},
         statistics=_get(data, "statistics", dict),
         schema=schema,
+        poses=_read_poses(data),
+        cycle_time=_read_cycle_time(data),
     )
+
+
+# -- robot fields (optional; files without them load with poses=() and no times) -----------
+
+_CYCLE_KEYS = ("total", "legs", "approach", "weld", "gun")
+
+
+def _add_robot_fields(out: dict[str, Any], plan: Plan) -> None:
+    """Add ``poses``, ``legs[k].time_s`` and ``cycle_time`` when the plan has them."""
+    for leg, d in zip(plan.legs, out["legs"]):
+        if leg.time_s is not None:
+            d["time_s"] = float(leg.time_s)
+    if plan.poses:
+        out["poses"] = [{"id": p.id, "position": _vec(p.position),
+                         "quaternion": _vec(p.quaternion), "rotation": float(p.rotation),
+                         "normal": _vec(p.normal), "normal_source": p.normal_source}
+                        for p in plan.poses]
+    if plan.cycle_time is not None:
+        out["cycle_time"] = {k: float(getattr(plan.cycle_time, k)) for k in _CYCLE_KEYS}
+
+
+def _read_leg_times(data: dict[str, Any], legs: list[Leg]) -> list[Leg]:
+    import dataclasses
+
+    out = []
+    for k, (leg, raw) in enumerate(zip(legs, data["legs"])):
+        t = raw.get("time_s")
+        out.append(leg if t is None else
+                   dataclasses.replace(leg, time_s=_number(t, f"legs[{k}].time_s")))
+    return out
+
+
+def _read_poses(data: dict[str, Any]) -> tuple[WeldPose, ...]:
+    raw = data.get("poses")
+    if raw is None:
+        return ()
+    if not isinstance(raw, list):
+        raise PlanFileError("poses: expected a list")
+    ids = {str(j.get("id")) for j in data["joints"]}
+    poses = []
+    for k, p in enumerate(raw):
+        where = f"poses[{k}]."
+        if not isinstance(p, dict):
+            raise PlanFileError(f"poses[{k}]: expected an object")
+        pid = str(_get(p, "id", (str, int), where))
+        if pid not in ids:
+            raise PlanFileError(f"{where}id: {pid!r} is not a joint")
+        q = p.get("quaternion")
+        if not isinstance(q, list) or len(q) != 4:
+            raise PlanFileError(f"{where}quaternion: expected [w, x, y, z], got {q!r}")
+        quat = np.array([_number(c, where + "quaternion") for c in q])
+        if not abs(float(np.linalg.norm(quat)) - 1.0) < 1e-6:
+            raise PlanFileError(f"{where}quaternion: not a unit quaternion")
+        poses.append(WeldPose(pid, _point(p.get("position"), where + "position"), quat,
+                              _number(p.get("rotation"), where + "rotation"),
+                              _point(p.get("normal"), where + "normal"),
+                              str(p.get("normal_source", "joint"))))
+    return tuple(poses)
+
+
+def _read_cycle_time(data: dict[str, Any]) -> CycleTime | None:
+    raw = data.get("cycle_time")
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise PlanFileError("cycle_time: expected an object")
+    return CycleTime(**{k: _number(raw.get(k), f"cycle_time.{k}") for k in _CYCLE_KEYS})
 
 
 # -- helpers -------------------------------------------------------------------------------
