@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     done = execute(args, params, workpiece, read_joints(joints_file), args.out,
                    mesh_names=tuple(p.stem for p in meshes))
     rows = comparison(done, params, progress=not args.no_progress)
+    done.files.update(write_programs(done.plan, args.out))
     if not args.no_figures:
         _convergence(done, rows, args.out)
     if args.json:
@@ -71,6 +72,17 @@ def run(args: argparse.Namespace) -> int:
     print()
     print_table(rows)
     return 0
+
+
+def write_programs(plan: Any, out: Path) -> dict[str, Path]:
+    """A RAPID, a KRL and a TP program of the plan beside it (``weldpath export``)."""
+    from weldpath.outputs.export import export_plan
+
+    files: dict[str, Path] = {}
+    for fmt in ("rapid", "krl", "tp"):
+        for path in export_plan(plan, fmt, out):
+            files[f"{fmt} {path.suffix[1:]}" if fmt == "krl" else fmt] = path
+    return files
 
 
 def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[str, Any]]:

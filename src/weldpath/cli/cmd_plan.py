@@ -7,6 +7,7 @@ plan.json whose recorded parameters are reused) and the command-line flags.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import tomllib
 from dataclasses import dataclass
@@ -220,6 +221,8 @@ def summary(done: Outputs) -> dict[str, Any]:
             "lower_bound": p.lower_bound, "gap": p.gap, "optimal": p.optimal,
             "closed": p.closed, "home": None if p.home is None else [float(v) for v in p.home],
             "times": p.times, "legs": p.statistics.get("legs", {}),
+            "cycle_time": (None if p.cycle_time is None
+                           else dataclasses.asdict(p.cycle_time)),
             "sequencer": p.statistics.get("sequencer", {}).get("name"),
             "files": {k: str(v) for k, v in done.files.items()}}
 
@@ -242,6 +245,10 @@ def print_summary(done: Outputs) -> None:
     print(f"legs         {int(legs.get('legs', 0))}: {int(legs.get('straight', 0))} straight, "
           f"{int(legs.get('planned', 0))} planned ({p.parameters.get('local')}), "
           f"{int(legs.get('cached', 0))} from cache")
+    if p.cycle_time is not None:
+        c = p.cycle_time
+        print(f"cycle time   {c.total:.2f} s: legs {c.legs:.2f} s, approach {c.approach:.2f} s, "
+              f"weld {c.weld:.2f} s, gun {c.gun:.2f} s")
     print("times        " + ", ".join(f"{k} {v:.2f} s" for k, v in p.times.items()))
     for name, path in done.files.items():
         print(f"{name + ':':<12} {os.path.relpath(path)}")

@@ -1,0 +1,71 @@
+"""``weldpath export``: a plan file -> robot programs (ABB RAPID, KUKA KRL, FANUC TP, CSV).
+
+Plans written without poses (older files) get them computed here, with the robot parameters
+the plan records (or the defaults). Conventions: docs/robot-programs.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from weldpath.cli.common import print_json
+from weldpath.errors import ParameterError
+
+
+def _frame(text: str) -> object:
+    from weldpath.outputs.export import Frame
+
+    try:
+        return Frame.parse(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from weldpath.outputs.export import EXPORTERS
+
+    formats = ", ".join(f"{k} ({v.description})" for k, v in EXPORTERS.items())
+    p = sub.add_parser("export", help="write robot programs from a plan file",
+                       description="Write a plan as robot programs: " + formats + ". "
+                       "Conventions and what weldpath cannot know: docs/robot-programs.md.")
+    p.add_argument("plan", type=Path, metavar="PLAN.json", help="plan file")
+    p.add_argument("--format", default="rapid", metavar="NAME[,NAME]",
+                   help="one or more of " + ", ".join(EXPORTERS) + " (default rapid)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (default: the plan's folder)")
+    p.add_argument("--name", default="weldpath", help="program/module name (default weldpath)")
+    p.add_argument("--frame", type=_frame, metavar="X,Y,Z,RX,RY,RZ",
+                   help="the part frame in the robot base: mm, and degrees about the fixed "
+                   "X, then Y, then Z axes (write --frame=-10,... if it starts with a minus)")
+    p.add_argument("--weld-template", metavar="TEXT",
+                   help="the line written at each weld, with {target}, {id}, {n}; e.g. "
+                   "\"SpotL {target}, v1000, gun1;\" (default: a marked comment)")
+    p.add_argument("--linear-legs", action="store_true",
+                   help="linear moves along the legs (default: joint moves)")
+    p.add_argument("--json", action="store_true", help="print the files written as JSON")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from weldpath.outputs.export import EXPORTERS, ExportOptions, Frame, export_plan
+    from weldpath.outputs.plan_file import read_plan
+
+    formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    if not formats:
+        raise ParameterError("--format: give a format: " + ", ".join(EXPORTERS))
+    for f in formats:
+        EXPORTERS[f]  # a ParameterError naming the formats, before any work
+    options = ExportOptions(name=args.name, frame=args.frame or Frame(),
+                            weld_template=args.weld_template, linear_legs=args.linear_legs)
+    plan = read_plan(args.plan)
+    out = args.out if args.out is not None else args.plan.parent
+    written = {f: export_plan(plan, f, out, options) for f in formats}
+    if args.json:
+        print_json({f: [str(p) for p in paths] for f, paths in written.items()})
+    else:
+        for f, paths in written.items():
+            for path in paths:
+                print(f"{f + ':':<7} {os.path.relpath(path)}")
+    return 0

@@ -1,0 +1,29 @@
+"""The weld poses as CSV, one row per weld in sequence order, in the robot base (``--frame``
+applied): position, quaternion (w, x, y, z), the rotation about the tool axis (part frame,
+degrees from the documented zero), KUKA A, B, C and FANUC W, P, R."""
+
+from __future__ import annotations
+
+import io
+from csv import writer
+
+from weldpath.outputs.export.program import ExportOptions, Program, identifier
+
+HEADER = ("id", "order", "x", "y", "z", "qw", "qx", "qy", "qz", "rotation",
+          "a", "b", "c", "w", "p", "r")
+
+
+def render(program: Program, options: ExportOptions) -> dict[str, str]:
+    """``{name_poses.csv: text}``."""
+    buf = io.StringIO()
+    out = writer(buf, lineterminator="\n")
+    out.writerow(HEADER)
+    for n, (target, pose) in enumerate(program.welds, start=1):
+        t = program.targets[target]
+        p, _ = t.in_base(options.frame)
+        q = t.quaternion(options.frame)
+        a, b, c = t.zyx(options.frame)
+        w, pp, r = t.wpr(options.frame)
+        out.writerow([pose.id, n, *(f"{v:.4f}" for v in p), *(f"{v:.9f}" for v in q),
+                      f"{pose.rotation:.6f}", *(f"{v:.6f}" for v in (a, b, c, w, pp, r))])
+    return {f"{identifier(options.name, 64)}_poses.csv": buf.getvalue()}

@@ -1,0 +1,285 @@
+"""The robot-independent program every exporter writes: targets and the moves between them.
+
+For each joint in sequence order the torch arrives at the joint's virtual joint (the free cell
+the legs were planned to), moves straight in to the weld point (``linear``), welds, moves
+straight back out to the virtual joint (``linear``), then follows the next leg's waypoints
+(``joint`` moves, or ``linear`` with ``linear_legs``). Waypoints inside a leg get the
+orientation interpolated (slerp, by arc length) between the poses of the leg's two joints; the
+home position takes the pose of the joint next to it.
+
+The part frame is placed in the robot base by :class:`Frame` (``--frame x,y,z,rx,ry,rz``):
+``p_base = R @ p_part + t`` with ``R = Rz(rz) @ Ry(ry) @ Rx(rx)`` (fixed axes X, Y, Z; degrees).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from weldpath.errors import ParameterError, PlanFileError
+from weldpath.plan_data import Plan, WeldPose
+from weldpath.robot.params import RobotParams
+from weldpath.robot.rotations import (
+    matrix_to_quaternion,
+    matrix_to_wpr,
+    matrix_to_zyx,
+    quaternion_to_matrix,
+    slerp,
+    zyx_to_matrix,
+)
+
+#: What weldpath cannot know; every program's header says so.
+UNKNOWNS = (
+    "weldpath knows the part, not the robot: it did not check the robot's kinematics,",
+    "axis configuration (confdata / Status-Turn / CONFIG) or reach, nor the gun body",
+    "(only the tool centre point's path is collision-free). Check every target and",
+    "move in simulation before running. Joint moves between leg waypoints do not follow",
+    "the straight collision-free segments exactly (export with --linear-legs for that).",
+)
+
+#: The weld template's placeholders.
+PLACEHOLDERS = ("target", "id", "n")
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The part frame in the robot base: translation (mm) and fixed-axis X-Y-Z angles (deg)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    rx: float = 0.0
+    ry: float = 0.0
+    rz: float = 0.0
+
+    @classmethod
+    def parse(cls, text: str) -> Frame:
+        """``"x,y,z,rx,ry,rz"``; raises :class:`ParameterError` naming the problem."""
+        try:
+            vals = [float(v) for v in text.split(",")]
+        except ValueError:
+            raise ParameterError(f"frame must be six numbers x,y,z,rx,ry,rz, got {text!r}"
+                                 ) from None
+        if len(vals) != 6 or not all(math.isfinite(v) for v in vals):
+            raise ParameterError(f"frame must be six finite numbers x,y,z,rx,ry,rz, got {text!r}")
+        return cls(*vals)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        return zyx_to_matrix(self.rz, self.ry, self.rx)
+
+    @property
+    def translation(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.z])
+
+    @property
+    def identity(self) -> bool:
+        return not any((self.x, self.y, self.z, self.rx, self.ry, self.rz))
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    """Options shared by every exporter.
+
+    Attributes
+    ----------
+    name
+        Program / module name (sanitised per format).
+    frame
+        The part frame in the robot base (see the module docstring).
+    weld_template
+        The line written at every weld, with ``{target}`` (the weld target's name), ``{id}``
+        (the joint id) and ``{n}`` (1-based position in the sequence); ``None``: a marked
+        comment line.
+    linear_legs
+        Linear moves along the legs instead of joint moves.
+    """
+
+    name: str = "weldpath"
+    frame: Frame = field(default_factory=Frame)
+    weld_template: str | None = None
+    linear_legs: bool = False
+
+    def __post_init__(self) -> None:
+        if self.weld_template is not None:
+            check_template(self.weld_template)
+
+
+def check_template(template: str) -> None:
+    """Raise :class:`ParameterError` when ``template`` has unknown placeholders or bad braces."""
+    try:
+        template.format(**dict.fromkeys(PLACEHOLDERS, "x"))
+    except KeyError as exc:
+        raise ParameterError(f"weld template: unknown placeholder {{{exc.args[0]}}}; use "
+                             + ", ".join(f"{{{p}}}" for p in PLACEHOLDERS)) from None
+    except (ValueError, IndexError) as exc:
+        raise ParameterError(f"weld template {template!r}: {exc} (write {{{{ and }}}} for "
+                             "literal braces)") from None
+
+
+@dataclass(frozen=True)
+class Target:
+    """A TCP pose of the program, in the part frame."""
+
+    name: str
+    position: np.ndarray  #: (3,) mm
+    rotation: np.ndarray  #: (3, 3), columns = tool x, y, z
+    comment: str = ""
+
+    def in_base(self, frame: Frame) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) in the robot base."""
+        r = frame.rotation
+        return r @ self.position + frame.translation, r @ self.rotation
+
+    def quaternion(self, frame: Frame | None = None) -> np.ndarray:
+        rot = self.rotation if frame is None else self.in_base(frame)[1]
+        return matrix_to_quaternion(rot)
+
+    def zyx(self, frame: Frame | None = None) -> tuple[float, float, float]:
+        rot = self.rotation if frame is None else self.in_base(frame)[1]
+        return matrix_to_zyx(rot)
+
+    def wpr(self, frame: Frame | None = None) -> tuple[float, float, float]:
+        rot = self.rotation if frame is None else self.in_base(frame)[1]
+        return matrix_to_wpr(rot)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One instruction: ``joint``/``linear`` move to ``target``, or ``weld`` at it.
+
+    ``zone``: the move may blend into the next (leg waypoints), else it stops exactly.
+    """
+
+    kind: str
+    target: str
+    joint_id: str = ""
+    n: int = 0
+    zone: bool = False
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class Program:
+    """Targets (by name, in first-use order) and steps, with the speeds to use."""
+
+    targets: dict[str, Target]
+    steps: tuple[Step, ...]
+    robot: RobotParams
+    welds: tuple[tuple[str, WeldPose], ...]  #: (weld target name, pose) in sequence order
+    source: str = ""  #: one line describing the plan
+
+    def weld_line(self, step: Step, options: ExportOptions, default: str) -> str:
+        """The weld instruction of ``step``: the user's template or ``default`` (formatted)."""
+        template = options.weld_template if options.weld_template is not None else default
+        return template.format(target=step.target, id=step.joint_id, n=step.n)
+
+
+def robot_params(plan: Plan) -> RobotParams:
+    """The robot parameters recorded in the plan (``parameters.config.robot``), or defaults."""
+    raw = plan.parameters.get("config", {}).get("robot") if isinstance(
+        plan.parameters.get("config"), dict) else None
+    if not isinstance(raw, dict):
+        return RobotParams()
+    known = {f.name for f in dataclasses.fields(RobotParams)}
+    values: dict[str, Any] = {k: (tuple(v) if isinstance(v, list) else v)
+                              for k, v in raw.items() if k in known and v is not None}
+    try:
+        return RobotParams(**values)
+    except (ParameterError, TypeError) as exc:
+        raise PlanFileError(f"parameters.config.robot: {exc}") from None
+
+
+def build_program(plan: Plan, options: ExportOptions | None = None) -> Program:
+    """The program of ``plan`` (annotated with poses first if it has none)."""
+    from weldpath.robot import annotate
+
+    opts = options or ExportOptions()
+    params = robot_params(plan)
+    if not plan.poses:
+        plan = annotate(plan, params)
+    poses = {p.id: p for p in plan.poses}
+    missing = [j for j in plan.sequence if j not in poses]
+    if missing:
+        raise PlanFileError(f"poses: no pose for joint(s) {', '.join(missing)}")
+    index = {jid: k + 1 for k, jid in enumerate(plan.sequence)}
+    targets: dict[str, Target] = {}
+    steps: list[Step] = []
+    welds: list[tuple[str, WeldPose]] = []
+    leg_move = "linear" if opts.linear_legs else "joint"
+
+    def rot(pose: WeldPose) -> np.ndarray:
+        return quaternion_to_matrix(pose.quaternion)
+
+    def add(t: Target) -> str:
+        targets[t.name] = t
+        return t.name
+
+    def stop(jid: str) -> str:
+        """The target the legs reach at ``jid``: its virtual joint, or the weld point itself
+        when they coincide (no mesh)."""
+        joint = plan.joint(jid)
+        k = index[jid]
+        return f"pW{k}" if np.linalg.norm(joint.virtual - joint.position) < 1e-9 else f"pA{k}"
+
+    def visit(jid: str, first: bool) -> None:
+        k, pose, joint = index[jid], poses[jid], plan.joint(jid)
+        weld = add(Target(f"pW{k}", pose.position.copy(), rot(pose), f"weld joint {jid}"))
+        above = stop(jid)
+        if above != weld:
+            add(Target(above, joint.virtual.copy(), rot(pose), f"virtual joint of {jid}"))
+        if first:
+            steps.append(Step(leg_move, above, jid, k, comment=f"to joint {jid}"))
+        if above != weld:
+            steps.append(Step("linear", weld, jid, k, comment=f"approach joint {jid}"))
+        steps.append(Step("weld", weld, jid, k))
+        if above != weld:
+            steps.append(Step("linear", above, jid, k, comment=f"retract from joint {jid}"))
+        welds.append((weld, pose))
+
+    first = True
+    for m, leg in enumerate(plan.legs, start=1):
+        a = poses.get(leg.from_id) or poses[leg.to_id]  # home takes its neighbour's pose
+        b = poses.get(leg.to_id) or poses[leg.from_id]
+        wp = np.asarray(leg.waypoints, dtype=np.float64)
+        if leg.from_id in poses and first:
+            visit(leg.from_id, True)
+        elif first:  # from home
+            steps.append(Step(leg_move, add(Target("pHome", wp[0].copy(), rot(b), "home")),
+                              comment="home"))
+        first = False
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
+        total = float(s[-1]) if s[-1] > 0 else 1.0
+        for i in range(1, len(wp) - 1):
+            q = slerp(a.quaternion, b.quaternion, float(s[i]) / total)
+            name = add(Target(f"pL{m}_{i}", wp[i].copy(), quaternion_to_matrix(q),
+                              f"leg {leg.from_id}-{leg.to_id}"))
+            steps.append(Step(leg_move, name, zone=True))
+        if leg.to_id in poses:
+            closing = plan.closed and m == len(plan.legs)
+            k = index[leg.to_id]
+            steps.append(Step(leg_move, stop(leg.to_id), leg.to_id, k,
+                              comment=("back to" if closing else "to") + f" joint {leg.to_id}"))
+            if not closing:
+                visit(leg.to_id, False)
+        else:
+            steps.append(Step(leg_move, "pHome", comment="home"))
+    if not plan.legs and plan.sequence:  # a single joint
+        visit(plan.sequence[0], True)
+    source = (f"{len(plan.sequence)} welds, route {plan.total_length:.1f} mm"
+              + (f", cycle time {plan.cycle_time.total:.2f} s" if plan.cycle_time else ""))
+    return Program(targets, tuple(steps), params, tuple(welds), source)
+
+
+def identifier(name: str, max_len: int, upper: bool = False) -> str:
+    """``name`` as a program identifier: letters, digits, ``_``; starts with a letter."""
+    out = re.sub(r"[^A-Za-z0-9_]", "_", name) or "weldpath"
+    if not out[0].isalpha():
+        out = "p" + out
+    out = out[:max_len]
+    return out.upper() if upper else out
