@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -68,8 +69,9 @@ def test_plan_file_round_trip_and_old_files(points: list[Joint], tmp_path: Path)
 def test_approach_counts_both_ways(points: list[Joint]) -> None:
     plan = weldpath.plan(None, points)
     p = RobotParams()
-    moved = plan.__class__(**{**plan.__dict__, "joints": tuple(
-        j.__class__(j.id, j.position, j.position + [0, 0, 10.0], j.normal) for j in plan.joints)})
+    up = np.array([0, 0, 10.0])
+    moved = dataclasses.replace(plan, joints=tuple(
+        dataclasses.replace(j, virtual=j.position + up) for j in plan.joints))
     c = annotate(moved, p).cycle_time
     assert c.approach == pytest.approx(len(points) * 2 * stop_time(10.0, p))
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import math
 
 import numpy as np
@@ -54,7 +55,7 @@ def test_ruckig_agrees_with_closed_form() -> None:
 def test_monotonic_in_speed_limit(jerk: float | None, blend: float) -> None:
     times = [polyline_time(ZIGZAG, RobotParams(speed=v, jerk=jerk, blend=blend))
              for v in (100, 300, 1000, 3000)]
-    assert all(t1 >= t2 - 1e-12 for t1, t2 in zip(times, times[1:]))
+    assert all(t1 >= t2 - 1e-12 for t1, t2 in itertools.pairwise(times))
     assert times[0] > times[-1]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 
@@ -59,7 +60,7 @@ def test_continuity_turns_as_little_as_possible() -> None:
     ys = [_matrix(p)[:, 1] for p in poses]
     for y in ys:  # the rotation is about Y only, so tool y never moves
         np.testing.assert_allclose(y, ys[0], atol=1e-9)
-    for a, b in zip(xs, xs[1:]):
+    for a, b in itertools.pairwise(xs):
         assert math.degrees(math.acos(np.clip(a @ b, -1, 1))) == pytest.approx(10, abs=1e-6)
 
 
