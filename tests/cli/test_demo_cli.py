@@ -20,12 +20,13 @@ def test_demo_writes_a_self_contained_plan_that_passes_check(tmp_path: Path, sce
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout)
     for name in ("plan.json", "plan.png", "plan.html", "convergence.png", "joints.csv",
-                 "part.stl"):
+                 "part.stl", "weldpath.mod", "weldpath.src", "weldpath.dat", "WELDPATH.ls"):
         assert (out / name).stat().st_size > 0, name
     data = json.loads((out / "plan.json").read_text())
     assert all(not Path(m["path"]).is_absolute() and (out / m["path"]).is_file()
                for m in data["workpiece"]["meshes"])
     assert sorted(data["sequence"], key=int) == [str(i) for i in range(1, 16)]
+    assert len(data["poses"]) == 15 and data["cycle_time"]["total"] > 0
     rows = {row["what"]: row for row in report["rows"]}
     ours = next(r for w, r in rows.items() if w.startswith("weldpath,"))
     pso = next(r for w, r in rows.items() if "PSO (seed" in w)
