@@ -18,6 +18,7 @@ TOML layout (every key optional; see docs/configuration.md)::
     sequencer = "pso"
     [legs]               # LegParams fields
     [plan]               # start, closed, home = [x, y, z], seed, skip_unreachable
+    [robot]              # RobotParams fields: TCP limits, weld/gun times, pose reference
 """
 
 from __future__ import annotations
@@ -32,10 +33,11 @@ from weldpath.environment import EnvironmentParams, GridParams
 from weldpath.errors import InputError, ParameterError, WeldpathError
 from weldpath.legs import LegParams
 from weldpath.local import DEFAULT_PLANNER, PLANNERS
+from weldpath.robot.params import RobotParams
 
 #: The sequencer used when none is named.
 DEFAULT_SEQUENCER = "auto"
-SECTIONS = ("grid", "local", "sequence", "legs", "plan")
+SECTIONS = ("grid", "local", "sequence", "legs", "plan", "robot")
 _ENV_KEYS = ("max_snap", "far_warning_cells")
 _PLAN_KEYS = ("start", "closed", "home", "seed", "skip_unreachable")
 
@@ -74,6 +76,8 @@ class PlanParams:
         Plan the other joints when some cannot be reached (no virtual joint, or no
         collision-free leg to any other joint) and list them in ``Plan.unreachable``; without
         it such joints raise one :class:`~weldpath.errors.UnreachableJointsError` naming all.
+    robot
+        TCP limits, weld and gun times for the cycle time, and the tool-pose rule.
     """
 
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
@@ -87,6 +91,7 @@ class PlanParams:
     home: tuple[float, float, float] | None = None
     seed: int = 0
     skip_unreachable: bool = False
+    robot: RobotParams = field(default_factory=RobotParams)
 
     def __post_init__(self) -> None:
         spec = PLANNERS[self.local]  # ParameterError naming the choices
@@ -127,6 +132,7 @@ class PlanParams:
             "plan": {"start": self.start, "closed": self.closed,
                      "home": list(self.home) if self.home is not None else None,
                      "seed": self.seed, "skip_unreachable": self.skip_unreachable},
+            "robot": _fields(self.robot),
         }
 
     def to_toml(self) -> str:
@@ -169,8 +175,10 @@ class PlanParams:
                 if not isinstance(plan_d.get(key, False), bool):
                     raise InputError(f"[plan] {key} must be true or false, got "
                                      f"{plan_d[key]!r}", path=source)
+            robot = _build(RobotParams, data.get("robot", {}), "[robot]", source)
             return cls(environment=env, local=local, local_params=local_params,
-                       sequencer=sequencer, sequencer_params=seq_params, legs=legs, **plan_d)
+                       sequencer=sequencer, sequencer_params=seq_params, legs=legs,
+                       robot=robot, **plan_d)
         except InputError:
             raise
         except (WeldpathError, TypeError, ValueError) as exc:
@@ -213,6 +221,7 @@ class PlanParams:
             "legs": {f.name for f in fields(LegParams)},
             "local": {f.name for f in fields(PLANNERS[planner].params_type)},
             "sequence": {f.name for f in fields(sequencer_params_type(seq))},
+            "robot": {f.name for f in fields(RobotParams)},
         }
         for key, value in options.items():
             where = [s for s, names in owners.items() if key in names]
