@@ -2,8 +2,10 @@
 
 ``paper`` reconstructs the car-body piece of Wang et al. (2017), Figures 2-3, around the 15 joints
 of its Table 1; ``fixture`` adds the clamps and supports of a welding fixture to the same part.
-The files live in the package data (``data/<scene>/``) and are rebuilt byte for byte by
-``python -m weldpath.scenes.generate``.
+Their files live in the package data (``data/<scene>/``) and are rebuilt byte for byte by
+``python -m weldpath.scenes.generate``. ``biw`` is a full-size car body in white generated at run
+time (:mod:`weldpath.scenes.biw`) with any number of spot welds; :func:`get_scene` writes its files
+into a cache folder (``$WELDPATH_CACHE/scenes``, else ``~/.cache/weldpath/scenes``).
 """
 
 from __future__ import annotations
@@ -16,9 +18,14 @@ from pathlib import Path
 from weldpath.errors import ParameterError
 from weldpath.outputs.atomic import atomic_write_bytes
 
-__all__ = ["SCENES", "Scene", "get_scene", "write_scene"]
+__all__ = ["DATA_SCENES", "GENERATED_SCENES", "SCENES", "Scene", "get_scene", "scene_description",
+           "write_scene"]
 
-SCENES: tuple[str, ...] = ("paper", "fixture")
+SCENES: tuple[str, ...] = ("paper", "fixture", "biw")
+#: the scenes shipped as package data (fixed joints; no ``welds`` / ``seed``)
+DATA_SCENES: tuple[str, ...] = ("paper", "fixture")
+#: scenes generated at run time, which take ``welds`` and ``seed``
+GENERATED_SCENES: tuple[str, ...] = ("biw",)
 
 _MESHES: dict[str, tuple[str, ...]] = {
     "paper": ("part.stl",),
@@ -27,6 +34,8 @@ _MESHES: dict[str, tuple[str, ...]] = {
 _DESCRIPTIONS: dict[str, str] = {
     "paper": "Car-body sheet-metal part reconstructed from the paper (Fig. 2/3), 15 Table 1 joints",
     "fixture": "The paper's part held in a welding fixture: clamps, supports, a pin as obstacles",
+    "biw": "Full-size car body in white (4.4 x 1.8 x 1.4 m): box sections with flanges, sheets "
+    "with door and window openings, N spot welds, 3 % of them inside closed sills",
 }
 
 
@@ -38,16 +47,70 @@ class Scene:
     meshes: tuple[Path, ...]
     joints: Path
     description: str
+    #: ids of joints that no torch can reach on purpose (``biw``: welds inside closed sections)
+    unreachable: tuple[str, ...] = ()
+
+
+def scene_description(name: str) -> str:
+    """One-line description of scene ``name`` (without building or copying anything)."""
+    _check_args(name, None, 0)
+    return _DESCRIPTIONS[name]
 
 
 def _data_dir(name: str) -> Path:
     return Path(os.fspath(files("weldpath.scenes") / "data" / name))
 
 
-def get_scene(name: str) -> Scene:
-    """Return the built-in scene ``name``; raise :class:`ParameterError` if there is none."""
+def _check_args(name: str, welds: int | None, seed: int) -> None:
+    """Unknown scene, or ``welds`` / ``seed`` given to a scene with fixed joints: ParameterError."""
     if name not in SCENES:
         raise ParameterError(f"unknown scene {name!r}; known scenes: {', '.join(SCENES)}")
+    if name not in GENERATED_SCENES and (welds is not None or seed != 0):
+        raise ParameterError(
+            f"scene {name!r} has fixed joints; welds and seed apply only to "
+            f"{', '.join(GENERATED_SCENES)}"
+        )
+
+
+def _cache_root() -> Path:
+    root = os.environ.get("WELDPATH_CACHE")
+    return (Path(root) if root else Path.home() / ".cache" / "weldpath") / "scenes"
+
+
+def _generated_files(name: str, welds: int | None, seed: int) -> dict[str, bytes]:
+    from weldpath.scenes.biw import biw_files
+
+    return biw_files(welds, seed)
+
+
+def _write_files(files: dict[str, bytes], out: Path, only_changed: bool = False) -> list[Path]:
+    """Write ``files`` into ``out`` atomically, meshes first; skip unchanged ones if asked."""
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"{out}: exists and is not a folder; give a folder for the scene")
+    written = []
+    for file_name in sorted(files, key=lambda n: (n == "joints.csv", 0)):
+        path = out / file_name
+        if not (only_changed and path.is_file() and path.read_bytes() == files[file_name]):
+            atomic_write_bytes(path, files[file_name])
+        written.append(path)
+    return written
+
+
+def get_scene(name: str, welds: int | None = None, seed: int = 0) -> Scene:
+    """Return the built-in scene ``name``; raise :class:`ParameterError` if there is none.
+
+    ``welds`` and ``seed`` choose the spot welds of a generated scene (``biw``: default 300
+    welds, seed 0); its files are written to a cache folder the first time.
+    """
+    _check_args(name, welds, seed)
+    if name in GENERATED_SCENES:
+        from weldpath.scenes.biw import DEFAULT_WELDS, sample_welds
+
+        count = DEFAULT_WELDS if welds is None else welds
+        folder = _cache_root() / f"{name}-w{count}-s{seed}"
+        paths = _write_files(_generated_files(name, count, seed), folder, only_changed=True)
+        return Scene(name, tuple(paths[:-1]), paths[-1], _DESCRIPTIONS[name],
+                     sample_welds(count, seed).sealed_ids)
     folder = _data_dir(name)
     return Scene(
         name=name,
@@ -57,14 +120,17 @@ def get_scene(name: str) -> Scene:
     )
 
 
-def write_scene(name: str, out_dir: str | os.PathLike[str]) -> list[Path]:
-    """Copy scene ``name``'s mesh files and ``joints.csv`` into ``out_dir`` (created if needed).
+def write_scene(name: str, out_dir: str | os.PathLike[str], welds: int | None = None,
+                seed: int = 0) -> list[Path]:
+    """Write scene ``name``'s mesh files and ``joints.csv`` into ``out_dir`` (created if needed).
 
-    Each file is written atomically; returns the written paths, meshes first.
+    Data scenes are copied from the package; ``biw`` is generated with ``welds`` spot welds
+    (default 300) drawn with ``seed``. Each file is written atomically; returns the written
+    paths, meshes first. ``out_dir`` naming an existing file raises :class:`ParameterError`.
     """
-    scene = get_scene(name)
+    _check_args(name, welds, seed)
     out = Path(out_dir)
-    return [
-        atomic_write_bytes(out / src.name, src.read_bytes())
-        for src in (*scene.meshes, scene.joints)
-    ]
+    if name in GENERATED_SCENES:
+        return _write_files(_generated_files(name, welds, seed), out)
+    scene = get_scene(name)
+    return _write_files({src.name: src.read_bytes() for src in (*scene.meshes, scene.joints)}, out)
