@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
@@ -28,6 +29,48 @@ def test_scene_command_writes_a_job_grid_can_read(tmp_path: Path) -> None:
     demo = json.loads(run_cli("grid", "--demo", "fixture", "--json").stdout)
     assert info["obstacle_cells"] == demo["obstacle_cells"] and info["shape"] == demo["shape"]
     assert info["sealed_cells"] > 0  # the clamps are closed solids
+
+
+def test_scene_biw_in_process(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from weldpath.cli.main import main
+
+    out = tmp_path / "biw"
+    assert main(["scene", "biw", "--welds", "50", "--seed", "4", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["body.stl", "joints.csv", "panels.stl"]
+    joints = read_joints(out / "joints.csv")
+    assert len(joints) == 50 and sum(j.id.endswith("s") for j in joints) == 2
+    assert "2 inside closed sections" in capsys.readouterr().out
+    again = tmp_path / "again"
+    assert main(["scene", "biw", "--welds", "50", "--seed", "4", "--out", str(again)]) == 0
+    assert (again / "joints.csv").read_bytes() == (out / "joints.csv").read_bytes()
+
+
+@pytest.mark.parametrize("argv", [
+    ["scene", "paper", "--welds", "5"],
+    ["scene", "fixture", "--seed", "1"],
+    ["scene", "biw", "--welds", "0"],
+    ["scene", "biw", "--welds", "100000"],
+    ["scene", "biw", "--welds", "many"],
+])
+def test_scene_bad_arguments_exit_2(argv: list[str], tmp_path: Path,
+                                    capsys: pytest.CaptureFixture[str]) -> None:
+    from weldpath.cli.main import main
+
+    with contextlib.suppress(SystemExit):  # argparse's own errors exit 2 by SystemExit
+        assert main([*argv, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "error" in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_scene_out_is_an_existing_file_exit_2(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from weldpath.cli.main import main
+
+    target = tmp_path / "file.txt"
+    target.write_text("keep me")
+    assert main(["scene", "biw", "--welds", "20", "--out", str(target)]) == 2
+    assert "not a folder" in capsys.readouterr().err and target.read_text() == "keep me"
 
 
 def test_unknown_scene_is_exit_2() -> None:

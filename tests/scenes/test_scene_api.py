@@ -5,15 +5,17 @@ from __future__ import annotations
 import pytest
 
 from weldpath.errors import ParameterError
-from weldpath.scenes import SCENES, Scene, get_scene, write_scene
+from weldpath.scenes import DATA_SCENES, SCENES, Scene, get_scene, write_scene
 
 
 def test_scene_names() -> None:
-    assert SCENES == ("paper", "fixture")
+    assert SCENES == ("paper", "fixture", "biw")
+    assert DATA_SCENES == ("paper", "fixture")
 
 
 @pytest.mark.parametrize("name", SCENES)
-def test_get_scene_points_at_existing_files(name: str) -> None:
+def test_get_scene_points_at_existing_files(name: str, tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv("WELDPATH_CACHE", str(tmp_path))  # where biw's files are generated
     scene = get_scene(name)
     assert isinstance(scene, Scene)
     assert scene.name == name
@@ -36,7 +38,7 @@ def test_unknown_scene_lists_known_names() -> None:
         write_scene("nope", ".")
 
 
-@pytest.mark.parametrize("name", SCENES)
+@pytest.mark.parametrize("name", DATA_SCENES)
 def test_write_scene_copies_files(name: str, tmp_path) -> None:
     out = tmp_path / "new" / "dir"
     written = write_scene(name, out)
@@ -47,3 +49,11 @@ def test_write_scene_copies_files(name: str, tmp_path) -> None:
         assert dest.parent == out
         assert dest.read_bytes() == src.read_bytes()
     assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in sources)
+
+
+def test_write_scene_refuses_a_file_as_folder(tmp_path) -> None:
+    target = tmp_path / "taken"
+    target.write_text("not a folder")
+    with pytest.raises(ParameterError, match="not a folder"):
+        write_scene("paper", target)
+    assert target.read_text() == "not a folder"

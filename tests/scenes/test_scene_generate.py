@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from weldpath.scenes import SCENES, get_scene
+from weldpath.scenes import DATA_SCENES, get_scene
 from weldpath.scenes.generate import build_files, main
 
 
 def test_shipped_data_equals_generator_output() -> None:
     built = build_files()
-    assert set(built) == set(SCENES)
-    for name in SCENES:
+    assert set(built) == set(DATA_SCENES)  # biw is generated at run time, not shipped
+    for name in DATA_SCENES:
         scene = get_scene(name)
         shipped = {p.name: p.read_bytes() for p in (*scene.meshes, scene.joints)}
         assert shipped == built[name], (
