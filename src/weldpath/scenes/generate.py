@@ -114,7 +114,8 @@ def main(argv: list[str] | None = None) -> int:
         "--out", type=Path, default=DATA_DIR, help="output folder (default: package data)"
     )
     parser.add_argument(
-        "--pictures", type=Path, help="also draw scenes-<name>.png into this folder"
+        "--pictures", type=Path,
+        help="also draw scenes-<name>.png into this folder (biw included)"
     )
     parser.add_argument("--report", action="store_true", help="print the constraint measurements")
     args = parser.parse_args(argv)
@@ -137,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
                 path = args.pictures / f"scenes-{name}.png"
                 render_scene(path, list(zip(meshes, colours)), joints, f"weldpath scene '{name}'")
                 print(path)  # noqa: T201
+            from weldpath.scenes.pictures import render_biw
+
+            print(render_biw(args.pictures / "scenes-biw.png"))  # noqa: T201
     return 0
 
 

@@ -96,3 +96,72 @@ def render_scene(
         fig.savefig(tmp)
     plt.close(fig)
     return Path(path)
+
+
+def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
+    """Draw the ``biw`` body with its spot welds: the whole body, and a cut-away view without
+    the left body side and the roof that shows the box sections, the cabin and the welds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from weldpath.scenes.biw import build_biw, sample_welds
+
+    model = build_biw()
+    points = sample_welds(welds, seed)
+    light = np.array([-0.3, -0.6, 0.75]) / np.linalg.norm([-0.3, -0.6, 0.75])
+    colours = {"sections": "#7f95ad", "sheets": "#c9ced4", "panels": "#e3d6b8", "roof": "#c7a26b"}
+    fig = plt.figure(figsize=(15, 6.2), dpi=90)
+    everything = np.concatenate([p.mesh.vertices for p in model.body])
+    lo, hi = everything.min(0), everything.max(0)
+    views = (("whole body", (24.0, -58.0), False), ("cut away: left side and roof removed",
+                                                     (30.0, -62.0), True))
+    for k, (label, (elev, azim), cut) in enumerate(views):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        ax.computed_zorder = False
+        triangles, shades = [], []
+        parts = [(p, "sections" if p.shell is not None else "sheets") for p in model.body]
+        parts += [(p, "roof" if p.name == "roof" else "panels") for p in model.panels]
+        for part, kind in parts:
+            if cut and (part.name in ("roof", "body_side_l")):
+                continue
+            mesh = part.mesh
+            vertices, faces = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, 30.0)
+            if part.name.startswith("body_side"):
+                # drawn 40 mm outboard: matplotlib sorts faces by depth (painter's algorithm),
+                # which cannot order the skin and the sections 10 mm behind it reliably
+                vertices = vertices + np.array([0.0, 40.0 * np.sign(vertices[0, 1]), 0.0])
+            mesh = trimesh.Trimesh(vertices, faces, process=False)
+            shade = 0.5 + 0.5 * np.abs(mesh.face_normals @ light)
+            base = np.array(matplotlib.colors.to_rgb(colours[kind]))
+            triangles.append(mesh.triangles)
+            shades.append(np.clip(shade[:, None] * base, 0, 1))
+        ax.add_collection3d(Poly3DCollection(np.concatenate(triangles),
+                                             facecolors=np.concatenate(shades),
+                                             edgecolors="none", linewidths=0.0))
+        if cut:
+            reach = points.positions[~points.sealed]
+            ax.scatter(*reach.T, color="red", s=7, depthshade=False, zorder=10,
+                       label=f"{len(reach)} reachable welds")
+            sealed = points.positions[points.sealed]
+            ax.scatter(*sealed.T, color="black", marker="x", s=22, depthshade=False, zorder=11,
+                       label=f"{len(sealed)} welds inside the closed sills")
+            ax.legend(loc="upper left", fontsize=8)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(tuple(hi - lo), zoom=1.25)
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_zlabel("z (mm)")
+        ax.set_title(label, fontsize=10)
+    count = sum(len(p.mesh.faces) for p in (*model.body, *model.panels))
+    fig.suptitle(f"weldpath scene 'biw': {count:,} triangles, {welds} spot welds (seed {seed})")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
+    plt.close(fig)
+    return Path(path)
