@@ -193,7 +193,7 @@ def _sheets() -> list[Part]:
         return sheet(name, pts)
 
     parts.append(plane_x("dash", X_DASH, Y_SKIN, Z_FLOOR, 800.0))
-    parts.append(plane_x("kick_up", X_KICK, Y_TUBE[0], Z_FLOOR, Z_REAR_FLOOR))
+    parts.append(plane_x("kick_up", X_KICK, Y_SKIN, Z_FLOOR, Z_REAR_FLOOR))
     parts.append(plane_x("rear_panel", X_REAR, Y_SKIN, 200.0, 1000.0))
     # rear floor, cut round the two rear wheelhouses (which it meets at z = 330)
     xw, zw = WHEELS[1]
