@@ -15,6 +15,7 @@ from weldpath.environment.labelling import BLOCKED, NEAR, OBSTACLE, SEALED
 from weldpath.environment.motion import (
     MOVES,
     cell_moves,
+    cell_slot,
     empty_checker,
     line_of_sight,
     motion_index,
@@ -23,6 +24,8 @@ from weldpath.environment.motion import (
     segment_acceptable,
     segment_ok,
     segments_acceptable,
+    slot_cell,
+    slot_dims,
 )
 
 HALF = np.array([20.0, 20.0, 100.0])  # the pillar's half extents
@@ -146,7 +149,7 @@ def test_search_kernel_move_masks_equal_move_legal(env: Environment) -> None:
     g = env.grid
     arrays = env.checker.arrays()
     flags = np.ascontiguousarray(g.flags)
-    memo = np.zeros(flags.size, dtype=np.uint64)
+    memo = np.zeros(slot_dims(flags.shape)[2], dtype=np.uint64)  # one entry per cell slot
     index = motion_index(env.checker, env.clearance, g.cell)
     every = np.uint64((1 << 26) - 1)
     rng = np.random.default_rng(3)
@@ -220,3 +223,18 @@ def test_motion_index_on_grid_moves(env: Environment) -> None:
             checked += 1
     assert checked > 1000
     assert motion_index(env.checker, env.clearance, g.cell) is index  # cached
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 1), (9, 3, 17), (16, 8, 8), (5, 23, 2)])
+def test_cell_slots_are_a_bijection_onto_the_block_layout(shape: tuple[int, int, int]) -> None:
+    by, bz, slots = slot_dims(shape)
+    seen = set()
+    for i, j, k in np.ndindex(*shape):
+        s = cell_slot(i, j, k, by, bz)
+        assert 0 <= s < slots and s not in seen
+        seen.add(s)
+        assert slot_cell(s, by, bz) == (i, j, k)
+    # a block of 8 x 8 x 8 cells is one run of 512 slots
+    if shape[0] >= 8 and shape[1] >= 8 and shape[2] >= 8:
+        run = {cell_slot(i, j, k, by, bz) for i, j, k in np.ndindex(8, 8, 8)}
+        assert max(run) - min(run) == 511

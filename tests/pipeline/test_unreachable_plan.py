@@ -27,7 +27,7 @@ from weldpath.legs import straight_matrix
 from weldpath.outputs.plan_file import read_plan, write_plan
 from weldpath.pipeline import plan, run_stages
 from weldpath.plan_data import REASON_NO_LEG, Plan, Unreachable
-from weldpath.unreachable import isolated_joints, subset_legs
+from weldpath.unreachable import isolated_joints
 
 ALL_IDS = [jid for jid, _, _ in SEALED_JOINTS]
 REACHABLE = [jid for jid in ALL_IDS if jid not in SEALED_REASONS]
@@ -203,7 +203,7 @@ def test_isolated_joints_counts_planned_legs_between_joints_only() -> None:
     # c: every planned leg to a joint has no path (its leg to home does not count);
     # d: nothing planned yet, so nothing is known
     assert isolated_joints(legs, 4) == [2]
-    sub = subset_legs(legs, [0, 1, 3, 4])
+    sub = legs.subset([0, 1, 3, 4])
     assert sub.ids == ("a", "b", "d", "home") and sub.dist[0, 1] == 10.0
     assert sub.exact[0, 1] and not sub.exact[0, 2]
 

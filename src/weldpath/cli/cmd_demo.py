@@ -31,6 +31,9 @@ from weldpath.cli.common import add_grid_args, print_json
 PAPER_SEQUENCE = "15-13-14-7-8-9-10-11-12-3-6-2-5-1-4"
 PAPER_LENGTH = 599.72  #: mm, collision-free (paper section 5.2)
 PAPER_STRAIGHT = 595.10  #: mm, the same order with straight legs through Table 1
+BIW_WELDS = 300  #: welds of ``weldpath demo --scene biw``
+#: Above this many joints the demo does not plan the full leg matrix for its comparison rows.
+FULL_COMPARISON_MAX = 60
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,6 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "by default, or a fixture with clamps), write everything into a folder "
                        "and compare the result with the paper's.")
     p.add_argument("--scene", default="paper", choices=SCENES, help="scene (default paper)")
+    p.add_argument("--welds", type=int, metavar="N",
+                   help=f"welds of the generated car body (scene biw; default {BIW_WELDS}); "
+                   "its welds inside closed sections are skipped and listed")
     add_algorithm_args(p)
     add_grid_args(p)
     add_output_args(p, default_out=Path("weldpath-demo"))
@@ -49,13 +55,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from weldpath.inputs import load_workpiece, read_joints
-    from weldpath.scenes import get_scene, write_scene
+    from weldpath.scenes import GENERATED_SCENES, get_scene, write_scene
 
-    scene = get_scene(args.scene)
-    written = [Path(p) for p in write_scene(args.scene, args.out)]
+    generated = args.scene in GENERATED_SCENES
+    welds = (args.welds or BIW_WELDS) if generated else args.welds
+    scene_seed = (args.seed or 0) if generated else 0
+    scene = get_scene(args.scene, welds=welds, seed=scene_seed)
+    written = [Path(p) for p in write_scene(args.scene, args.out, welds=welds, seed=scene_seed)]
     meshes = [p for p in written if p.suffix.lower() in (".stl", ".obj", ".ply")]
     joints_file = next(p for p in written if p.suffix.lower() in (".csv", ".json"))
     params = params_from_args(args)
+    if scene.unreachable and args.skip_unreachable is None:  # a car body has such welds
+        params = dataclasses.replace(params, skip_unreachable=True)
     workpiece = load_workpiece(meshes)
     done = execute(args, params, workpiece, read_joints(joints_file), args.out,
                    mesh_names=tuple(p.stem for p in meshes))
@@ -87,13 +98,24 @@ def write_programs(plan: Any, out: Path) -> dict[str, Path]:
 
 
 def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[str, Any]]:
-    """Rows of the demo table: paper, ours, PSO on our legs, straight-line optimum."""
+    """Rows of the demo table: paper, ours, PSO on our legs, straight-line optimum (the PSO and
+    exact rows only up to :data:`FULL_COMPARISON_MAX` joints: they need every leg)."""
     from weldpath.legs import plan_legs, straight_matrix
     from weldpath.pipeline import Solver
 
     st = done.stages
     plan = done.plan
     rows: list[dict[str, Any]] = []
+    if st.route.n > FULL_COMPARISON_MAX:
+        note = "proven optimal" if plan.optimal else (
+            f"gap <= {100 * plan.gap:.2f} % to the 1-tree bound" if plan.gap is not None else "")
+        rows.append({"what": f"weldpath, {plan.parameters.get('sequencer')}",
+                     "length": plan.total_length, "sequence": _short(plan.sequence),
+                     "note": note})
+        if plan.lower_bound is not None:
+            rows.append({"what": "lower bound (1-tree)", "length": plan.lower_bound,
+                         "sequence": "", "note": "no route is shorter"})
+        return rows
     if st.route.n == 15 and set(plan.sequence) == {str(i) for i in range(1, 16)}:
         rows.append({"what": "paper, PSO (section 5.2)", "sequence": PAPER_SEQUENCE,
                      "length": PAPER_LENGTH, "note": "collision-free, paper's part (no clamps)"})
@@ -133,6 +155,14 @@ def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[
     return rows
 
 
+def _short(sequence: tuple[str, ...], shown: int = 4) -> str:
+    """A long sequence as its first and last ids."""
+    if len(sequence) <= 2 * shown:
+        return "-".join(sequence)
+    return "-".join(sequence[:shown]) + f"-...({len(sequence) - 2 * shown} more)-" + \
+        "-".join(sequence[-shown:])
+
+
 def print_table(rows: list[dict[str, Any]]) -> None:
     width = max(len(r["what"]) for r in rows)
     seqw = max(len(r["sequence"]) for r in rows)
@@ -146,8 +176,8 @@ def _convergence(done: Outputs, rows: list[dict[str, Any]], out: Path) -> None:
     """Figure 11: the PSO's best length per iteration on our legs, against the optimum."""
     from weldpath.plotting.convergence import plot_convergence
 
-    pso = next(r for r in rows if "PSO (seed" in r["what"])
-    if not pso["history"]:
+    pso = next((r for r in rows if "PSO (seed" in r["what"]), None)
+    if pso is None or not pso["history"]:
         return
     series = {"PSO gBest (paper's Table 4 parameters)": pso["history"]}
     if done.plan.optimal:

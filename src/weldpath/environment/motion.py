@@ -221,9 +221,44 @@ MOVES = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1
 _KNOWN = np.uint64(1) << np.uint64(32)
 
 
+# ------------------------------------------------------------------ per-cell state, block by block
+# The move memo and the search state hold one entry per cell, but a search only touches the
+# cells near its path. Stored in the grid's i-major order, a compact region of cells is spread
+# over many memory pages (cells one step apart in i lie ny * nz entries apart), and on a car
+# body the first touch of those pages cost more than the search itself. Stored block by block
+# (8 x 8 x 8 cells, 512 entries: one 4 KiB page of 8-byte values), a region touches about as
+# many pages as it holds blocks, and the memory a search makes resident follows the region it
+# searched, not the grid.
+def slot_dims(shape: tuple[int, int, int]) -> tuple[int, int, int]:
+    """(blocks along y, blocks along z, number of slots) of the block-by-block layout of a
+    grid of ``shape`` (slots: whole blocks, so a few more than cells)."""
+    bx, by, bz = ((int(n) + 7) >> 3 for n in shape)
+    return by, bz, bx * by * bz * 512
+
+
+@njit(cache=True, inline="always")
+def cell_slot(i: int, j: int, k: int, by: int, bz: int) -> int:
+    """Slot of cell ``(i, j, k)`` in the block-by-block layout (:func:`slot_dims`)."""
+    return (((((i >> 3) * by + (j >> 3)) * bz + (k >> 3)) << 9)
+            | ((i & 7) << 6) | ((j & 7) << 3) | (k & 7))
+
+
+@njit(cache=True, inline="always")
+def slot_cell(s: int, by: int, bz: int) -> tuple[int, int, int]:
+    """Cell ``(i, j, k)`` of slot ``s`` (inverse of :func:`cell_slot`)."""
+    b = s >> 9
+    low = s & 511
+    bk = b % bz
+    b //= bz
+    bj = b % by
+    bi = b // by
+    return (bi << 3) | (low >> 6), (bj << 3) | ((low >> 3) & 7), (bk << 3) | (low & 7)
+
+
 @njit(cache=True, inline="always")
 def memo_lookup(memo: np.ndarray, u: int, d: int) -> int:
-    """The memoised decision on move ``MOVES[d]`` out of flat cell ``u``: 1 legal, 0 illegal,
+    """The memoised decision on move ``MOVES[d]`` out of the cell in slot ``u``
+    (:func:`cell_slot`): 1 legal, 0 illegal,
     -1 not decided yet (then ask :func:`move_ok`). Hot loops look here first: it does not
     touch the mesh."""
     m = memo[u]
@@ -236,10 +271,10 @@ def memo_lookup(memo: np.ndarray, u: int, d: int) -> int:
 def cell_moves(flags: np.ndarray, memo: np.ndarray, i: int, j: int, k: int, sel: np.uint64,
                origin: np.ndarray, cell: float, clearance: float, mesh: tuple) -> np.uint64:
     """Bit mask of the legal moves among ``sel`` (bit d: ``MOVES[d]``) out of cell
-    ``(i, j, k)``: :func:`move_legal` for each, memoised in ``memo[flat cell]`` (bit 32 + d:
+    ``(i, j, k)``: :func:`move_legal` for each, memoised in ``memo[cell slot]`` (bit 32 + d:
     decided, bit d: legal)."""
     _, ny, nz = flags.shape
-    u = (i * ny + j) * nz + k
+    u = cell_slot(i, j, k, (ny + 7) >> 3, (nz + 7) >> 3)
     m = memo[u]
     todo = sel & ~(m >> np.uint64(32))
     if todo:
@@ -274,15 +309,16 @@ _MEMOS: dict[int, tuple] = {}
 
 def move_memo(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
               checker: ClearanceChecker) -> np.ndarray:
-    """The (n,) uint64 move memo of :func:`move_ok` for grid ``flags``, kept as long as
-    ``flags`` lives: the motion rule depends only on the environment, so every query and
-    planner on it shares one memo."""
+    """The uint64 move memo of :func:`move_ok` for grid ``flags``, one entry per cell slot
+    (:func:`slot_dims`), kept as long as ``flags`` lives: the motion rule depends only on the
+    environment, so every query and planner on it shares one memo. Zero pages are only made
+    resident where a search writes."""
     key = id(flags)
     sig = (float(cell), float(clearance), tuple(float(v) for v in np.asarray(origin).ravel()))
     entry = _MEMOS.get(key)
     if entry is not None and entry[0]() is flags and entry[1] is checker and entry[2] == sig:
         return entry[3]
-    memo = np.zeros(flags.size, dtype=np.uint64)
+    memo = np.zeros(slot_dims(flags.shape)[2], dtype=np.uint64)
     if entry is None or entry[0]() is not flags:
         weakref.finalize(flags, _MEMOS.pop, key, None)
     _MEMOS[key] = (weakref.ref(flags), checker, sig, memo)

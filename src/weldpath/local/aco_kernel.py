@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from weldpath.environment.labelling import BLOCKED, NEAR
-from weldpath.environment.motion import MOVES, memo_lookup, move_ok
+from weldpath.environment.motion import MOVES, cell_slot, memo_lookup, move_ok
 
 #: Index into ``motion.MOVES`` of the six axis directions +x, -x, +y, -y, +z, -z.
 _AXIS_MOVE = np.array([int(np.flatnonzero((m == MOVES).all(axis=1))[0])
@@ -84,6 +84,7 @@ def colony(grid: np.ndarray, origin: np.ndarray, cell: float, clearance: float, 
     arrived ants, dead ants, number of exact move tests run, ants stopped by ``max_steps``).
     """
     nx, ny, nz = grid.shape
+    by, bz = (ny + 7) >> 3, (nz + 7) >> 3
     flags = grid.reshape(-1)
     n = flags.size
     ibeta = int(beta) if beta == math.floor(beta) and beta <= 64 else -1
@@ -151,7 +152,7 @@ def colony(grid: np.ndarray, origin: np.ndarray, cell: float, clearance: float, 
                         continue
                     if ((flags[cur] | flags[v]) & NEAR) != 0:  # the exact segment rule
                         e = _AXIS_MOVE[d]
-                        legal = memo_lookup(memo, cur, e)
+                        legal = memo_lookup(memo, cell_slot(ci, cj, ck, by, bz), e)
                         if legal < 0:
                             n_exact += 1
                             legal = 1 if move_ok(grid, memo, ci, cj, ck, e, origin, cell,

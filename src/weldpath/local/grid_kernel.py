@@ -23,9 +23,11 @@ from weldpath.environment.motion import (
     MOVES,
     cell_centre,
     cell_moves,
+    cell_slot,
     memo_lookup,
     move_ok,
     segment_acceptable,
+    slot_cell,
 )
 
 #: Search modes of the kernel.
@@ -134,20 +136,22 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
            ) -> tuple[int, int, int, float]:
     """Best-first search from cell ``s_idx`` to ``t_idx`` over the moves ``MOVES[dsel]``;
     returns (outcome, expansions, line-of-sight tests, smallest f left open). The path is left
-    in ``parent`` (flat indices; the start is its own parent). ``mesh`` is the checker's
+    in ``parent`` (cell slots, :func:`weldpath.environment.motion.cell_slot`; the start is its
+    own parent): the work arrays are indexed by slot, so a search makes resident memory for the
+    blocks it touches only. ``mesh`` is the checker's
     ``arrays()``, ``memo`` the environment's move memo
     (:func:`weldpath.environment.motion.move_memo`). With ``use_guide`` the heuristic is raised
     to the coarse-level distance (``guide`` = (labels, offsets, block, distances, floor), see
     :func:`_guided`): it is then no longer admissible, but leads the search along the corridor
     the coarse level found instead of flooding every cell nearer the goal as the crow flies."""
     nx, ny, nz = flags.shape
-    syz = ny * nz
+    by, bz = (ny + 7) >> 3, (nz + 7) >> 3
     tris, centres, radii, bstart, items, bmin, bsize, dims, cap2, seen_t, stamp_t = mesh
     sel = np.uint64(0)
     for e in range(dsel.shape[0]):
         sel |= np.uint64(1) << np.uint64(dsel[e])
-    s = (s_idx[0] * ny + s_idx[1]) * nz + s_idx[2]
-    t = (t_idx[0] * ny + t_idx[1]) * nz + t_idx[2]
+    s = cell_slot(s_idx[0], s_idx[1], s_idx[2], by, bz)
+    t = cell_slot(t_idx[0], t_idx[1], t_idx[2], by, bz)
     ti, tj, tk = t_idx[0], t_idx[1], t_idx[2]
     p0 = np.empty(3)
     p1 = np.empty(3)
@@ -166,14 +170,12 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
     while size > 0:
         u = _pop(heap, hpos, size, f, g)
         size -= 1
-        ui, rem = divmod(u, syz)
-        uj, uk = divmod(rem, nz)
+        ui, uj, uk = slot_cell(u, by, bz)
         if mode == LAZY_THETA and parent[u] != u:
             # Lazy Theta* SetVertex: the inherited parent link is valid only if its segment
             # passes the exact rule
             pu = parent[u]
-            pi, rem = divmod(pu, syz)
-            pj, pk = divmod(rem, nz)
+            pi, pj, pk = slot_cell(pu, by, bz)
             los += 1
             # (motion.line_of_sight without its end-cell test: both cells are traversable)
             if not segment_acceptable(cell_centre(p0, origin, cell, pi, pj, pk),
@@ -189,7 +191,7 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
                     vi, vj, vk = ui - MOVES[d, 0], uj - MOVES[d, 1], uk - MOVES[d, 2]
                     if vi < 0 or vj < 0 or vk < 0 or vi >= nx or vj >= ny or vk >= nz:
                         continue
-                    v = (vi * ny + vj) * nz + vk
+                    v = cell_slot(vi, vj, vk, by, bz)
                     if closed[v] != stamp:
                         continue
                     cand = g[v] + _DLEN[d] * cell
@@ -210,15 +212,14 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
         if max_expansions > 0 and expansions >= max_expansions:
             return STOPPED, expansions, los, f[heap[0]] if size > 0 else np.inf
         pu = parent[u]
-        pi, rem = divmod(pu, syz)
-        pj, pk = divmod(rem, nz)
+        pi, pj, pk = slot_cell(pu, by, bz)
         mu = cell_moves(flags, memo, ui, uj, uk, sel, origin, cell, clearance, mesh)
         for e in range(dsel.shape[0]):
             d = dsel[e]
             if not mu & (np.uint64(1) << np.uint64(d)):
                 continue
             vi, vj, vk = ui + MOVES[d, 0], uj + MOVES[d, 1], uk + MOVES[d, 2]
-            v = (vi * ny + vj) * nz + vk
+            v = cell_slot(vi, vj, vk, by, bz)
             if closed[v] == stamp:
                 continue
             if seen[v] != stamp:
@@ -248,8 +249,8 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
 
 
 @njit(cache=True)
-def trace(parent: np.ndarray, s: int, t: int, ny: int, nz: int) -> np.ndarray:
-    """Cells (k, 3) from flat ``s`` to ``t`` along ``parent``."""
+def trace(parent: np.ndarray, s: int, t: int, by: int, bz: int) -> np.ndarray:
+    """Cells (k, 3) from slot ``s`` to slot ``t`` along ``parent``."""
     n = 1
     v = t
     while v != s:
@@ -258,15 +259,14 @@ def trace(parent: np.ndarray, s: int, t: int, ny: int, nz: int) -> np.ndarray:
     out = np.empty((n, 3), dtype=np.int64)
     v = t
     for r in range(n - 1, -1, -1):
-        i, rem = divmod(v, ny * nz)
-        j, k = divmod(rem, nz)
-        out[r, 0], out[r, 1], out[r, 2] = i, j, k
+        out[r, 0], out[r, 1], out[r, 2] = slot_cell(v, by, bz)
         v = parent[v]
     return out
 
 
 class _Workspace:
-    """Search arrays for one grid size, valid entries marked by ``stamp``."""
+    """Search arrays for one grid size (one entry per cell slot), valid entries marked by
+    ``stamp``. Allocated but untouched, they cost address space, not memory."""
 
     def __init__(self, n: int) -> None:
         self.g = np.empty(n)

@@ -30,10 +30,12 @@ from weldpath.environment import ClearanceChecker, Environment
 from weldpath.environment.coarse import CoarseGraph
 from weldpath.environment.labelling import BLOCKED
 from weldpath.environment.motion import (
+    cell_slot,
     join_endpoint,
     motion_index,
     move_memo,
     segment_acceptable_in,
+    slot_dims,
     traversable_index,
 )
 from weldpath.errors import ParameterError
@@ -191,7 +193,8 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
         gdist, floor = coarse.distances(np.array([rt]), targets=np.array([rs]),
                                         slack=2.0 * coarse.block * cell)
         guide = (coarse.labels, coarse.offsets, coarse.block, gdist, floor)
-    ws = workspace(flags.size)
+    by, bz, slots = slot_dims(flags.shape)
+    ws = workspace(slots)
     stamp = ws.next_stamp()
     memo = move_memo(flags, origin, cell, clearance, checker)
     mesh = motion_index(checker, clearance, cell).arrays()
@@ -202,10 +205,9 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
     if outcome != FOUND:
         status = PathStatus.NO_PATH if outcome == NO_PATH else PathStatus.STOPPED
         return GridSearchResult(status, np.empty((0, 3), dtype=np.int64), expansions, los)
-    ny, nz = flags.shape[1], flags.shape[2]
-    sf = (s[0] * ny + s[1]) * nz + s[2]
-    tf = (t[0] * ny + t[1]) * nz + t[2]
-    return GridSearchResult(PathStatus.FOUND, trace(ws.parent, sf, tf, ny, nz), expansions, los)
+    sf = int(cell_slot(s[0], s[1], s[2], by, bz))
+    tf = int(cell_slot(t[0], t[1], t[2], by, bz))
+    return GridSearchResult(PathStatus.FOUND, trace(ws.parent, sf, tf, by, bz), expansions, los)
 
 
 def plan_grid(env: Environment, start: np.ndarray, goal: np.ndarray, mode: int,

@@ -198,10 +198,12 @@ def leg_times(legs: Sequence[np.ndarray], params: RobotParams) -> list[float]:
 
 def cycle_time(plan: Plan, leg_seconds: Sequence[float], params: RobotParams) -> CycleTime:
     """The plan's cycle time: legs + approach and retract (virtual joint <-> weld point, straight,
-    rest to rest, both ways) + weld and gun times for every joint."""
+    rest to rest, both ways) + weld and gun times for every welded joint (unreachable joints,
+    which have no virtual joint, are not welded)."""
+    welded = [j for j in plan.joints if j.virtual is not None]
     approach = sum(2.0 * stop_time(float(np.linalg.norm(j.virtual - j.position)), params)
-                   for j in plan.joints)
-    n = len(plan.joints)
+                   for j in welded)
+    n = len(welded)
     legs = float(sum(leg_seconds))
     weld = n * params.weld
     gun = n * (params.gun_close + params.gun_open)

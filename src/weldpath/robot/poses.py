@@ -106,7 +106,7 @@ def nearest_normals(triangles: np.ndarray, points: np.ndarray, towards: np.ndarr
 def joint_normals(joints: Sequence[PlanJoint], triangles: np.ndarray | None
                   ) -> list[tuple[np.ndarray, str]]:
     """(unit normal, source) per joint: the joint's own, the nearest mesh face's, or +Z."""
-    missing = [j for j in joints if j.normal is None]
+    missing = [j for j in joints if j.normal is None and j.virtual is not None]
     from_mesh: dict[str, np.ndarray | None] = {}
     if missing and triangles is not None and len(triangles):
         found = nearest_normals(triangles, np.array([j.position for j in missing]),
