@@ -12,6 +12,7 @@ pure sequencing of weld points.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -93,7 +94,9 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     lazy = env is not None and p.legs.lazy(route.n, exact=exact)
     legs = straight_matrix(route.points, route.ids)
     if lazy and env is not None and p.legs.estimates and not exact:
+        t_est = time.perf_counter()
         legs.estimate = coarse_estimates(env, route.points)
+        legs.stats["estimate_time_s"] = time.perf_counter() - t_est
     legs = plan_legs(env, route.points, route.ids, p.local, p.local_params, seed, p.legs,
                      pairs=route.initial_pairs(p, legs) if lazy else None, base=legs,
                      executor=executor, progress=progress,
@@ -110,7 +113,8 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     order = route.joint_order(result, problem)
     t_bound = time.perf_counter()
     bound, optimal = solve.bound(legs, result)
-    times = {"environment": t_env, "legs": float(legs.stats["time_s"]),
+    times = {"environment": t_env, "estimates": float(legs.stats.get("estimate_time_s", 0.0)),
+             "legs": float(legs.stats["time_s"]),
              "sequence": solve.time_s, "bound": time.perf_counter() - t_bound}
     times["total"] = time.perf_counter() - t0
     plan_ = assemble(env, joints, route, legs, order, result, bound, optimal, p, seed, times,
@@ -253,9 +257,12 @@ class Solver:
         return with_home(base, h, home_id=HOME)
 
     def __call__(self, legs: LegMatrix) -> tuple[SequenceProblem, SequenceResult]:
+        """Sequence on ``legs``; from the second call on, starting from the last order."""
         from weldpath.sequencing.registry import solve_sequence
 
         problem = self.problem(legs)
+        if self.last is not None and self.last[0].n == problem.n:
+            problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
         t0 = time.perf_counter()
         result = solve_sequence(problem, self.p.sequencer, self.p.sequencer_params,
                                 np.random.default_rng(self.seed), allow_missing=True)
@@ -302,9 +309,12 @@ def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegM
         return
     pairs = legs.missing_pairs()
     listed = ", ".join(f"{a}-{b}" for a, b in pairs[:20]) + (" ..." if len(pairs) > 20 else "")
+    capped = (f" ({len(legs.capped)} of them because the planner's search budget ran out: "
+              "raise its max_expansions)" if legs.capped else "")
     raise NoPathError(
-        f"no collision-free path for {len(pairs)} joint pair(s) ({listed}) and no weld order "
-        f"avoids them (the best order still needs {', '.join(f'{a}-{b}' for a, b in used)}); "
+        f"no collision-free path for {len(pairs)} joint pair(s) ({listed}){capped} and no weld "
+        f"order avoids them (the best order still needs "
+        f"{', '.join(f'{a}-{b}' for a, b in used)}); "
         "check those joints, lower the clearance or use a finer cell", pairs=pairs)
 
 
@@ -364,6 +374,7 @@ def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult
     """Solver statistics for the plan file: legs, sequencer (with its history), grid."""
     out: dict[str, Any] = {
         "legs": dict(legs.stats),
+        "leg_rounds": list(legs.rounds),
         "sequencer": {"name": result.sequencer, "iterations": result.iterations,
                       "time_s": result.time_s, "optimal": result.optimal,
                       "length": result.length, "history": list(result.history),
@@ -371,6 +382,10 @@ def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult
     }
     if env is not None:
         g = env.grid
+        coarse = env.coarse
+        out["coarse"] = ({"block": coarse.block, "regions": coarse.n_regions,
+                          "edges": len(coarse.indices) // 2, "time_s": coarse.time_s,
+                          "bytes": coarse.nbytes} if coarse is not None else None)
         out["environment"] = {"shape": list(g.shape), "cells": g.n_cells,
                               "obstacle_cells": g.obstacle_cells, "time_s": env.time_s,
                               "warnings": list(env.warnings),

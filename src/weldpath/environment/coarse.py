@@ -297,6 +297,75 @@ def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
     return last
 
 
+@njit(cache=True)
+def _nearest_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
+                  sources: np.ndarray, member_ptr: np.ndarray, members: np.ndarray, k: int,
+                  slack: float, out: np.ndarray, frontier: np.ndarray) -> None:
+    """One bounded Dijkstra per region of ``sources`` (S,): row ``s`` of ``out`` (S, n) gets the
+    graph distance to the region of every one of the ``n`` points that the search settled
+    (``inf`` elsewhere). A search stops ``slack`` mm after it has settled the regions of ``k``
+    points; ``frontier[s]`` is then the distance reached (every unsettled region is at least
+    that far), or ``inf`` when the search ran out of graph (unsettled regions are unreachable).
+    ``member_ptr``/``members``: the points of each region, CSR."""
+    n_reg = indptr.shape[0] - 1
+    for s in range(sources.shape[0]):
+        dist = np.full(n_reg, np.inf)
+        done = np.zeros(n_reg, dtype=np.bool_)
+        heap_d = np.empty(64)
+        heap_v = np.empty(64, dtype=np.int64)
+        src = sources[s]
+        dist[src] = 0.0
+        heap_d[0], heap_v[0] = 0.0, src
+        size = 1
+        count = 0
+        limit = np.inf
+        reached = np.inf
+        while size > 0:
+            du, u = heap_d[0], heap_v[0]
+            size -= 1
+            if size > 0:
+                xd, xv = heap_d[size], heap_v[size]
+                pos = 0
+                while True:
+                    c = 2 * pos + 1
+                    if c >= size:
+                        break
+                    if c + 1 < size and heap_d[c + 1] < heap_d[c]:
+                        c += 1
+                    if heap_d[c] >= xd:
+                        break
+                    heap_d[pos], heap_v[pos] = heap_d[c], heap_v[c]
+                    pos = c
+                heap_d[pos], heap_v[pos] = xd, xv
+            if done[u] or du > dist[u]:
+                continue
+            if du > limit:
+                reached = du
+                break
+            done[u] = True
+            for m in range(member_ptr[u], member_ptr[u + 1]):
+                out[s, members[m]] = du
+                count += 1
+            if count >= k and limit == np.inf:
+                limit = du + slack
+            for e in range(indptr[u], indptr[u + 1]):
+                v = indices[e]
+                nd = du + weights[e]
+                if nd < dist[v]:
+                    dist[v] = nd
+                    if size == heap_d.shape[0]:
+                        heap_d = np.concatenate((heap_d, np.empty(size)))
+                        heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
+                    pos = size
+                    size += 1
+                    while pos > 0 and heap_d[(pos - 1) >> 1] > nd:
+                        heap_d[pos] = heap_d[(pos - 1) >> 1]
+                        heap_v[pos] = heap_v[(pos - 1) >> 1]
+                        pos = (pos - 1) >> 1
+                    heap_d[pos], heap_v[pos] = nd, v
+        frontier[s] = reached
+
+
 @dataclass(frozen=True)
 class CoarseGraph:
     """Regions of the grid's blocks and the graph joining them (see the module docstring).
@@ -398,6 +467,27 @@ class CoarseGraph:
         out = np.empty(self.n_regions)
         last = _dijkstra(self.indptr, self.indices, self.weights, src, sd, tg, float(slack), out)
         return out, float(last)
+
+    def nearest(self, regions: np.ndarray, k: int, slack: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bounded one-to-many distances between points given by their ``regions`` (n,) (-1:
+        not traversable): one Dijkstra per distinct region, each stopped ``slack`` mm after it
+        has settled the regions of ``k`` points (see :func:`_nearest_rows`).
+
+        Returns the distinct regions (S,), their rows of distances to the n points (S, n),
+        ``inf`` where not settled, and each search's frontier (S,)."""
+        reg = np.asarray(regions, dtype=np.int64).reshape(-1)
+        distinct = np.unique(reg[reg >= 0])
+        order = np.argsort(reg, kind="stable")
+        order = order[reg[order] >= 0]
+        counts = np.bincount(reg[order], minlength=self.n_regions)
+        ptr = np.zeros(self.n_regions + 1, dtype=np.int64)
+        np.cumsum(counts, out=ptr[1:])
+        out = np.full((len(distinct), len(reg)), np.inf)
+        frontier = np.empty(len(distinct))
+        _nearest_rows(self.indptr, self.indices, self.weights, distinct, ptr,
+                      order.astype(np.int64), int(k), float(slack), out, frontier)
+        return distinct, out, frontier
 
     def connected(self, r1: int, r2: int) -> bool:
         """True if regions ``r1`` and ``r2`` (>= 0) lie in one component of the graph."""

@@ -23,31 +23,51 @@ from weldpath.environment import Environment
 log = logging.getLogger(__name__)
 
 
-def coarse_estimates(env: Environment, points: np.ndarray) -> np.ndarray | None:
-    """(n, n) estimated collision-free distance between ``points`` (n, 3) mm: the larger of
-    the straight line and the coarse-graph distance between their regions (``inf`` where the
-    coarse level does not connect them). None when ``env`` has no coarse level."""
+#: Points each joint's bounded coarse search settles (:func:`coarse_estimates`): three times
+#: the sequencer's candidate lists (ILS uses 8), so the pairs it tries are estimated.
+ESTIMATED_NEIGHBOURS = 24
+
+
+def coarse_estimates(env: Environment, points: np.ndarray, k: int = ESTIMATED_NEIGHBOURS
+                     ) -> np.ndarray | None:
+    """(n, n) estimated collision-free distance between ``points`` (n, 3) mm, or None when
+    ``env`` has no coarse level.
+
+    One bounded search over the coarse graph per distinct region of the points settles about
+    the ``k`` nearest points of each (the cost follows the neighbourhood, not the body). A
+    settled pair gets the larger of the straight line and the coarse distance; an unsettled
+    pair the larger of the straight line and the distance its searches reached (the coarse
+    distance is at least that); a pair the coarse level does not connect gets ``inf``.
+    """
     coarse = env.coarse
     if coarse is None:
         return None
     t0 = time.perf_counter()
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    n = len(pts)
     regions = coarse.region_of(env.grid.world_to_index(pts))
+    distinct, rows, frontier = coarse.nearest(regions, k + 1, slack=coarse.block * coarse.cell)
+    row_of = np.full(n, -1, dtype=np.int64)
+    ok = regions >= 0
+    row_of[ok] = np.searchsorted(distinct, regions[ok])
+    one_way = np.full((n, n), np.inf)  # distance from i's search to j (inf: not settled)
+    reach = np.full(n, np.inf)  # how far i's search went (inf: it saw its whole component)
+    one_way[ok] = rows[row_of[ok]]
+    reach[ok] = frontier[row_of[ok]]
+    settled = np.isfinite(one_way)
+    both = np.minimum(one_way, one_way.T)
+    # unsettled both ways: at least as far as both searches reached, unless one of them saw
+    # its whole component (then the pair is not connected)
+    far = np.maximum(reach[:, None], reach[None, :])
+    est = np.where(settled | settled.T, both, far)
+    comp = np.where(ok, coarse.component[np.maximum(regions, 0)], -1)
+    apart = (comp[:, None] != comp[None, :]) | ~ok[:, None] | ~ok[None, :]
+    est[apart] = np.inf
     straight = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
-    est = np.full_like(straight, np.inf)
-    distinct, inverse = np.unique(regions, return_inverse=True)
-    for u, r in enumerate(distinct):
-        if r < 0:  # not in a traversable cell: leave it to the planner to say why
-            continue
-        rows = np.flatnonzero(inverse == u)
-        d, _ = coarse.distances(np.array([r]))
-        col = np.where(regions >= 0, d[np.maximum(regions, 0)], np.inf)
-        est[rows] = col[None, :]
     est = np.maximum(est, straight)
-    est = np.minimum(est, est.T)  # (the region graph is symmetric; keep exact symmetry)
     np.fill_diagonal(est, 0.0)
-    log.info("coarse leg estimates for %d points (%d regions) in %.2f s", len(pts),
-             len(distinct), time.perf_counter() - t0)
+    log.info("coarse leg estimates for %d points (%d regions) in %.2f s", n, len(distinct),
+             time.perf_counter() - t0)
     return est
 
 

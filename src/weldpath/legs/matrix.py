@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -68,6 +69,9 @@ class LegMatrix:
     stats: dict[str, float] = field(default_factory=dict)
     estimate: np.ndarray | None = None  #: (n, n) collision-aware guide for unplanned pairs
     capped: set[Pair] = field(default_factory=set)
+    #: one entry per planning call (lazy mode: per round): label, legs, cached, straight,
+    #: planned, capped, time_s
+    rounds: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -123,7 +127,8 @@ class LegMatrix:
                          self.dist[sel].copy(), self.exact[sel].copy(), moved(self.paths),
                          moved(self.sources), dict(self.stats),
                          None if self.estimate is None else self.estimate[sel].copy(),
-                         {(new[a], new[b]) for a, b in self.capped if a in new and b in new})
+                         {(new[a], new[b]) for a, b in self.capped if a in new and b in new},
+                         list(self.rounds))
 
     def sequencing_matrix(self, lower_bounds: bool) -> np.ndarray:
         """The (n, n) matrix a sequencer works on: planned lengths, ``inf`` for capped pairs,

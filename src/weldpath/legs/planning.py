@@ -141,6 +141,10 @@ def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], p
                         ("time_s", time.perf_counter() - t0)):
         st[name] = st.get(name, 0) + value
     st["no_path"] = float(len(legs.missing_pairs()) - len(legs.capped))
+    legs.rounds.append({"label": label, "legs": len(wanted), "cached": n_cached,
+                        "straight": counts["straight"], "planned": counts["planner"],
+                        "no_path": counts["none"], "capped": counts["capped"],
+                        "time_s": time.perf_counter() - t0})
     log.info("%s: %d needed, %d from cache, %d straight, %d planned, %d without path, "
              "%d capped", label, len(wanted), n_cached, counts["straight"], counts["planner"],
              counts["none"], counts["capped"])

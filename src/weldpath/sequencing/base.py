@@ -32,12 +32,16 @@ class SequenceProblem:
     ``np.inf`` marks a pair with no leg. The diagonal is ignored (stored as 0). ``start`` fixes
     the first joint; ``closed`` asks for a tour that returns to its first joint, whose
     closing leg then counts in the length. The matrix is copied and made read-only.
+    ``initial`` is an order to start from (a permutation of the nodes), for sequencers that
+    improve an order (ILS): lazy leg planning re-sequences a matrix that changed in a few
+    entries, and starting from the last order saves most of the work.
     """
 
     dist: np.ndarray
     ids: tuple[str, ...]
     start: int | None = None
     closed: bool = False
+    initial: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         d = np.array(self.dist, dtype=np.float64, copy=True)
@@ -74,6 +78,11 @@ class SequenceProblem:
         object.__setattr__(self, "ids", ids)
         object.__setattr__(self, "start", None if self.start is None else int(self.start))
         object.__setattr__(self, "closed", bool(self.closed))
+        if self.initial is not None:
+            order = tuple(int(v) for v in self.initial)
+            if sorted(order) != list(range(n)):
+                raise ParameterError(f"initial order is not a permutation of 0..{n - 1}")
+            object.__setattr__(self, "initial", order)
 
     @property
     def n(self) -> int:

@@ -41,7 +41,9 @@ class ILSParams:
     reproducible). ``neighbours``: candidate list length (8 beat 10 and 12). ``max_segment``:
     longest block a kick moves; 500 makes the kick a plain random double bridge up to about 1000
     nodes and keeps it local beyond (measured best of 50/150/300/500/global at n = 1000, 2000).
-    ``exact_below``: problems with fewer nodes go to Held-Karp instead.
+    ``exact_below``: problems with fewer nodes go to Held-Karp instead. ``warm``: the fraction
+    of the kick budget used when the problem gives an ``initial`` order to start from (the
+    matrix changed little since that order was found).
     """
 
     kicks: int | None = None
@@ -50,12 +52,15 @@ class ILSParams:
     max_segment: int = 500
     chunk: int = 2000
     exact_below: int = 10
+    warm: float = 0.1
 
     def __post_init__(self) -> None:
         if self.kicks is not None and self.kicks < 0:
             raise ParameterError("ils kicks must be >= 0")
         if self.time_limit_s <= 0 or self.neighbours < 1 or self.max_segment < 1 or self.chunk < 1:
             raise ParameterError("ils needs time_limit_s > 0, neighbours, max_segment, chunk >= 1")
+        if not 0.0 < self.warm <= 1.0:
+            raise ParameterError("ils warm must be in (0, 1]")
         if not 0 <= self.exact_below <= 17:
             raise ParameterError("ils exact_below must be in 0..17 (Held-Karp memory)")
 
@@ -119,8 +124,14 @@ class ILSSequencer:
         finite = d[d < penalty]
         eps = 1e-9 * max(float(finite.max()) if finite.size else 1.0, 1e-12)
         nb = ls.neighbour_lists(d, p.neighbours)
-        tour = ls.nearest_neighbour_tour(d, int(gen.integers(m)))
+        first = int(gen.integers(m))
         budget = p.kick_budget(m)
+        if problem.initial is not None:  # warm start: the order given, as a closed tour
+            tour = np.array(problem.initial if dummy < 0 else (dummy, *problem.initial),
+                            dtype=np.int64)
+            budget = max(p.chunk, int(p.warm * budget)) if p.kicks is None else budget
+        else:
+            tour = ls.nearest_neighbour_tour(d, first)
         seg = max(1, min(p.max_segment, (m - 2) // 2))
         history: list[float] = []
         done = improving = 0
@@ -152,6 +163,7 @@ class ILSSequencer:
             iterations=done,
             history=history,
             stats={"kicks": done, "improving_kicks": improving, "stopped_by": stopped_by,
+                   "warm_start": problem.initial is not None,
                    "neighbours": min(p.neighbours, m - 1), "max_segment": seg},
         )
         if result.stats["missing_legs"]:

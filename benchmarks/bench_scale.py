@@ -1,0 +1,186 @@
+"""Scale benchmark: ``weldpath plan`` on the built-in car body (``biw``) at 100 to 4000 welds.
+
+Each size is a fresh ``weldpath plan`` process on ``weldpath scene biw --welds N`` (the welds
+inside closed sections skipped with ``--skip-unreachable``), with a warm Numba cache and an
+empty leg cache. Reported per size: wall time, the stages recorded in the plan (grid and
+coarse level, leg estimates, legs per lazy round, sequencing, bound), legs planned, the peak
+memory of the whole process tree (sum of the proportional set sizes of weldpath and its
+workers, sampled every 0.2 s; PSS counts pages shared after fork once), the gap to the lower
+bound, and whether ``weldpath check`` passes. Draws ``docs/img/scale.png`` (log-log) and
+writes the "scale" section of BENCHMARKS.md.
+
+Run: ``python benchmarks/bench_scale.py [--sizes 100,300,1000,4000] [--workers N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks._report import ROOT, markdown_table, update_section
+
+TARGETS = {300: 120.0, 4000: 600.0}  #: seconds on 2 cores (issue: car bodies in minutes)
+MEMORY_TARGET = 4 * 2**30
+
+
+def tree_pss(pid: int) -> int:
+    """Sum of the proportional set sizes of process ``pid`` and its children, bytes."""
+    import psutil
+
+    try:
+        root = psutil.Process(pid)
+        procs = [root, *root.children(recursive=True)]
+    except psutil.Error:
+        return 0
+    total = 0
+    for p in procs:
+        try:
+            total += p.memory_full_info().pss
+        except psutil.Error:
+            continue
+    return total
+
+
+def run_plan(cmd: list[str], env: dict[str, str]) -> tuple[float, int, subprocess.CompletedProcess]:
+    """Wall time, peak tree memory and the finished process of ``cmd``."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    peak = [0]
+    stop = threading.Event()
+
+    def sample() -> None:
+        while not stop.is_set():
+            peak[0] = max(peak[0], tree_pss(proc.pid))
+            stop.wait(0.2)
+
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    out, err = proc.communicate()
+    wall = time.perf_counter() - t0
+    stop.set()
+    th.join()
+    return wall, peak[0], subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def bench_size(n: int, tmp: Path, workers: int | None) -> dict:
+    scene_dir = tmp / f"scene-{n}"
+    subprocess.run([sys.executable, "-m", "weldpath.cli.main", "scene", "biw", "--welds",
+                    str(n), "--out", str(scene_dir)], check=True, capture_output=True)
+    meshes = sorted(scene_dir.glob("*.stl"))
+    out = tmp / f"plan-{n}"
+    mesh_args = [a for m in meshes for a in ("--mesh", str(m))]
+    cmd = [sys.executable, "-m", "weldpath.cli.main", "plan", *mesh_args, "--joints",
+           str(scene_dir / "joints.csv"), "--out", str(out), "--skip-unreachable", "--json",
+           "--no-progress"]
+    if workers:
+        cmd += ["--set", f"legs.workers={workers}"]
+    env = {**os.environ, "WELDPATH_CACHE": str(tmp / f"cache-{n}")}
+    wall, peak, r = run_plan(cmd, env)
+    if r.returncode != 0:
+        raise SystemExit(f"weldpath plan ({n} welds) failed:\n{r.stderr[-3000:]}")
+    plan = json.loads((out / "plan.json").read_text())
+    chk = subprocess.run([sys.executable, "-m", "weldpath.cli.main", "check",
+                          str(out / "plan.json")], capture_output=True, text=True, check=False)
+    st = plan["statistics"]
+    rounds = st.get("leg_rounds", [])
+    return {"n": n, "wall": wall, "peak": peak, "times": plan["times"],
+            "rounds": rounds, "legs": st["legs"], "gap": plan.get("gap"),
+            "length": plan["total_length"], "bound": plan.get("lower_bound"),
+            "check": chk.returncode == 0, "unreachable": len(plan.get("unreachable", [])),
+            "grid": st.get("environment", {}).get("cells"),
+            "coarse": (st.get("coarse") or {}).get("time_s", 0.0)}
+
+
+def plot(results: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ns = [r["n"] for r in results]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    ax.loglog(ns, [r["wall"] for r in results], "o-", label="wall time, whole run")
+    for key, style in (("environment", "s--"), ("legs", "^--"), ("sequence", "v--"),
+                       ("estimates", "d:"), ("bound", "x:")):
+        vals = [max(r["times"].get(key, 0.0), 1e-3) for r in results]
+        ax.loglog(ns, vals, style, label=key)
+    for n, t in TARGETS.items():
+        ax.scatter([n], [t], marker="*", s=120, color="crimson", zorder=5)
+    ax.scatter([], [], marker="*", s=120, color="crimson", label="target (2 cores)")
+    ax.set_xlabel("welds on the car body")
+    ax.set_ylabel("seconds")
+    ax.set_title("weldpath plan on the biw scene, 2 cores")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="100,300,1000,4000", help="weld counts, comma-separated")
+    ap.add_argument("--workers", type=int, help="leg workers (default: all cores)")
+    ap.add_argument("--no-write", action="store_true", help="print only, keep BENCHMARKS.md")
+    args = ap.parse_args()
+    sizes = [int(s) for s in args.sizes.split(",")]
+    # warm the Numba cache once so the sizes compare planning, not compilation
+    with tempfile.TemporaryDirectory(prefix="weldpath-bench-scale-") as d:
+        bench_size(20, Path(d), args.workers)
+        results = []
+        for n in sizes:
+            res = bench_size(n, Path(d), args.workers)
+            print(f"{n} welds: {res['wall']:.1f} s, peak {res['peak'] / 2**30:.2f} GiB, "
+                  f"gap {100 * (res['gap'] or 0):.1f} %, check {'ok' if res['check'] else 'FAIL'}",
+                  flush=True)
+            results.append(res)
+    rows = []
+    for r in results:
+        t = r["times"]
+        per_round = ", ".join(f"{int(x['legs'])}/{x['time_s']:.1f}" for x in r["rounds"][:6])
+        if len(r["rounds"]) > 6:
+            rest = r["rounds"][6:]
+            per_round += (f", +{len(rest)} rounds: {sum(int(x['legs']) for x in rest)}/"
+                          f"{sum(x['time_s'] for x in rest):.1f}")
+        rows.append([r["n"], r["unreachable"], f"{r['wall']:.1f}",
+                     f"{t.get('environment', 0):.1f} ({r['coarse']:.1f})",
+                     f"{t.get('estimates', 0):.1f}", f"{t.get('legs', 0):.1f}", per_round,
+                     f"{t.get('sequence', 0):.1f}", f"{t.get('bound', 0):.1f}",
+                     f"{int(r['legs'].get('legs', 0))} ({int(r['legs'].get('planned', 0))} "
+                     "searched)",
+                     f"{r['peak'] / 2**30:.2f}", f"{100 * (r['gap'] or 0):.1f}",
+                     "pass" if r["check"] else "FAIL"])
+    table = markdown_table(
+        ["welds", "skipped (sealed)", "wall s", "grid + coarse (coarse) s", "estimates s",
+         "legs s", "legs/s per lazy round", "sequence s", "bound s", "legs planned",
+         "peak memory GiB", "gap %", "check"], rows)
+    img = ROOT / "docs" / "img" / "scale.png"
+    plot(results, img)
+    targets = "; ".join(f"{n} welds in at most {t / 60:.0f} min" for n, t in TARGETS.items())
+    body = (
+        "`weldpath plan --skip-unreachable` on `weldpath scene biw --welds N` (4.4 x 1.8 x 1.4 m "
+        "body, 77,408 triangles, 91.5 M cells at 5 mm), one fresh process per size, Numba cache "
+        "warm, leg cache empty. Targets: " + targets + ", peak memory at most 4 GiB. "
+        "*Legs/s per lazy round*: legs needed and seconds of each planning round (round 1: each "
+        "joint's nearest neighbours by the coarse estimate). *Gap*: to the 1-tree lower bound, "
+        "which counts every unplanned pair at its straight-line length (a valid but loose bound "
+        "on a car body, where welds on the two sides of a sheet are close as the crow flies). "
+        "*Peak memory*: the whole process tree (PSS).\n\n" + table + "\n\n"
+        "![scale](docs/img/scale.png)\n")
+    print(body)
+    if not args.no_write:
+        update_section("scale", "Scale: whole car bodies (biw scene)", body)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,102 @@
+"""Lazy leg planning keeps its promises: a capped or unplanned leg never makes a plan look
+better than it is, estimates guide but never bound, and workers do not change the plan."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from tests.pipeline.scenes import ClampScene, quick_legs, write_clamp_scene
+
+from weldpath.config import PlanParams
+from weldpath.legs import plan_legs
+from weldpath.outputs.plan_file import plan_to_dict
+from weldpath.pipeline import Route, plan, run_stages
+from weldpath.sequencing.base import SequenceProblem
+from weldpath.sequencing.registry import solve_sequence
+
+#: Eight joints on the plate round the clamp (x = 0, |y| < 30): legs across it are detours.
+XY = ((-30, 0), (30, 0), (-30, 20), (30, -20), (20, 40), (-20, -40), (-12, 20), (12, 20))
+
+
+@pytest.fixture
+def scene(tmp_path: Path) -> ClampScene:
+    return write_clamp_scene(tmp_path / "scene", XY)
+
+
+def true_optimum(scene: ClampScene, p: PlanParams) -> float:
+    """The optimal open route over every leg planned without a search budget (exact DP)."""
+    full = dataclasses.replace(p, local_params=None, legs=quick_legs(mode="all"))
+    st = run_stages(scene.workpiece, scene.joints, full)
+    legs = plan_legs(st.environment, st.route.points, st.route.ids, full.local,
+                     full.local_params, 0, full.legs)
+    assert np.isfinite(legs.dist).all()
+    res = solve_sequence(SequenceProblem(legs.dist, legs.ids), "exact")
+    return float(res.length)
+
+
+@pytest.mark.parametrize("sequencer", ["ils", "exact"])
+@pytest.mark.parametrize("mode", ["all", "neighbours"])
+def test_capped_legs_never_raise_the_bound_above_the_optimum(scene: ClampScene, sequencer: str,
+                                                             mode: str) -> None:
+    capped = PlanParams.from_options(None, local="lazy-theta", sequencer=sequencer,
+                                     max_expansions=40)
+    capped = dataclasses.replace(capped, legs=quick_legs(mode=mode, neighbours=2))
+    st = run_stages(scene.workpiece, scene.joints, capped)
+    assert st.legs.capped, "the budget must cap some detour legs for this test to mean anything"
+    p = st.plan
+    best = true_optimum(scene, capped)
+    assert p.lower_bound is not None
+    assert p.lower_bound <= best + 1e-9
+    assert p.total_length >= best - 1e-9  # the plan's route is a real route
+    assert not p.optimal or np.isclose(p.total_length, best)
+    # no plan leg is a capped one
+    capped_ids = {frozenset((st.legs.ids[a], st.legs.ids[b])) for a, b in st.legs.capped}
+    assert not capped_ids & {frozenset((leg.from_id, leg.to_id)) for leg in p.legs}
+
+
+def test_estimates_guide_but_the_bound_uses_straight_lines(scene: ClampScene) -> None:
+    p = dataclasses.replace(PlanParams(sequencer="ils"),
+                            legs=quick_legs(mode="neighbours", neighbours=1))
+    st = run_stages(scene.workpiece, scene.joints, p)
+    legs = st.legs
+    assert legs.estimate is not None
+    straight = np.linalg.norm(legs.points[:, None] - legs.points[None], axis=-1)
+    assert (legs.estimate >= straight - 1e-9).all()
+    unplanned = ~legs.exact
+    assert np.allclose(legs.dist[unplanned], straight[unplanned])  # bounds: straight lines
+    assert st.plan.lower_bound <= true_optimum(scene, p) + 1e-9
+
+
+def test_neighbours_are_chosen_by_the_collision_aware_estimate(scene: ClampScene) -> None:
+    """Joints 1 (-30, 0) and 7 (-12, 20) sit on one side of the clamp, 8 (12, 20) on the
+    other, closer to 7 as the crow flies than 1 is: the estimate (coarse blocks of 2 cells)
+    ranks 1 first."""
+    base = PlanParams(sequencer="ils")
+    env = dataclasses.replace(base.environment, coarse_block=2)
+    p = dataclasses.replace(base, environment=env, legs=quick_legs(mode="neighbours"))
+    st = run_stages(scene.workpiece, scene.joints, p)
+    i7, i1, i8 = (st.route.ids.index(k) for k in ("7", "1", "8"))
+    straight = np.linalg.norm(st.legs.points[i7] - st.legs.points, axis=1)
+    assert straight[i8] < straight[i1]
+    assert st.legs.estimate[i7, i1] < st.legs.estimate[i7, i8]
+    pairs = Route.initial_pairs(st.route, p, st.legs)
+    assert (min(i7, i1), max(i7, i1)) in pairs
+
+
+def test_one_and_two_workers_give_the_same_plan_bit_for_bit(scene: ClampScene) -> None:
+    def run(workers: int) -> dict:
+        legs = quick_legs(mode="neighbours", workers=workers, serial_below=1, batch_size=2)
+        p = dataclasses.replace(PlanParams(sequencer="ils"), legs=legs)
+        d = plan_to_dict(plan(scene.workpiece, scene.joints, p), scene.folder)
+        for key in ("times", "statistics"):
+            d.pop(key, None)
+        for key in ("workers", "serial_below", "batch_size"):  # how, not what
+            d["parameters"]["config"]["legs"].pop(key)
+        return d
+
+    one, two = run(1), run(2)
+    assert json.dumps(one, sort_keys=True) == json.dumps(two, sort_keys=True)
