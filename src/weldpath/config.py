@@ -38,7 +38,7 @@ from weldpath.robot.params import RobotParams
 #: The sequencer used when none is named.
 DEFAULT_SEQUENCER = "auto"
 SECTIONS = ("grid", "local", "sequence", "legs", "plan", "robot")
-_ENV_KEYS = ("max_snap", "far_warning_cells")
+_ENV_KEYS = ("max_snap", "far_warning_cells", "coarse_block")
 _PLAN_KEYS = ("start", "closed", "home", "seed", "skip_unreachable")
 
 

@@ -239,11 +239,13 @@ class Solver:
         self.offset = 0.0
         self.last: tuple[SequenceProblem, SequenceResult] | None = None
 
-    def problem(self, legs: LegMatrix, bounds: bool = False) -> SequenceProblem:
+    def problem(self, legs: LegMatrix, bounds: bool = False, settle: bool = False
+                ) -> SequenceProblem:
         """The sequencing problem on ``legs``; ``bounds``: on the matrix of lower bounds
-        (planned lengths, straight lines elsewhere) that plan bounds are computed on."""
+        (planned lengths, straight lines elsewhere) that plan bounds are computed on;
+        ``settle``: on planned legs only (see ``LegParams.explore_rounds``)."""
         r, n = self.route, self.route.n
-        d = legs.dist if bounds else legs.sequencing_matrix(self.lower_bounds)
+        d = legs.dist if bounds else legs.sequencing_matrix(self.lower_bounds, settle)
         if not r.has_home:
             return SequenceProblem(d, r.ids, start=r.start, closed=self.p.closed)
         base = SequenceProblem(d[:n, :n], r.ids[:n])
@@ -260,12 +262,16 @@ class Solver:
         """Sequence on ``legs``; from the second call on, starting from the last order."""
         from weldpath.sequencing.registry import solve_sequence
 
-        problem = self.problem(legs)
-        if self.last is not None and self.last[0].n == problem.n:
-            problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
+        settle = not self.lower_bounds and self.rounds >= self.p.legs.explore_rounds
         t0 = time.perf_counter()
-        result = solve_sequence(problem, self.p.sequencer, self.p.sequencer_params,
-                                np.random.default_rng(self.seed), allow_missing=True)
+        for planned_only in ((True, False) if settle else (False,)):
+            problem = self.problem(legs, settle=planned_only)
+            if self.last is not None and self.last[0].n == problem.n:
+                problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
+            result = solve_sequence(problem, self.p.sequencer, self.p.sequencer_params,
+                                    np.random.default_rng(self.seed), allow_missing=True)
+            if not result.stats.get("missing_legs"):  # (settling failed: explore once more)
+                break
         self.time_s += time.perf_counter() - t0
         self.rounds += 1
         self.last = (problem, result)

@@ -1,10 +1,10 @@
 """Lazy leg planning keeps its promises: a capped or unplanned leg never makes a plan look
-better than it is, estimates guide but never bound, and workers do not change the plan."""
+better than it is, and estimates guide but never bound (that workers do not change the plan is
+tests/pipeline/test_pipeline.py::test_result_does_not_depend_on_workers_or_executor)."""
 
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +13,7 @@ from tests.pipeline.scenes import ClampScene, quick_legs, write_clamp_scene
 
 from weldpath.config import PlanParams
 from weldpath.legs import plan_legs
-from weldpath.outputs.plan_file import plan_to_dict
-from weldpath.pipeline import Route, plan, run_stages
+from weldpath.pipeline import Route, run_stages
 from weldpath.sequencing.base import SequenceProblem
 from weldpath.sequencing.registry import solve_sequence
 
@@ -85,18 +84,3 @@ def test_neighbours_are_chosen_by_the_collision_aware_estimate(scene: ClampScene
     assert st.legs.estimate[i7, i1] < st.legs.estimate[i7, i8]
     pairs = Route.initial_pairs(st.route, p, st.legs)
     assert (min(i7, i1), max(i7, i1)) in pairs
-
-
-def test_one_and_two_workers_give_the_same_plan_bit_for_bit(scene: ClampScene) -> None:
-    def run(workers: int) -> dict:
-        legs = quick_legs(mode="neighbours", workers=workers, serial_below=1, batch_size=2)
-        p = dataclasses.replace(PlanParams(sequencer="ils"), legs=legs)
-        d = plan_to_dict(plan(scene.workpiece, scene.joints, p), scene.folder)
-        for key in ("times", "statistics"):
-            d.pop(key, None)
-        for key in ("workers", "serial_below", "batch_size"):  # how, not what
-            d["parameters"]["config"]["legs"].pop(key)
-        return d
-
-    one, two = run(1), run(2)
-    assert json.dumps(one, sort_keys=True) == json.dumps(two, sort_keys=True)

@@ -3,6 +3,7 @@ determinism across workers, the leg cache and the lazy neighbours mode."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -114,8 +115,14 @@ def test_missing_legs_are_avoided_when_an_order_exists(tmp_path: Path) -> None:
     assert p.statistics["legs"]["no_path"] == 1
 
 
-def test_result_does_not_depend_on_workers_or_executor(clamp_scene: ClampScene) -> None:
-    runs = [plan(clamp_scene.workpiece, clamp_scene.joints, params(legs=legs), executor=ex)
+@pytest.mark.parametrize("sequencer, mode", [("auto", "auto"), ("ils", "neighbours")])
+def test_result_does_not_depend_on_workers_or_executor(clamp_scene: ClampScene, sequencer: str,
+                                                       mode: str) -> None:
+    """Bit for bit apart from timings; ("ils", "neighbours"): lazy rounds on the coarse
+    level's estimates with warm-started ILS."""
+    runs = [plan(clamp_scene.workpiece, clamp_scene.joints,
+                 params(legs=dataclasses.replace(legs, mode=mode), sequencer=sequencer),
+                 executor=ex)
             for legs, ex in ((quick_legs(), None),
                              (quick_legs(workers=2, serial_below=1, batch_size=2), None),
                              (quick_legs(workers=2, serial_below=1), ThreadPoolExecutor(2)))]
@@ -182,8 +189,11 @@ def _comparable(p: weldpath.Plan) -> str:
     d = plan_to_dict(p)
     d.pop("times")
     d["parameters"]["config"].pop("legs")  # workers, batches: how, not what
-    for key in ("time_s", "planner_time_s"):
+    for key in ("time_s", "planner_time_s", "estimate_time_s"):
         d["statistics"]["legs"].pop(key, None)
     d["statistics"]["sequencer"].pop("time_s", None)
     d["statistics"].get("environment", {}).pop("time_s", None)
+    (d["statistics"].get("coarse") or {}).pop("time_s", None)
+    for r in d["statistics"].get("leg_rounds", []):
+        r.pop("time_s", None)
     return json.dumps(d, sort_keys=True)

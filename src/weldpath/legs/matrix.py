@@ -130,12 +130,15 @@ class LegMatrix:
                          {(new[a], new[b]) for a, b in self.capped if a in new and b in new},
                          list(self.rounds))
 
-    def sequencing_matrix(self, lower_bounds: bool) -> np.ndarray:
+    def sequencing_matrix(self, lower_bounds: bool, planned_only: bool = False) -> np.ndarray:
         """The (n, n) matrix a sequencer works on: planned lengths, ``inf`` for capped pairs,
         and for unplanned pairs the straight-line lower bound (``lower_bounds``: a sequencer
-        that proves optimality needs them) or else the collision-aware estimate."""
+        that proves optimality needs them) or else the collision-aware estimate, or ``inf``
+        (``planned_only``: the order may only use planned legs)."""
         d = self.dist.copy()
-        if not lower_bounds and self.estimate is not None:
+        if planned_only:
+            np.copyto(d, np.inf, where=~self.exact)
+        elif not lower_bounds and self.estimate is not None:
             guess = np.maximum(d, self.estimate)
             np.copyto(d, guess, where=~self.exact)
         for a, b in self.capped:

@@ -33,6 +33,12 @@ class LegParams:
         60 joints are 1,770 legs; on a car body a leg across the body is a detour of metres).
     max_rounds
         Lazy mode: give up refining after this many sequence/plan rounds.
+    explore_rounds
+        Lazy mode with estimates: after this many rounds the sequencer may only use planned
+        legs (default 6). Estimates are close to the planned lengths, so without this limit a
+        heuristic sequencer keeps trading a planned leg for an unplanned one a little shorter
+        on paper: on 3,880 car-body welds more than 40 rounds of 4 legs each. The previous
+        order is then fully planned, so one more round always settles.
     estimates
         Lazy mode with a sequencer that does not prove optimality: sequence unplanned pairs on
         the coarse level's collision-aware estimate (:mod:`weldpath.legs.estimate`) instead of
@@ -54,6 +60,7 @@ class LegParams:
     neighbours: int = 3
     all_pairs_below: int = 60
     max_rounds: int = 100
+    explore_rounds: int = 6
     estimates: bool = True
     cache: bool = True
     cache_dir: str | None = None
@@ -65,8 +72,10 @@ class LegParams:
         if self.mode not in LEG_MODES:
             raise ParameterError(f"legs mode must be one of {', '.join(LEG_MODES)}, "
                                  f"got {self.mode!r}")
-        if self.neighbours < 1 or self.all_pairs_below < 2 or self.max_rounds < 1:
-            raise ParameterError("legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1")
+        if self.neighbours < 1 or self.all_pairs_below < 2 or self.max_rounds < 1 or \
+                self.explore_rounds < 1:
+            raise ParameterError("legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1, "
+                                 "explore_rounds >= 1")
         if self.workers is not None and self.workers < 1:
             raise ParameterError(f"workers must be >= 1, got {self.workers}")
         if self.batch_size is not None and self.batch_size < 1:
