@@ -81,6 +81,15 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
                params: PlanParams | None = None, seed: int | None = None,
                executor: Executor | None = None, progress: bool = False) -> Stages:
     """:func:`plan`, keeping the environment, leg matrix and sequencing problem."""
+    from weldpath import progress as bars
+
+    with bars.shown(progress):
+        return _run_stages(workpiece, joints, params, seed, executor, progress)
+
+
+def _run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
+                params: PlanParams | None, seed: int | None, executor: Executor | None,
+                progress: bool) -> Stages:
     p = params or PlanParams()
     seed = p.seed if seed is None else int(seed)
     t0 = time.perf_counter()

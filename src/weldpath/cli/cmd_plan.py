@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -184,6 +185,8 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
     from weldpath.pipeline import run_stages
 
     progress = not getattr(args, "no_progress", False)
+    if workpiece is not None and joints:
+        announce_grid(workpiece, joints, params)
     stages = run_stages(workpiece, joints, params, progress=progress)
     result = stages.plan
     files = {"plan": write_plan(result, out / "plan.json")}
@@ -204,6 +207,19 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
                              xlabel="iteration", ylabel="route length (mm)")
             files["convergence"] = out / "convergence.png"
     return Outputs(result, files, stages)
+
+
+def announce_grid(workpiece: Workpiece, joints: list, params: PlanParams) -> None:
+    """Say on stderr how big the grid will be before building it (a car body is ~100 M
+    cells); the build itself refuses a grid over ``--max-memory``."""
+    from weldpath.environment.model import grid_plan
+
+    shape, need = grid_plan(workpiece, joints, params.environment)
+    g = params.environment.grid
+    cells = shape[0] * shape[1] * shape[2]
+    print(f"grid {shape[0]} x {shape[1]} x {shape[2]} = {cells / 1e6:.1f} M cells of "
+          f"{g.cell:g} mm, about {need / 2**30:.2f} GiB to build "
+          f"(limit {g.max_memory_bytes / 2**30:.2f} GiB)", file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -95,6 +95,18 @@ class Environment:
         return np.array([v.position for v in self.virtual]).reshape(-1, 3)
 
 
+def grid_plan(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, ...],
+              params: EnvironmentParams | None = None) -> tuple[tuple[int, int, int], int]:
+    """(shape, estimated peak bytes) of the grid :func:`build_environment` would build, without
+    building it: to say how big a job is before the long work starts."""
+    from weldpath.environment.grid import estimate_memory, grid_frame
+
+    params = params or EnvironmentParams()
+    pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints))])
+    _, shape = grid_frame(np.stack([pts.min(axis=0), pts.max(axis=0)]), params.grid)
+    return shape, estimate_memory(shape)
+
+
 def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, ...],
                       params: EnvironmentParams | None = None, skip_unreachable: bool = False
                       ) -> Environment:
@@ -105,12 +117,16 @@ def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, .
     them; with ``skip_unreachable`` they are left out of the environment's joints instead and
     listed in :attr:`Environment.unreachable` (with a warning).
     """
+    from weldpath import progress
+
     params = params or EnvironmentParams()
     t0 = time.perf_counter()
     gp = params.grid
+    steps = progress.bar(3 if params.coarse_block > 0 else 2, "grid", "step")
     pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints))])
     bounds = np.stack([pts.min(axis=0), pts.max(axis=0)])
     grid = build_grid(workpiece.triangles, bounds, gp)
+    steps.update(1)
     radius = max(gp.band, gp.clearance + params.far_warning_cells * gp.cell) + 1e-6
     checker = ClearanceChecker.build(workpiece.triangles, radius)
     warnings = []
@@ -134,8 +150,11 @@ def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, .
         warnings.append(msg)
     kept = tuple(j for j, s in zip(joints, snapped) if not isinstance(s, Unreachable))
     virtual = tuple(s for s in snapped if isinstance(s, VirtualJoint))
+    steps.update(1)
     coarse = (CoarseGraph.build(grid.flags, grid.origin, grid.cell, params.coarse_block)
               if params.coarse_block > 0 else None)
+    steps.update(1 if coarse is not None else 0)
+    steps.close()
     elapsed = time.perf_counter() - t0
     return Environment(grid, checker, kept, virtual, workpiece, params, elapsed,
                        tuple(warnings), coarse, lost)

@@ -23,6 +23,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from weldpath import progress
 from weldpath.errors import ParameterError
 from weldpath.sequencing import _localsearch as ls
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, make_result, penalised
@@ -137,6 +138,7 @@ class ILSSequencer:
         done = improving = 0
         stopped_by = "kicks"
         length = ls.tour_length(d, tour)
+        shown = progress.bar(budget, f"sequence ({self.name}, {m} nodes)", "kick")
         while True:
             size = min(p.chunk, budget - done)
             kicks = np.empty((max(size, 0), 3), dtype=np.int64)
@@ -146,6 +148,7 @@ class ILSSequencer:
             length, better = ls.iterated_local_search(d, nb, tour, kicks, eps)
             done += max(size, 0)
             improving += better
+            shown.update(max(size, 0))
             history.append(self._real(length, dummy, problem, d, penalty))
             if done >= budget:
                 break
@@ -154,6 +157,7 @@ class ILSSequencer:
                 log.info("ils stopped on its %.1f s time limit after %d kicks", p.time_limit_s,
                          done)
                 break
+        shown.close()
         order = tour_to_order(tour, dummy)
         result = make_result(
             problem,
