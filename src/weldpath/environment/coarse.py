@@ -214,6 +214,44 @@ def _edges(labels: np.ndarray, flags: np.ndarray, block: int, offsets: np.ndarra
     return out[:m]
 
 
+@njit(cache=True, inline="always")
+def _push(heap_d: np.ndarray, heap_v: np.ndarray, size: int, d: float, v: int
+          ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Push ``(d, v)`` on the binary min-heap ``heap_d``/``heap_v`` of ``size`` entries,
+    growing its arrays when full; returns the (possibly new) arrays and the new size."""
+    if size == heap_d.shape[0]:
+        heap_d = np.concatenate((heap_d, np.empty(size)))
+        heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
+    pos = size
+    while pos > 0 and heap_d[(pos - 1) >> 1] > d:
+        heap_d[pos], heap_v[pos] = heap_d[(pos - 1) >> 1], heap_v[(pos - 1) >> 1]
+        pos = (pos - 1) >> 1
+    heap_d[pos], heap_v[pos] = d, v
+    return heap_d, heap_v, size + 1
+
+
+@njit(cache=True, inline="always")
+def _pop(heap_d: np.ndarray, heap_v: np.ndarray, size: int) -> tuple[float, int, int]:
+    """Pop the smallest entry; returns (distance, node, new size)."""
+    du, u = heap_d[0], heap_v[0]
+    size -= 1
+    if size > 0:  # sift the last entry down from the root
+        xd, xv = heap_d[size], heap_v[size]
+        pos = 0
+        while True:
+            c = 2 * pos + 1
+            if c >= size:
+                break
+            if c + 1 < size and heap_d[c + 1] < heap_d[c]:
+                c += 1
+            if heap_d[c] >= xd:
+                break
+            heap_d[pos], heap_v[pos] = heap_d[c], heap_v[c]
+            pos = c
+        heap_d[pos], heap_v[pos] = xd, xv
+    return du, u, size
+
+
 @njit(cache=True)
 def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
               sources: np.ndarray, source_dist: np.ndarray, targets: np.ndarray,
@@ -239,34 +277,11 @@ def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
         v = sources[s]
         if source_dist[s] < out[v]:
             out[v] = source_dist[s]
-            if size == heap_d.shape[0]:
-                heap_d = np.concatenate((heap_d, np.empty(size)))
-                heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
-            pos = size
-            size += 1
-            while pos > 0 and heap_d[(pos - 1) >> 1] > source_dist[s]:
-                heap_d[pos], heap_v[pos] = heap_d[(pos - 1) >> 1], heap_v[(pos - 1) >> 1]
-                pos = (pos - 1) >> 1
-            heap_d[pos], heap_v[pos] = source_dist[s], v
+            heap_d, heap_v, size = _push(heap_d, heap_v, size, source_dist[s], v)
     limit = np.inf
     last = 0.0
     while size > 0:
-        du, u = heap_d[0], heap_v[0]
-        size -= 1
-        if size > 0:  # sift the last entry down from the root
-            xd, xv = heap_d[size], heap_v[size]
-            pos = 0
-            while True:
-                c = 2 * pos + 1
-                if c >= size:
-                    break
-                if c + 1 < size and heap_d[c + 1] < heap_d[c]:
-                    c += 1
-                if heap_d[c] >= xd:
-                    break
-                heap_d[pos], heap_v[pos] = heap_d[c], heap_v[c]
-                pos = c
-            heap_d[pos], heap_v[pos] = xd, xv
+        du, u, size = _pop(heap_d, heap_v, size)
         if done[u] or du > out[u]:
             continue
         if du > limit:
@@ -282,15 +297,7 @@ def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
             nd = du + weights[e]
             if nd < out[v]:
                 out[v] = nd
-                if size == heap_d.shape[0]:
-                    heap_d = np.concatenate((heap_d, np.empty(size)))
-                    heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
-                pos = size
-                size += 1
-                while pos > 0 and heap_d[(pos - 1) >> 1] > nd:
-                    heap_d[pos], heap_v[pos] = heap_d[(pos - 1) >> 1], heap_v[(pos - 1) >> 1]
-                    pos = (pos - 1) >> 1
-                heap_d[pos], heap_v[pos] = nd, v
+                heap_d, heap_v, size = _push(heap_d, heap_v, size, nd, v)
     for v in range(n):
         if not done[v]:
             out[v] = np.inf
@@ -315,28 +322,12 @@ def _nearest_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
         heap_v = np.empty(64, dtype=np.int64)
         src = sources[s]
         dist[src] = 0.0
-        heap_d[0], heap_v[0] = 0.0, src
-        size = 1
+        heap_d, heap_v, size = _push(heap_d, heap_v, 0, 0.0, src)
         count = 0
         limit = np.inf
         reached = np.inf
         while size > 0:
-            du, u = heap_d[0], heap_v[0]
-            size -= 1
-            if size > 0:
-                xd, xv = heap_d[size], heap_v[size]
-                pos = 0
-                while True:
-                    c = 2 * pos + 1
-                    if c >= size:
-                        break
-                    if c + 1 < size and heap_d[c + 1] < heap_d[c]:
-                        c += 1
-                    if heap_d[c] >= xd:
-                        break
-                    heap_d[pos], heap_v[pos] = heap_d[c], heap_v[c]
-                    pos = c
-                heap_d[pos], heap_v[pos] = xd, xv
+            du, u, size = _pop(heap_d, heap_v, size)
             if done[u] or du > dist[u]:
                 continue
             if du > limit:
@@ -353,16 +344,7 @@ def _nearest_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
                 nd = du + weights[e]
                 if nd < dist[v]:
                     dist[v] = nd
-                    if size == heap_d.shape[0]:
-                        heap_d = np.concatenate((heap_d, np.empty(size)))
-                        heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
-                    pos = size
-                    size += 1
-                    while pos > 0 and heap_d[(pos - 1) >> 1] > nd:
-                        heap_d[pos] = heap_d[(pos - 1) >> 1]
-                        heap_v[pos] = heap_v[(pos - 1) >> 1]
-                        pos = (pos - 1) >> 1
-                    heap_d[pos], heap_v[pos] = nd, v
+                    heap_d, heap_v, size = _push(heap_d, heap_v, size, nd, v)
         frontier[s] = reached
 
 
