@@ -121,6 +121,8 @@ def _run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     check_reachable(problem, result, legs)
     order = route.joint_order(result, problem)
     t_bound = time.perf_counter()
+    if lazy and not result.optimal:
+        legs = tighten_bound(env, legs, solve, p, seed, executor, progress)
     bound, optimal = solve.bound(legs, result)
     times = {"environment": t_env, "estimates": float(legs.stats.get("estimate_time_s", 0.0)),
              "legs": float(legs.stats["time_s"]),
@@ -304,17 +306,53 @@ class Solver:
             return result.length - self.offset, True
         from weldpath.sequencing.bound import lower_bound
 
-        problem = self.problem(legs, bounds=True)
         length = result.length - self.offset
-        if self.offset:  # home + start: bound the home tour without the start (a relaxation)
+        lb = lower_bound(self._bound_problem(legs))
+        proven = lb.optimal and math.isclose(lb.value, length, rel_tol=1e-9)
+        return max(float(lb.value), 0.0), proven
+
+    def bound_pairs(self, legs: LegMatrix, iterations: int = 100) -> list[tuple[int, int]]:
+        """The unplanned pairs (``i < j``) that the 1-tree bound on ``legs`` rests on: their
+        straight-line lengths are what keeps the bound low (``LegParams.bound_rounds``)."""
+        from weldpath.sequencing.bound import lower_bound
+
+        if legs.n <= 12:  # the bound is the exact DP there: no tree to tighten
+            return []
+        lb = lower_bound(self._bound_problem(legs), method="1-tree", iterations=iterations)
+        return legs.unplanned((int(a), int(b)) for a, b in lb.edges)
+
+    def _bound_problem(self, legs: LegMatrix) -> SequenceProblem:
+        """The problem the bound is computed on: the matrix of lower bounds; with home and a
+        start, the home tour without the start (a relaxation, since ``offset`` is not a
+        length)."""
+        problem = self.problem(legs, bounds=True)
+        if self.offset:
             n = self.route.n
             h = problem.dist[n, :n] - self.offset
             h[self.route.start] += self.offset
             problem = with_home(SequenceProblem(problem.dist[:n, :n], problem.ids[:n]), h,
                                 home_id=HOME)
-        lb = lower_bound(problem)
-        proven = lb.optimal and math.isclose(lb.value, length, rel_tol=1e-9)
-        return max(float(lb.value), 0.0), proven
+        return problem
+
+
+def tighten_bound(env: Environment | None, legs: LegMatrix, solve: Solver, p: PlanParams,
+                  seed: int, executor: Executor | None, progress: bool) -> LegMatrix:
+    """Plan the unplanned legs the 1-tree bound rests on, ``p.legs.bound_rounds`` times.
+
+    In lazy mode an unplanned pair counts at its straight-line length; on a car body the
+    cheapest such pairs are welds on the two sides of a sheet, metres apart for the torch, and
+    the 1-tree takes exactly those. Planning them raises the bound to what the legs really
+    cost; it stays a bound, since a planned length is never below the straight line.
+    """
+    for k in range(p.legs.bound_rounds):
+        pairs = solve.bound_pairs(legs)
+        if not pairs:
+            break
+        log.info("bound round %d: the bound rests on %d unplanned legs", k + 1, len(pairs))
+        legs = plan_legs(env, legs.points, legs.ids, p.local, p.local_params, seed, p.legs,
+                         pairs=pairs, base=legs, executor=executor, progress=progress,
+                         label=f"legs for the bound, round {k + 1}")
+    return legs
 
 
 def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegMatrix) -> None:

@@ -39,6 +39,10 @@ class LegParams:
         heuristic sequencer keeps trading a planned leg for an unplanned one a little shorter
         on paper: on 3,880 car-body welds more than 40 rounds of 4 legs each. The previous
         order is then fully planned, so one more round always settles.
+    bound_rounds
+        Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
+        the 1-tree lower bound rests on before it is reported (default 2; 0 = report the bound
+        on straight lines as it is). See :func:`weldpath.pipeline.tighten_bound`.
     estimates
         Lazy mode with a sequencer that does not prove optimality: sequence unplanned pairs on
         the coarse level's collision-aware estimate (:mod:`weldpath.legs.estimate`) instead of
@@ -61,6 +65,7 @@ class LegParams:
     all_pairs_below: int = 60
     max_rounds: int = 100
     explore_rounds: int = 6
+    bound_rounds: int = 2
     estimates: bool = True
     cache: bool = True
     cache_dir: str | None = None
@@ -73,9 +78,9 @@ class LegParams:
             raise ParameterError(f"legs mode must be one of {', '.join(LEG_MODES)}, "
                                  f"got {self.mode!r}")
         if self.neighbours < 1 or self.all_pairs_below < 2 or self.max_rounds < 1 or \
-                self.explore_rounds < 1:
+                self.explore_rounds < 1 or self.bound_rounds < 0:
             raise ParameterError("legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1, "
-                                 "explore_rounds >= 1")
+                                 "explore_rounds >= 1, bound_rounds >= 0")
         if self.workers is not None and self.workers < 1:
             raise ParameterError(f"workers must be >= 1, got {self.workers}")
         if self.batch_size is not None and self.batch_size < 1:

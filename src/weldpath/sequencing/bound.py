@@ -13,7 +13,7 @@ subtracted again). Missing legs carry the usual penalty, which keeps the bound v
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -26,12 +26,15 @@ EXACT_LIMIT = 12
 
 @dataclass(frozen=True)
 class LowerBound:
-    """``value`` <= the optimal length; ``optimal`` when it is proven equal to the optimum."""
+    """``value`` <= the optimal length; ``optimal`` when it is proven equal to the optimum.
+    ``edges``: the node pairs (m, 2) of the best 1-tree (the legs the bound rests on; empty
+    for the exact DP)."""
 
     value: float
     method: str
     optimal: bool
     iterations: int = 0
+    edges: np.ndarray = field(default_factory=lambda: np.empty((0, 2), dtype=np.int64))
 
 
 def gap(length: float, bound: float | LowerBound) -> float:
@@ -44,14 +47,16 @@ def gap(length: float, bound: float | LowerBound) -> float:
 
 @njit(cache=True)
 def one_tree(
-    d: np.ndarray, pi: np.ndarray, special: int, deg: np.ndarray
+    d: np.ndarray, pi: np.ndarray, special: int, deg: np.ndarray, edges: np.ndarray
 ) -> float:  # pragma: no cover
-    """Penalised 1-tree weight minus 2*sum(pi); node degrees written to ``deg`` (dense Prim)."""
+    """Penalised 1-tree weight minus 2*sum(pi); node degrees written to ``deg`` and the tree's
+    n edges to ``edges`` (n, 2) (dense Prim)."""
     n = d.shape[0]
     key = np.full(n, np.inf)
     parent = np.full(n, -1, dtype=np.int64)
     done = np.zeros(n, dtype=np.bool_)
     deg[:] = 0
+    m = 0
     done[special] = True
     root = 1 if special == 0 else 0
     key[root] = 0.0
@@ -68,6 +73,8 @@ def one_tree(
         if parent[u] >= 0:
             deg[u] += 1
             deg[parent[u]] += 1
+            edges[m, 0], edges[m, 1] = parent[u], u
+            m += 1
         pu = pi[u]
         for v in range(n):
             if not done[v]:
@@ -92,14 +99,17 @@ def one_tree(
     deg[special] += 2
     deg[i1] += 1
     deg[i2] += 1
+    edges[m, 0], edges[m, 1] = special, i1
+    edges[m + 1, 0], edges[m + 1, 1] = special, i2
     return total - 2.0 * pi.sum()
 
 
 @njit(cache=True)
 def ascent(
-    d: np.ndarray, special: int, iterations: int, t1_factor: float
+    d: np.ndarray, special: int, iterations: int, t1_factor: float, best_edges: np.ndarray
 ) -> tuple[float, int, bool]:  # pragma: no cover
-    """Subgradient ascent; returns the best bound, iterations used and whether a tour was hit.
+    """Subgradient ascent; returns the best bound, iterations used and whether a tour was hit;
+    the edges of the best 1-tree are left in ``best_edges`` (n, 2).
 
     Step ``t_k`` follows Volgenant & Jonker's schedule: it falls from ``t1`` to 0 over the run
     with constant second difference; ``t1 = t1_factor * L0 / n`` scales it to an average edge.
@@ -108,13 +118,16 @@ def ascent(
     pi = np.zeros(n)
     deg = np.zeros(n, dtype=np.int64)
     g_prev = np.zeros(n)
-    best = one_tree(d, pi, special, deg)
+    edges = np.empty((n, 2), dtype=np.int64)
+    best = one_tree(d, pi, special, deg, edges)
+    best_edges[:] = edges
     t1 = t1_factor * abs(best) / n
     m = max(iterations, 3)
     for k in range(1, iterations + 1):
-        value = one_tree(d, pi, special, deg)
+        value = one_tree(d, pi, special, deg, edges)
         if value > best:
             best = value
+            best_edges[:] = edges
         tour = True
         for i in range(n):
             if deg[i] != 2:
@@ -172,9 +185,11 @@ def lower_bound(
     d, special, offset, penalty = closed_bound_matrix(problem)
     m = d.shape[0]
     iters = iterations if iterations is not None else int(min(max(3e8 / m**2, 200), 1000))
-    value, used, hit_tour = ascent(d, special, iters, t1_factor)
+    edges = np.empty((m, 2), dtype=np.int64)
+    value, used, hit_tour = ascent(d, special, iters, t1_factor, edges)
     value -= offset
     value -= 1e-10 * max(1.0, abs(value))
     if value >= penalty:
         value = math.inf
-    return LowerBound(float(value), "held-karp-1-tree", bool(hit_tour), int(used))
+    keep = (edges < problem.n).all(axis=1)  # pairs of the problem's nodes (no dummy)
+    return LowerBound(float(value), "held-karp-1-tree", bool(hit_tour), int(used), edges[keep])
