@@ -40,3 +40,29 @@ def test_demo_writes_a_self_contained_plan_that_passes_check(tmp_path: Path, sce
     c = run_cli("check", moved / "plan.json")
     assert c.returncode == 0, c.stdout
     assert c.stdout.startswith("OK")
+
+
+def test_demo_welds_only_for_the_generated_body(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    from weldpath.cli.main import main
+
+    assert main(["demo", "--scene", "paper", "--welds", "40", "--out",
+                 str(tmp_path / "d")]) == 2
+    assert "welds" in capsys.readouterr().err
+    assert not (tmp_path / "d" / "plan.json").exists()
+
+
+def test_plan_states_the_grid_before_building_it(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """A grid over --max-memory is refused with its size named, before any planning."""
+    from weldpath.cli.main import main
+    from weldpath.scenes import get_scene
+
+    scene = get_scene("fixture")
+    args = ["plan", *[a for m in scene.meshes for a in ("--mesh", str(m))], "--joints",
+            str(scene.joints), "--out", str(tmp_path / "p"), "--cell", "0.5",
+            "--max-memory", "0.01"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert " M cells of 0.5 mm, about " in err and "GiB to build" in err
+    assert "would need" in err  # the refusal, with its estimate
