@@ -6,8 +6,9 @@ import os
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from matplotlib.figure import Figure
 
-from weldpath.plotting.style import plt, save
+from weldpath.plotting.style import save
 
 #: Line colours for successive series.
 SERIES_COLORS = ("#1f4fd1", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
@@ -21,7 +22,8 @@ def plot_convergence(series: Mapping[str, Sequence[float]], path: str | os.PathL
     Non-finite values (``inf`` when no ant arrived in an iteration, ``nan``) are left out as
     gaps and counted in the legend, so a series that is infinite at the start still plots.
     """
-    fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=110)
+    fig = Figure(figsize=(7.0, 4.2), dpi=110)
+    ax = fig.subplots()
     plotted = False
     for n, (name, values) in enumerate(series.items()):
         y = np.asarray(list(values), dtype=np.float64)

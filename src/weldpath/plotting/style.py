@@ -1,15 +1,16 @@
-"""Shared figure helpers: headless backend, 3D axes framing, mesh drawing, atomic saving."""
+"""Shared figure helpers: 3D axes framing, mesh drawing, atomic saving.
+
+Figures are :class:`matplotlib.figure.Figure` objects made without pyplot, so weldpath never
+selects a backend (a user's interactive backend stays as it is) and needs no display.
+"""
 
 from __future__ import annotations
 
 import os
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from weldpath.outputs.atomic import atomic_path
@@ -23,7 +24,7 @@ MESH_FACES = ("#b9c0c8", "#e0a458", "#8fbf8f", "#c49bd6", "#9fc5e8", "#f4cccc")
 
 
 def new_figure(n_axes: int = 2, width: float = 13.0, height: float = 6.0) -> tuple[Any, list]:
-    fig = plt.figure(figsize=(width, height), dpi=110)
+    fig = Figure(figsize=(width, height), dpi=110)
     axes = [fig.add_subplot(1, n_axes, i + 1, projection="3d") for i in range(n_axes)]
     return fig, axes
 
@@ -68,8 +69,7 @@ def frame_axes(ax: Any, points: np.ndarray, elev: float, azim: float, title: str
 
 
 def save(fig: Any, path: str | os.PathLike[str]) -> None:
-    """Save atomically and close the figure."""
+    """Save atomically (the figure is not registered with pyplot: nothing to close)."""
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=str(path).rsplit(".", 1)[-1].lower() or "png")
-    plt.close(fig)

@@ -35,13 +35,11 @@ def render_scene(
 ) -> Path:
     """Draw ``meshes`` (mesh, colour) and red labelled ``joints`` in two views into a PNG."""
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     light = np.array([-0.4, -0.8, 0.6]) / np.linalg.norm([-0.4, -0.8, 0.6])
-    fig = plt.figure(figsize=(12, 5.8), dpi=90)
+    fig = Figure(figsize=(12, 5.8), dpi=90)
     everything = np.concatenate([m.vertices for m, _ in meshes])
     lo, hi = everything.min(0), everything.max(0)
     centre, half = (lo + hi) / 2, (hi - lo).max() / 2
@@ -94,7 +92,6 @@ def render_scene(
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp)
-    plt.close(fig)
     return Path(path)
 
 
@@ -102,9 +99,7 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
     """Draw the ``biw`` body with its spot welds: the whole body, and a cut-away view without
     the left body side and the roof that shows the box sections, the cabin and the welds."""
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from weldpath.scenes.biw import build_biw, sample_welds
@@ -113,7 +108,7 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
     points = sample_welds(welds, seed)
     light = np.array([-0.3, -0.6, 0.75]) / np.linalg.norm([-0.3, -0.6, 0.75])
     colours = {"sections": "#7f95ad", "sheets": "#c9ced4", "panels": "#e3d6b8", "roof": "#c7a26b"}
-    fig = plt.figure(figsize=(15, 6.2), dpi=90)
+    fig = Figure(figsize=(15, 6.2), dpi=90)
     everything = np.concatenate([p.mesh.vertices for p in model.body])
     lo, hi = everything.min(0), everything.max(0)
     views = (("whole body", (24.0, -58.0), False), ("cut away: left side and roof removed",
@@ -163,5 +158,4 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp)
-    plt.close(fig)
     return Path(path)
