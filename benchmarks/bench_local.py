@@ -8,7 +8,7 @@ after a warm-up query (caches filled: JIT, motion index, move memo); the default
 first query on a fresh environment is reported separately ("cold"). Stochastic planners run
 once per leg with a per-leg seed. OMPL runs in the same process with a Python validity checker
 (state: exact point distance >= clearance) and a motion validator that calls our exact segment
-rule (:func:`weldpath.environment.motion.segment_ok`), so both sides obey the same rule.
+rule (:func:`weldpath.environment.motion.segment_acceptable`), so both sides obey the same rule.
 
 Run: ``python benchmarks/bench_local.py [--legs N] [--repeat 3] [--rrtstar-legs 30]``; writes
 the "local" section of BENCHMARKS.md (``--no-write`` only prints). Needs the ``bench`` extra
@@ -110,7 +110,8 @@ class _Ompl:
         from ompl import base as ob
         from ompl import util as ou
 
-        from weldpath.environment.motion import _point_dist2, motion_index, segment_ok
+        from weldpath.environment.clearance import point_min_dist2
+        from weldpath.environment.motion import motion_index, segment_acceptable
 
         ou.setLogLevel(ou.LOG_ERROR)
         ou.RNG.setSeed(1)  # once, before any sampling (OMPL refuses later changes)
@@ -134,12 +135,12 @@ class _Ompl:
 
         class Validity(ob.StateValidityChecker):
             def isValid(self, s: Any) -> bool:
-                return _point_dist2(point(s), tris, start, items, bmin, bsize, dims,
+                return point_min_dist2(point(s), tris, start, items, bmin, bsize, dims,
                                     cap2) >= lim2
 
         class Motion(ob.MotionValidator):
             def checkMotion(self, s1: Any, s2: Any) -> bool:
-                return bool(segment_ok(point(s1), point(s2), clearance, *arrays))
+                return bool(segment_acceptable(point(s1), point(s2), clearance, *arrays))
 
         self._keep = (Validity(si), Motion(si))  # keep the Python objects alive
         si.setStateValidityChecker(self._keep[0])

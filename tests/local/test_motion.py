@@ -22,7 +22,6 @@ from weldpath.environment.motion import (
     move_legal,
     move_ok,
     segment_acceptable,
-    segment_ok,
     segments_acceptable,
     slot_cell,
     slot_dims,
@@ -203,7 +202,7 @@ def test_motion_index_decides_like_the_reference_rule(a: tuple, b: tuple, rule: 
     e = _pillar() if rule == "distance" else _paper_pillar()
     pa, pb = np.array(a), np.array(b)
     index = motion_index(e.checker, e.clearance, e.grid.cell)
-    assert segment_ok(pa, pb, e.clearance, *index.arrays()) == _accept(e, pa, pb)
+    assert segment_acceptable(pa, pb, e.clearance, *index.arrays()) == _accept(e, pa, pb)
 
 
 @functools.lru_cache(maxsize=1)
@@ -219,7 +218,7 @@ def test_motion_index_on_grid_moves(env: Environment) -> None:
     for idx in near[::7]:
         for d in MOVES:
             a, b = g.index_to_world(idx), g.index_to_world(idx + d)
-            assert segment_ok(a, b, env.clearance, *index.arrays()) == _accept(env, a, b)
+            assert segment_acceptable(a, b, env.clearance, *index.arrays()) == _accept(env, a, b)
             checked += 1
     assert checked > 1000
     assert motion_index(env.checker, env.clearance, g.cell) is index  # cached

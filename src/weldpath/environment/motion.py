@@ -89,9 +89,6 @@ def segment_acceptable(p: np.ndarray, q: np.ndarray, clearance: float, tris: np.
     return d2 >= tlim2
 
 
-#: Former name of :func:`segment_acceptable` (the planners' fast copy of the rule, now merged).
-segment_ok = segment_acceptable
-
 
 @njit(cache=True, inline="always")
 def cell_centre(out: np.ndarray, origin: np.ndarray, cell: float, i: int, j: int, k: int
@@ -185,11 +182,6 @@ def polyline_acceptable(points: np.ndarray, clearance: float, tris: np.ndarray,
                                     start, items, bmin, bsize, dims, cap2, seen, stamp)
     return out
 
-
-#: Former names (kept for callers outside the package, e.g. benchmarks/bench_local.py).
-polyline_ok = polyline_acceptable
-_point_dist2 = point_min_dist2
-MotionIndex = ClearanceChecker
 
 
 def empty_checker(radius: float = 1.0) -> ClearanceChecker:

@@ -113,7 +113,7 @@ class ILSSequencer:
     ) -> SequenceResult:
         """Search for a short order; history holds the best length after each chunk."""
         p = params or ILSParams()
-        gen = rng if rng is not None else np.random.default_rng()
+        gen = rng if rng is not None else np.random.default_rng(0)  # same call, same order
         t0 = time.perf_counter()
         if problem.n < p.exact_below:
             res = ExactSequencer()(problem, ExactParams(max_joints=max(problem.n, 2)))

@@ -284,7 +284,7 @@ class PSOSequencer:
     ) -> SequenceResult:
         """Run the swarm on ``problem``; ``history`` is gBest after each iteration."""
         p = params or PSOParams()
-        gen = rng if rng is not None else np.random.default_rng()
+        gen = rng if rng is not None else np.random.default_rng(0)  # same call, same order
         t0 = time.perf_counter()
         n = problem.n
         d, penalty = penalised(problem.dist)
