@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from weldpath.checking_approach import check_approaches, leg_ends
 from weldpath.environment.clearance import ClearanceChecker
 from weldpath.errors import WeldpathError
 from weldpath.inputs.mesh import file_sha256, load_workpiece
@@ -91,6 +92,7 @@ def check_plan(plan: Plan, clearance: float | None = None, check_meshes: bool = 
     if check_meshes:
         need = clearance if clearance is not None else plan.parameters.get("clearance", 0.0)
         check_clearance(plan, float(need or 0.0), report)
+        check_approaches(plan, float(need or 0.0), report)
     report.checked["legs"] = len(plan.legs)
     report.checked["joints"] = len(plan.joints)
     report.checked["unreachable"] = len(plan.unreachable)
@@ -145,9 +147,7 @@ def check_sequence(plan: Plan, report: CheckReport) -> list[str] | None:
 
 def check_legs(plan: Plan, route: list[str] | None, report: CheckReport) -> None:
     """Legs follow the route, join up, and start/end at the virtual joints of their ids."""
-    virtual = {j.id: j.virtual for j in plan.joints if j.virtual is not None}
-    if plan.home is not None:
-        virtual[HOME] = plan.home
+    virtual = leg_ends(plan)  # approach points where the plan has them
     for k, leg in enumerate(plan.legs):
         if route is not None and k + 1 < len(route) and (leg.from_id, leg.to_id) != (
                 route[k], route[k + 1]):

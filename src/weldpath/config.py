@@ -39,7 +39,7 @@ from weldpath.robot.params import RobotParams
 DEFAULT_SEQUENCER = "auto"
 SECTIONS = ("grid", "local", "sequence", "legs", "plan", "robot")
 _ENV_KEYS = ("max_snap", "far_warning_cells")
-_PLAN_KEYS = ("start", "closed", "home", "seed", "skip_unreachable")
+_PLAN_KEYS = ("start", "closed", "home", "seed", "skip_unreachable", "approach", "objective")
 
 
 def sequencer_params_type(name: str) -> type:
@@ -78,6 +78,13 @@ class PlanParams:
         it such joints raise one :class:`~weldpath.errors.UnreachableJointsError` naming all.
     robot
         TCP limits, weld and gun times for the cycle time, and the tool-pose rule.
+    approach
+        Approach distance D, mm: legs run between approach points D along each joint's
+        normal, and the torch moves straight in to the weld and back (weldpath.approach);
+        ``None`` (default, the paper's): legs between the virtual joints.
+    objective
+        ``"length"`` (default) or ``"time"``: what the sequencer minimises
+        (weldpath.objective).
     """
 
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
@@ -92,8 +99,11 @@ class PlanParams:
     seed: int = 0
     skip_unreachable: bool = False
     robot: RobotParams = field(default_factory=RobotParams)
+    approach: float | None = None
+    objective: str = "length"
 
     def __post_init__(self) -> None:
+        _check_plan_extras(self)
         spec = PLANNERS[self.local]  # ParameterError naming the choices
         if self.local_params is None:
             object.__setattr__(self, "local_params", spec.default_params())
@@ -131,7 +141,8 @@ class PlanParams:
             "legs": _fields(self.legs),
             "plan": {"start": self.start, "closed": self.closed,
                      "home": list(self.home) if self.home is not None else None,
-                     "seed": self.seed, "skip_unreachable": self.skip_unreachable},
+                     "seed": self.seed, "skip_unreachable": self.skip_unreachable,
+                     "approach": self.approach, "objective": self.objective},
             "robot": _fields(self.robot),
         }
 
@@ -236,6 +247,17 @@ class PlanParams:
 
 
 # -- helpers -------------------------------------------------------------------------------
+
+def _check_plan_extras(p: PlanParams) -> None:
+    """Validate and normalise ``approach`` and ``objective``."""
+    if p.approach is not None:
+        if isinstance(p.approach, bool) or not isinstance(p.approach, int | float) or \
+                not math.isfinite(p.approach) or p.approach <= 0:
+            raise ParameterError(f"approach must be a distance > 0 mm, got {p.approach!r}")
+        object.__setattr__(p, "approach", float(p.approach))
+    if p.objective not in ("length", "time"):
+        raise ParameterError(f"objective must be 'length' or 'time', got {p.objective!r}")
+
 
 def _fields(obj: Any) -> dict[str, Any]:
     """Public fields of a params dataclass as JSON/TOML-friendly values."""

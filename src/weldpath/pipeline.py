@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from weldpath import robot
+from weldpath.approach import apply_approach
 from weldpath.config import PlanParams
 from weldpath.environment import Environment, build_environment
 from weldpath.environment.virtual import snap_joint
@@ -89,6 +90,7 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     unreachable = env.unreachable if env is not None else ()
     check_start(p, unreachable)
     route = Route.of(env, env.joints if env is not None else joints, p)
+    route, no_approach = apply_approach(env, env.joints if env is not None else joints, route, p)
     exact = proves_optimality(p, len(route.ids))
     lazy = env is not None and p.legs.lazy(route.n, exact=exact)
     legs = straight_matrix(route.points, route.ids)
@@ -99,8 +101,10 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
                      executor=executor, progress=progress,
                      label="legs, round 1" if lazy else "legs")
     route, legs, isolated = drop_isolated(env, route, legs, p, seed, executor, progress)
-    unreachable = in_joint_order(joints, (*unreachable, *isolated))
-    solve = Solver(route, p, seed, lower_bounds=exact or legs.estimate is None)
+    unreachable = in_joint_order(joints, (*unreachable, *no_approach, *isolated))
+    from weldpath.objective import make_solver, record_objective
+
+    solve = make_solver(route, p, seed, lower_bounds=exact or legs.estimate is None)
     if lazy:
         legs = refine_legs(env, legs, solve.used_pairs, p.local, p.local_params, seed, p.legs,
                            executor=executor, progress=progress)
@@ -117,6 +121,7 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
                      workpiece, unreachable)
     plan_ = robot.annotate(plan_, p.robot, {j.id: j.reference for j in joints},
                            workpiece.triangles if workpiece is not None else None)
+    plan_ = record_objective(plan_, p.objective, bound, optimal)
     return Stages(plan_, env, route, legs, problem, result, solve)
 
 
@@ -150,6 +155,8 @@ class Route:
     n: int  #: number of joints
     start: int | None
     has_home: bool
+    #: (n, 3) the virtual joints when ``points`` are approach points (weldpath.approach)
+    virtual: np.ndarray | None = None
 
     @classmethod
     def of(cls, env: Environment | None, joints: Sequence[Joint], p: PlanParams) -> Route:
@@ -200,7 +207,8 @@ class Route:
         joints = [i for i in keep if i < self.n]
         start = joints.index(self.start) if self.start is not None else None
         return Route(tuple(self.ids[i] for i in keep), self.points[list(keep)].copy(),
-                     len(joints), start, self.has_home)
+                     len(joints), start, self.has_home,
+                     None if self.virtual is None else self.virtual[joints].copy())
 
     def nodes(self, order: Sequence[int], closed: bool) -> list[int]:
         """Point indices the route passes, with home at both ends or the first joint again."""
@@ -324,8 +332,11 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
         plan_legs_.append(Leg(route.ids[a], route.ids[b], float(legs.dist[a, b]), wp, source,
                               clear))
     at = {jid: i for i, jid in enumerate(route.ids[: route.n])}
+    virtual = route.points if route.virtual is None else route.virtual
     pj = tuple(PlanJoint(j.id, np.asarray(j.position, dtype=np.float64),
-                         route.points[at[j.id]].copy() if j.id in at else None, j.normal)
+                         virtual[at[j.id]].copy() if j.id in at else None, j.normal,
+                         route.points[at[j.id]].copy()
+                         if j.id in at and route.virtual is not None else None)
                for j in joints)
     meshes = tuple(MeshRef(_mesh_path(s.path), s.sha256) for s in workpiece.sources
                    ) if workpiece is not None else ()
@@ -356,7 +367,7 @@ def plan_parameters(p: PlanParams, seed: int, env: Environment | None, legs: Seq
     return {"cell": g.cell, "clearance": g.clearance if env is not None else 0.0,
             "rule": g.rule, "local": p.local, "planners": sorted({leg.planner for leg in legs}),
             "sequencer": p.sequencer, "seed": seed, "straight_first": p.legs.straight_first,
-            "config": config}
+            "approach": p.approach, "objective": p.objective, "config": config}
 
 
 def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult

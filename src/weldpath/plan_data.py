@@ -23,6 +23,18 @@ class PlanJoint:
     #: (3,) mm, the free cell centre the torch plans from; ``None`` for an unreachable joint
     virtual: np.ndarray | None
     normal: np.ndarray | None = None
+    #: (3,) mm, the approach point ``position + D * normal`` when planned with an approach
+    #: distance D (``[plan] approach``): the legs end there, and the torch moves straight
+    #: from it to the weld and back (docs/robot-programs.md, "Approach and retract")
+    approach: np.ndarray | None = None
+
+    @property
+    def stop(self) -> np.ndarray | None:
+        """Where the legs reach this joint: its approach point if it has one, else its
+        virtual joint (``None`` for an unreachable joint)."""
+        if self.virtual is None:
+            return None
+        return self.approach if self.approach is not None else self.virtual
 
 
 #: Why a joint has no virtual joint (:func:`weldpath.environment.virtual.classify_joints`) or
@@ -32,7 +44,9 @@ REASON_SHELL = "inside the obstacle shell"
 REASON_OUTSIDE = "outside the grid"
 REASON_NORMAL_SIDE = "no free cell on its normal side within max_snap"
 REASON_NO_LEG = "no collision-free leg to any other joint"
-REASONS = (REASON_SEALED, REASON_SHELL, REASON_OUTSIDE, REASON_NORMAL_SIDE, REASON_NO_LEG)
+REASON_APPROACH = "approach move not clear"  #: weldpath.approach: the approach rule fails
+REASONS = (REASON_SEALED, REASON_SHELL, REASON_OUTSIDE, REASON_NORMAL_SIDE, REASON_NO_LEG,
+           REASON_APPROACH)
 
 
 @dataclass(frozen=True)
@@ -94,6 +108,25 @@ class CycleTime:
 
 
 @dataclass(frozen=True)
+class Objective:
+    """What the sequencer minimised (``"length"``, mm, or ``"time"``, s of leg motion), the
+    route's ``total`` in that unit, the proven ``lower_bound`` and whether it is optimal."""
+
+    name: str
+    unit: str
+    total: float
+    lower_bound: float | None = None
+    optimal: bool | None = None
+
+    @property
+    def gap(self) -> float | None:
+        """``(total - lower_bound) / lower_bound``; ``None`` without a positive bound."""
+        if self.lower_bound is None or not self.lower_bound > 0:
+            return None
+        return (self.total - self.lower_bound) / self.lower_bound
+
+
+@dataclass(frozen=True)
 class MeshRef:
     """A workpiece mesh the plan was made for; ``path`` is relative to the plan file."""
 
@@ -123,6 +156,7 @@ class Plan:
     unreachable: tuple[Unreachable, ...] = ()
     poses: tuple[WeldPose, ...] = ()  #: one per joint, in ``joints`` order; () if not computed
     cycle_time: CycleTime | None = None
+    objective: Objective | None = None  #: what the order minimises, with its bound
 
     @property
     def gap(self) -> float | None:

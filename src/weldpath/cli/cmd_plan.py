@@ -67,6 +67,13 @@ def add_algorithm_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--skip-unreachable", action="store_true", default=None,
                    help="plan the other joints when some cannot be reached (no free cell near "
                    "them, or no collision-free leg); the plan lists them under 'unreachable'")
+    g.add_argument("--approach", type=float, metavar="D",
+                   help="approach distance, mm: legs run between approach points D along each "
+                   "weld's normal, the torch moves straight in and out (default: legs between "
+                   "virtual joints)")
+    g.add_argument("--objective", choices=("length", "time"),
+                   help="what the sequencer minimises: route length (default) or motion time "
+                   "under the [robot] limits")
     g.add_argument("--config", type=Path, metavar="FILE",
                    help="TOML configuration (or a plan.json to repeat its run)")
 
@@ -104,7 +111,7 @@ def params_from_args(args: argparse.Namespace) -> PlanParams:
         over["local"]["planner"] = args.local
     if args.sequencer is not None:
         over["sequence"]["sequencer"] = args.sequencer
-    for key in ("start", "closed", "seed", "skip_unreachable"):
+    for key in ("start", "closed", "seed", "skip_unreachable", "approach", "objective"):
         if getattr(args, key) is not None:
             over["plan"][key] = getattr(args, key)
     if args.home is not None:
@@ -201,9 +208,16 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
             name = result.statistics["sequencer"]["name"]
             plot_convergence({f"{name}: best length": history}, out / "convergence.png",
                              title=f"Iterative process of the {name} sequencer (cf. Fig. 11)",
-                             xlabel="iteration", ylabel="route length (mm)")
+                             xlabel="iteration", ylabel=_history_label(result))
             files["convergence"] = out / "convergence.png"
     return Outputs(result, files, stages)
+
+
+def _history_label(plan: Plan) -> str:
+    """The convergence chart's y label in the objective's unit."""
+    if plan.objective is not None and plan.objective.name == "time":
+        return "leg motion time (s)"
+    return "route length (mm)"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -227,6 +241,8 @@ def summary(done: Outputs) -> dict[str, Any]:
             "cycle_time": (None if p.cycle_time is None
                            else dataclasses.asdict(p.cycle_time)),
             "sequencer": p.statistics.get("sequencer", {}).get("name"),
+            "objective": None if p.objective is None else {
+                **dataclasses.asdict(p.objective), "gap": p.objective.gap},
             "unreachable": unreachable_list(p),
             "files": {k: str(v) for k, v in done.files.items()}}
 
@@ -261,6 +277,12 @@ def print_summary(done: Outputs) -> None:
     elif p.lower_bound is not None and p.gap is not None:
         bound = f" (lower bound {p.lower_bound:.2f} mm, gap {100 * p.gap:.2f} %)"
     print(f"total        {p.total_length:.2f} mm{bound}")
+    if p.objective is not None and p.objective.name == "time":
+        o = p.objective
+        note = "optimal for these legs" if o.optimal else (
+            f"lower bound {o.lower_bound:.3f} s, gap {100 * o.gap:.2f} %" if o.gap is not None
+            else "no bound")
+        print(f"objective    time: legs {o.total:.3f} s ({note})")
     print(f"legs         {int(legs.get('legs', 0))}: {int(legs.get('straight', 0))} straight, "
           f"{int(legs.get('planned', 0))} planned ({p.parameters.get('local')}), "
           f"{int(legs.get('cached', 0))} from cache")

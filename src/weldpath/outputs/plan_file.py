@@ -23,6 +23,7 @@ from weldpath.plan_data import (
     CycleTime,
     Leg,
     MeshRef,
+    Objective,
     Plan,
     PlanJoint,
     Unreachable,
@@ -107,10 +108,13 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         if "virtual" not in j:
             raise PlanFileError(f"{where}virtual: missing")
         virtual = j["virtual"]
+        approach = j.get("approach")
         joints.append(PlanJoint(str(_get(j, "id", (str, int), where)),
                                 _point(j.get("position"), where + "position"),
                                 None if virtual is None else _point(virtual, where + "virtual"),
-                                None if normal is None else _point(normal, where + "normal")))
+                                None if normal is None else _point(normal, where + "normal"),
+                                None if approach is None else _point(approach,
+                                                                     where + "approach")))
     sequence = tuple(str(s) for s in _get(data, "sequence", list))
     unreachable = []
     raw = data.get("unreachable", [])  # optional: files written before it existed lack it
@@ -159,6 +163,7 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         unreachable=tuple(unreachable),
         poses=_read_poses(data),
         cycle_time=_read_cycle_time(data),
+        objective=_read_objective(data),
     )
 
 
@@ -179,6 +184,11 @@ def _add_robot_fields(out: dict[str, Any], plan: Plan) -> None:
                         for p in plan.poses]
     if plan.cycle_time is not None:
         out["cycle_time"] = {k: float(getattr(plan.cycle_time, k)) for k in _CYCLE_KEYS}
+    if plan.objective is not None:
+        o = plan.objective
+        out["objective"] = {"name": o.name, "unit": o.unit, "total": float(o.total),
+                            "lower_bound": _clean(o.lower_bound), "gap": _clean(o.gap),
+                            "optimal": o.optimal}
 
 
 def _read_leg_times(data: dict[str, Any], legs: list[Leg]) -> list[Leg]:
@@ -229,6 +239,23 @@ def _read_cycle_time(data: dict[str, Any]) -> CycleTime | None:
     return CycleTime(**{k: _number(raw.get(k), f"cycle_time.{k}") for k in _CYCLE_KEYS})
 
 
+def _read_objective(data: dict[str, Any]) -> Objective | None:
+    raw = data.get("objective")
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise PlanFileError("objective: expected an object")
+    name = _get(raw, "name", str, "objective.")
+    if name not in ("length", "time"):
+        raise PlanFileError(f"objective.name: expected 'length' or 'time', got {name!r}")
+    bound, optimal = raw.get("lower_bound"), raw.get("optimal")
+    if optimal is not None and not isinstance(optimal, bool):
+        raise PlanFileError(f"objective.optimal: expected true, false or null, got {optimal!r}")
+    return Objective(name, _get(raw, "unit", str, "objective."),
+                     _number(raw.get("total"), "objective.total"),
+                     None if bound is None else _number(bound, "objective.lower_bound"), optimal)
+
+
 # -- helpers -------------------------------------------------------------------------------
 
 def _get(d: dict[str, Any], key: str, kind: type | tuple[type, ...], prefix: str = "") -> Any:
@@ -274,6 +301,8 @@ def _joint(j: PlanJoint) -> dict[str, Any]:
                            "virtual": None if j.virtual is None else _vec(j.virtual)}
     if j.normal is not None:
         out["normal"] = _vec(j.normal)
+    if j.approach is not None:
+        out["approach"] = _vec(j.approach)
     return out
 
 

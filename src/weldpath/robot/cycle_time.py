@@ -197,11 +197,12 @@ def leg_times(legs: Sequence[np.ndarray], params: RobotParams) -> list[float]:
 
 
 def cycle_time(plan: Plan, leg_seconds: Sequence[float], params: RobotParams) -> CycleTime:
-    """The plan's cycle time: legs + approach and retract (virtual joint <-> weld point, straight,
-    rest to rest, both ways) + weld and gun times for every welded joint (unreachable joints,
-    which have no virtual joint, are not welded)."""
-    welded = [j for j in plan.joints if j.virtual is not None]
-    approach = sum(2.0 * stop_time(float(np.linalg.norm(j.virtual - j.position)), params)
+    """The plan's cycle time: legs + approach and retract (the legs' end at the joint, its
+    approach point or else its virtual joint, <-> weld point: straight, rest to rest, both ways)
+    + weld and gun times for every welded joint (unreachable joints, which have no virtual
+    joint, are not welded)."""
+    welded = [j for j in plan.joints if j.stop is not None]
+    approach = sum(2.0 * stop_time(float(np.linalg.norm(j.stop - j.position)), params)
                    for j in welded)
     n = len(welded)
     legs = float(sum(leg_seconds))
@@ -209,3 +210,34 @@ def cycle_time(plan: Plan, leg_seconds: Sequence[float], params: RobotParams) ->
     gun = n * (params.gun_close + params.gun_open)
     return CycleTime(total=legs + approach + weld + gun, legs=legs, approach=float(approach),
                      weld=weld, gun=gun)
+
+
+def stop_time_array(d: np.ndarray, params: RobotParams) -> np.ndarray:
+    """:func:`stop_time` of every distance in ``d`` (any shape, mm), vectorised closed form
+    (``inf`` stays ``inf``). Used as the time lower bound of unplanned legs: every path between
+    two points takes at least the rest-to-rest time of the straight segment between them."""
+    d = np.asarray(d, dtype=np.float64)
+    v, a, j = params.speed, params.accel, params.jerk
+    out = np.full(d.shape, np.inf)
+    fin = np.isfinite(d)
+    x = np.where(fin, np.maximum(d, 0.0), 0.0)
+    if j is None:
+        t = np.where(x < v * v / a, 2.0 * np.sqrt(x / a), x / v + v / a)
+    else:
+        # peak speed vp from the distance of the symmetric accelerate/decelerate profile:
+        # vp < a²/j: d = 2 vp^1.5 / sqrt(j); else d = vp²/a + vp a/j; capped at v (cruise)
+        knee = a * a / j
+        d_knee = 2.0 * knee ** 1.5 / math.sqrt(j)
+        vp_low = (0.5 * x * math.sqrt(j)) ** (2.0 / 3.0)
+        vp_high = 0.5 * a * (-a / j + np.sqrt((a / j) ** 2 + 4.0 * x / a))
+        vp = np.minimum(np.where(x < d_knee, vp_low, vp_high), v)
+
+        def change(dv: np.ndarray) -> np.ndarray:
+            return np.where(dv >= knee, dv / a + a / j, 2.0 * np.sqrt(np.maximum(dv, 0.0) / j))
+
+        ct = change(vp)
+        cruise = np.maximum(x - vp * ct, 0.0)
+        t = 2.0 * ct + np.where(vp > 0, cruise / np.where(vp > 0, vp, 1.0), 0.0)
+    t = np.where(x <= _EPS, 0.0, t)
+    np.copyto(out, t, where=fin)
+    return out

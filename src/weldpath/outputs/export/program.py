@@ -1,8 +1,9 @@
 """The robot-independent program every exporter writes: targets and the moves between them.
 
-For each joint in sequence order the torch arrives at the joint's virtual joint (the free cell
-the legs were planned to), moves straight in to the weld point (``linear``), welds, moves
-straight back out to the virtual joint (``linear``), then follows the next leg's waypoints
+For each joint in sequence order the torch arrives at the joint's approach point (planned with
+an approach distance) or else its virtual joint (the free cell the legs were planned to),
+moves straight in to the weld point (``linear``), welds, moves straight back out to the same
+point (``linear``), then follows the next leg's waypoints
 (``joint`` moves, or ``linear`` with ``linear_legs``). Waypoints inside a leg get the
 orientation interpolated (slerp, by arc length) between the poses of the leg's two joints; the
 home position takes the pose of the joint next to it.
@@ -221,18 +222,19 @@ def build_program(plan: Plan, options: ExportOptions | None = None) -> Program:
         return t.name
 
     def stop(jid: str) -> str:
-        """The target the legs reach at ``jid``: its virtual joint, or the weld point itself
-        when they coincide (no mesh)."""
+        """The target the legs reach at ``jid``: its approach point or virtual joint, or the
+        weld point itself when they coincide (no mesh, no approach)."""
         joint = plan.joint(jid)
         k = index[jid]
-        return f"pW{k}" if np.linalg.norm(joint.virtual - joint.position) < 1e-9 else f"pA{k}"
+        return f"pW{k}" if np.linalg.norm(joint.stop - joint.position) < 1e-9 else f"pA{k}"
 
     def visit(jid: str, first: bool) -> None:
         k, pose, joint = index[jid], poses[jid], plan.joint(jid)
         weld = add(Target(f"pW{k}", pose.position.copy(), rot(pose), f"weld joint {jid}"))
         above = stop(jid)
         if above != weld:
-            add(Target(above, joint.virtual.copy(), rot(pose), f"virtual joint of {jid}"))
+            what = "approach point" if joint.approach is not None else "virtual joint"
+            add(Target(above, joint.stop.copy(), rot(pose), f"{what} of {jid}"))
         if first:
             steps.append(Step(leg_move, above, jid, k, comment=f"to joint {jid}"))
         if above != weld:
