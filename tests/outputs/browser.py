@@ -1,0 +1,83 @@
+"""Drive a headless Chromium for the report tests: load a page, read its DOM, screenshot it.
+
+The browser is found as ``$WELDPATH_BROWSER`` or ``chromium`` / ``chromium-browser`` /
+``google-chrome`` on the PATH. Tests skip without one, unless ``WELDPATH_REQUIRE_BROWSER=1``
+(set by ``.ci/run``, which installs Chromium): then a missing browser fails.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+NAMES = ("chromium", "chromium-browser", "google-chrome")
+FLAGS = ("--headless=new", "--no-sandbox", "--use-angle=swiftshader",
+         "--enable-unsafe-swiftshader", "--disable-dev-shm-usage", "--hide-scrollbars",
+         "--no-first-run", "--enable-logging=stderr", "--v=0")
+TIMEOUT = 120  #: s per browser run
+
+
+def find_browser() -> str | None:
+    env = os.environ.get("WELDPATH_BROWSER")
+    if env:
+        return env
+    for name in NAMES:
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def require_browser() -> str:
+    """The browser, or skip (fail under ``WELDPATH_REQUIRE_BROWSER=1``)."""
+    path = find_browser()
+    if path is None:
+        msg = ("no headless browser: install chromium (apt-get install -y chromium) or set "
+               "WELDPATH_BROWSER")
+        if os.environ.get("WELDPATH_REQUIRE_BROWSER") == "1":
+            pytest.fail(msg + " (WELDPATH_REQUIRE_BROWSER=1)")
+        pytest.skip(msg)
+    return path
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """What the browser saw of a page."""
+
+    dom: str  #: the DOM after load, serialised
+    console: list[str]  #: console messages the browser logged (all levels)
+
+    def body(self, attribute: str) -> str | None:
+        m = re.search(r"<body[^>]*\s" + re.escape(attribute) + r'="([^"]*)"', self.dom)
+        return m.group(1) if m else None
+
+    def uncaught(self) -> list[str]:
+        return [c for c in self.console if "Uncaught" in c]
+
+
+def _run(browser: str, *args: str, tmp: Path) -> subprocess.CompletedProcess[str]:
+    profile = tmp / "chromium-profile"
+    profile.mkdir(parents=True, exist_ok=True)
+    cmd = [browser, *FLAGS, f"--user-data-dir={profile}", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, check=False)
+
+
+def load(browser: str, page: Path, tmp: Path) -> Loaded:
+    """Load ``page`` (its scripts run) and return its DOM and console messages."""
+    r = _run(browser, "--dump-dom", page.resolve().as_uri(), tmp=tmp)
+    console = [line for line in r.stderr.splitlines() if ":CONSOLE" in line]
+    return Loaded(r.stdout, console)
+
+
+def screenshot(browser: str, page: Path, out: Path, tmp: Path, size: str = "1280,1600"
+               ) -> Path:
+    """A PNG of ``page`` at window ``size`` (waits for the page's timers up to 20 s)."""
+    _run(browser, "--virtual-time-budget=20000", f"--window-size={size}",
+         f"--screenshot={out}", page.resolve().as_uri(), tmp=tmp)
+    return out
