@@ -73,7 +73,12 @@ def run(args: argparse.Namespace) -> int:
     rows = comparison(done, params, progress=not args.no_progress)
     done.files.update(write_programs(done.plan, args.out))
     if not args.no_figures:
-        _convergence(done, rows, args.out)
+        series = _convergence(done, rows, args.out)
+        by_length = done.plan.objective is None or done.plan.objective.name == "length"
+        if series and by_length:  # the report charts the PSO run on our legs (cf. Fig. 11)
+            from weldpath.outputs.html import write_plan_html
+
+            write_plan_html(done.plan, workpiece, args.out / "plan.html", convergence=series)
     if args.json:
         print_json({"scene": args.scene, "rows": rows,
                     "files": {k: str(v) for k, v in done.files.items()},
@@ -172,13 +177,15 @@ def print_table(rows: list[dict[str, Any]]) -> None:
               f"{r['note']}")
 
 
-def _convergence(done: Outputs, rows: list[dict[str, Any]], out: Path) -> None:
-    """Figure 11: the PSO's best length per iteration on our legs, against the optimum."""
+def _convergence(done: Outputs, rows: list[dict[str, Any]], out: Path
+                 ) -> dict[str, list[float]]:
+    """Figure 11: the PSO's best length per iteration on our legs, against the optimum;
+    returns the series drawn ({} when there is no PSO row)."""
     from weldpath.plotting.convergence import plot_convergence
 
     pso = next((r for r in rows if "PSO (seed" in r["what"]), None)
     if pso is None or not pso["history"]:
-        return
+        return {}
     series = {"PSO gBest (paper's Table 4 parameters)": pso["history"]}
     if done.plan.optimal:
         series["optimum (exact)"] = list(np.full(len(pso["history"]), done.plan.total_length))
@@ -186,3 +193,4 @@ def _convergence(done: Outputs, rows: list[dict[str, Any]], out: Path) -> None:
                      title="Iterative process of particle swarm optimisation (cf. Fig. 11)",
                      xlabel="iteration", ylabel="route length (mm)")
     done.files["convergence"] = out / "convergence.png"
+    return series

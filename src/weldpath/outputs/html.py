@@ -291,8 +291,8 @@ table.legs{font-variant-numeric:tabular-nums}
 table.legs thead th{position:sticky;top:0;background:#eef1f4;border-bottom:1px solid #bbb}
 table.legs td:nth-child(n+4):not(:nth-child(6)){text-align:right}
 table.legs tr:nth-child(even){background:#f7f8f9}table.legs tr.planned td:nth-child(6){color:#a40}
-#view3d{height:72vh;min-height:480px;border:1px solid #ddd}
-.scroll{max-height:60vh;overflow:auto;border:1px solid #ddd;display:inline-block}
+#view3d{height:72vh;min-height:480px;max-height:760px;border:1px solid #ddd}
+.scroll{max-height:min(60vh,520px);overflow:auto;border:1px solid #ddd;display:inline-block}
 .note{color:#666}
 """
 
