@@ -47,8 +47,9 @@ def run(args: argparse.Namespace) -> int:
               and c.get("min_distance") is not None else "")
     if report.ok:
         skipped = f" ({c['unreachable']} unreachable)" if c.get("unreachable") else ""
+        moves = f", {c['approaches']} approach moves" if c.get("approaches") else ""
         print(f"OK: {args.plan}: {c.get('joints', 0)} joints{skipped}, {c.get('legs', 0)} legs"
-              f"{detail}")
+              f"{moves}{detail}")
         return 0
     print(f"{len(report.failures)} check(s) failed: {args.plan}")
     return 1
