@@ -75,10 +75,9 @@ class TimeSolver(Solver):
         return self._view[2]
 
     def problem(self, legs: LegMatrix, bounds: bool = False) -> Any:
+        """The problem on the time view of the (length) leg matrix ``legs``; :meth:`bound`
+        (inherited) comes here too, so the bound is on times."""
         return super().problem(self.times(legs), bounds)
-
-    def bound(self, legs: LegMatrix, result: Any) -> tuple[float, bool]:
-        return super().bound(self.times(legs), result)
 
 
 def make_solver(route: Route, p: Any, seed: int, lower_bounds: bool = True) -> Solver:

@@ -80,6 +80,9 @@ def test_time_objective_on_points_is_the_time_optimum() -> None:
                for order in itertools.permutations(ids) if order[0] < order[-1])
     assert by_time.objective.total == pytest.approx(best, rel=1e-9)
     assert by_time.objective.lower_bound == pytest.approx(best, rel=1e-9)
+    # a heuristic sequencer: the bound (exact DP at this size) is on times, not re-converted
+    by_ils = plan(None, joints, PlanParams(legs=quick_legs(), objective="time", sequencer="ils"))
+    assert by_ils.objective.lower_bound == pytest.approx(best, rel=1e-9)
     assert by_len.objective is not None and by_len.objective.name == "length"
     assert by_len.objective.total == pytest.approx(by_len.total_length)
 
@@ -100,6 +103,15 @@ def test_time_objective_on_a_mesh_keeps_a_valid_bound(clamp_scene: ClampScene,
     assert data["lower_bound"] is None and data["total_length"] == pytest.approx(p.total_length)
     back = read_plan(path)
     assert back.objective == o
+
+
+def test_one_tree_bound_on_times_is_tight() -> None:
+    """Above the exact-DP size the 1-tree bound of the time matrix is close to the route."""
+    rng = np.random.default_rng(2)
+    joints = [Joint(str(i), rng.uniform(0, 500, 3)) for i in range(40)]
+    p = plan(None, joints, PlanParams(legs=quick_legs(), objective="time", sequencer="ils"))
+    o = p.objective
+    assert o.lower_bound is not None and 0.8 * o.total <= o.lower_bound <= o.total + 1e-9
 
 
 def test_bad_objective_is_an_error() -> None:
