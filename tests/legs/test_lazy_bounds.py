@@ -84,3 +84,19 @@ def test_neighbours_are_chosen_by_the_collision_aware_estimate(scene: ClampScene
     assert st.legs.estimate[i7, i1] < st.legs.estimate[i7, i8]
     pairs = Route.initial_pairs(st.route, p, st.legs)
     assert (min(i7, i1), max(i7, i1)) in pairs
+
+
+@pytest.mark.parametrize("objective", ["length", "time"])
+def test_settling_rounds_use_planned_legs_only(scene: ClampScene, objective: str) -> None:
+    """With explore_rounds = 1 the second sequencing may use planned legs only: the lazy
+    loop then settles at once, and the result is still a valid route and bound."""
+    p = PlanParams.from_options(None, sequencer="ils", objective=objective)
+    p = dataclasses.replace(p, legs=quick_legs(mode="neighbours", neighbours=1,
+                                               explore_rounds=1))
+    st = run_stages(scene.workpiece, scene.joints, p)
+    assert st.legs.stats["lazy_rounds"] <= 2
+    used = list(zip(st.plan.sequence, st.plan.sequence[1:]))
+    ids = st.legs.ids
+    assert all(st.legs.exact[ids.index(a), ids.index(b)] for a, b in used)
+    obj = st.plan.objective
+    assert obj is not None and obj.lower_bound <= obj.total + 1e-9
