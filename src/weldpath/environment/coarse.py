@@ -36,11 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from weldpath.environment.labelling import BLOCKED
+from weldpath.environment.motion import cell_traversable
 
 log = logging.getLogger(__name__)
 
-_BLOCKED = np.uint8(BLOCKED)
 #: Largest number of regions one block may hold (uint8 labels, 0 = not traversable). Further
 #: regions of a block (only possible in pathological checkerboards) are merged into the last:
 #: the coarse level then joins them, which only makes its estimates optimistic there.
@@ -69,7 +68,7 @@ def _label_blocks(flags: np.ndarray, block: int, labels: np.ndarray) -> np.ndarr
                 for i in range(i0, i1):
                     for j in range(j0, j1):
                         for k in range(k0, k1):
-                            if labels[i, j, k] != 0 or (flags[i, j, k] & _BLOCKED) != 0:
+                            if labels[i, j, k] != 0 or not cell_traversable(flags, i, j, k):
                                 continue
                             if n < MAX_REGIONS:
                                 n += 1
@@ -93,7 +92,7 @@ def _label_blocks(flags: np.ndarray, block: int, labels: np.ndarray) -> np.ndarr
                                                 vj >= j1 or vk >= k1:
                                             continue
                                         if labels[vi, vj, vk] != 0 or \
-                                                (flags[vi, vj, vk] & _BLOCKED) != 0:
+                                                not cell_traversable(flags, vi, vj, vk):
                                             continue
                                         labels[vi, vj, vk] = lab
                                         stack[top, 0], stack[top, 1], stack[top, 2] = vi, vj, vk
@@ -189,7 +188,7 @@ def _edges(labels: np.ndarray, flags: np.ndarray, block: int, offsets: np.ndarra
                                 for a in range(min(i, vi), max(i, vi) + 1):
                                     for b in range(min(j, vj), max(j, vj) + 1):
                                         for c in range(min(k, vk), max(k, vk) + 1):
-                                            if flags[a, b, c] & _BLOCKED:
+                                            if not cell_traversable(flags, a, b, c):
                                                 ok = False
                                 if not ok:
                                     continue

@@ -329,8 +329,7 @@ def segment_acceptable_in(env: Environment, a: np.ndarray, b: np.ndarray) -> boo
 def traversable_index(grid: VoxelGrid, idx: np.ndarray) -> bool:
     """Cell ``idx`` lies inside ``grid`` and is neither OBSTACLE nor SEALED."""
     i, j, k = (int(v) for v in idx)
-    nx, ny, nz = grid.shape
-    return 0 <= i < nx and 0 <= j < ny and 0 <= k < nz and not grid.flags[i, j, k] & BLOCKED
+    return bool(cell_traversable(grid.flags, i, j, k))
 
 
 def join_endpoint(env: Environment, point: np.ndarray, tol: float

@@ -12,8 +12,14 @@ import math
 import numpy as np
 from numba import njit
 
-from weldpath.environment.labelling import BLOCKED, NEAR
-from weldpath.environment.motion import MOVES, cell_slot, memo_lookup, move_ok
+from weldpath.environment.labelling import NEAR
+from weldpath.environment.motion import (
+    MOVES,
+    cell_slot,
+    cell_traversable,
+    memo_lookup,
+    move_ok,
+)
 
 #: Index into ``motion.MOVES`` of the six axis directions +x, -x, +y, -y, +z, -z.
 _AXIS_MOVE = np.array([int(np.flatnonzero((m == MOVES).all(axis=1))[0])
@@ -148,7 +154,7 @@ def colony(grid: np.ndarray, origin: np.ndarray, cell: float, clearance: float, 
                     if ni < 0 or nj < 0 or nk < 0 or ni >= nx or nj >= ny or nk >= nz:
                         continue
                     v = cur + offs[d]
-                    if visited[v] == token or (flags[v] & BLOCKED) != 0:
+                    if visited[v] == token or not cell_traversable(grid, ni, nj, nk):
                         continue
                     if ((flags[cur] | flags[v]) & NEAR) != 0:  # the exact segment rule
                         e = _AXIS_MOVE[d]

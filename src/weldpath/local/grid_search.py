@@ -28,9 +28,9 @@ import numpy as np
 
 from weldpath.environment import ClearanceChecker, Environment
 from weldpath.environment.coarse import CoarseGraph
-from weldpath.environment.labelling import BLOCKED
 from weldpath.environment.motion import (
     cell_slot,
+    cell_traversable,
     join_endpoint,
     motion_index,
     move_memo,
@@ -181,9 +181,8 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
     flags = np.ascontiguousarray(flags, dtype=np.uint8)
     s = np.asarray(start_idx, dtype=np.int64).reshape(3)
     t = np.asarray(goal_idx, dtype=np.int64).reshape(3)
-    shape = np.array(flags.shape)
     for idx, bad in ((s, PathStatus.INVALID_START), (t, PathStatus.INVALID_GOAL)):
-        if np.any(idx < 0) or np.any(idx >= shape) or flags[tuple(idx)] & BLOCKED:
+        if not cell_traversable(flags, int(idx[0]), int(idx[1]), int(idx[2])):
             return GridSearchResult(bad, np.empty((0, 3), dtype=np.int64), 0, 0)
     guide = _NO_GUIDE
     if coarse is not None:
