@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from weldpath.sequencing.length import route_length
+
 
 @njit(cache=True)
 def neighbour_lists(d: np.ndarray, k: int) -> np.ndarray:  # pragma: no cover
@@ -47,16 +49,6 @@ def nearest_neighbour_tour(d: np.ndarray, first: int) -> np.ndarray:  # pragma: 
         t[s] = best
         cur = best
     return t
-
-
-@njit(cache=True)
-def tour_length(d: np.ndarray, t: np.ndarray) -> float:  # pragma: no cover
-    """Closed-tour length of ``t``."""
-    n = t.shape[0]
-    s = d[t[n - 1], t[0]]
-    for i in range(n - 1):
-        s += d[t[i], t[i + 1]]
-    return s
 
 
 @njit(cache=True)
@@ -304,7 +296,7 @@ def iterated_local_search(
     for s in range(n):
         _push(queue, inq, head_tail, t[s])
     local_search(d, nb, t, pos, queue, inq, head_tail, eps)
-    cur = tour_length(d, t)
+    cur = route_length(d, t, True)
     best_t = t.copy()
     best_pos = pos.copy()
     touched = np.empty(6, dtype=np.int64)
@@ -327,4 +319,4 @@ def iterated_local_search(
             t[:] = best_t
             pos[:] = best_pos
     t[:] = best_t
-    return tour_length(d, t), better
+    return route_length(d, t, True), better

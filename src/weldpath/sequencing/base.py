@@ -154,13 +154,10 @@ class Sequencer(Protocol):
 
 def path_length(dist: np.ndarray, order: Sequence[int] | np.ndarray, closed: bool) -> float:
     """Sum of the legs along ``order``, plus the leg back to ``order[0]`` when ``closed``."""
-    o = np.asarray(order, dtype=np.intp)
-    if o.size < 2:
-        return 0.0
-    total = float(dist[o[:-1], o[1:]].sum())
-    if closed:
-        total += float(dist[o[-1], o[0]])
-    return total
+    from weldpath.sequencing.length import route_length
+
+    o = np.ascontiguousarray(order, dtype=np.int64).reshape(-1)
+    return float(route_length(np.ascontiguousarray(dist, dtype=np.float64), o, bool(closed)))
 
 
 def missing_legs(problem: SequenceProblem, order: Sequence[int]) -> list[tuple[str, str]]:

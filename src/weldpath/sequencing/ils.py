@@ -28,6 +28,7 @@ from weldpath.errors import ParameterError
 from weldpath.sequencing import _localsearch as ls
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, make_result, penalised
 from weldpath.sequencing.exact import ExactParams, ExactSequencer
+from weldpath.sequencing.length import route_length
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +138,7 @@ class ILSSequencer:
         history: list[float] = []
         done = improving = 0
         stopped_by = "kicks"
-        length = ls.tour_length(d, tour)
+        length = route_length(d, tour, True)
         shown = progress.bar(budget, f"sequence ({self.name}, {m} nodes)", "kick")
         while True:
             size = min(p.chunk, budget - done)

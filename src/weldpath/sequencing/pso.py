@@ -39,13 +39,13 @@ from numba import njit
 
 from weldpath.errors import ParameterError
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, make_result, penalised
+from weldpath.sequencing.length import route_length
 from weldpath.sequencing.pso_operators import (  # Clerc's velocity algebra
     _diff,
     _move,
     difference,
     scale_append,
     to_nodes,
-    tour_cost,
 )
 
 VELOCITY_CAP_FACTOR = 4
@@ -210,7 +210,7 @@ def _swarm(
             vel[p, :k] = newv[:k]
             vlen[p] = k
             _move(x, newv, k, 0, nodes)
-            c = tour_cost(d, x, closed)
+            c = route_length(d, x, closed)
             if c < pcost[p]:
                 pcost[p] = c
                 pbest[p] = x
@@ -295,7 +295,7 @@ class PSOSequencer:
             for q in range(p.particles):
                 to_nodes(pos[q], vel[q], int(vlen[q]))
         pbest = pos.copy()
-        pcost = np.array([tour_cost(d, x, problem.closed) for x in pos])
+        pcost = np.array([route_length(d, x, problem.closed) for x in pos])
         q = int(np.argmin(pcost))
         gbest = pbest[q].copy()
         state = np.array([pcost[q], 0.0])

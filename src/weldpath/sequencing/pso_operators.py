@@ -16,17 +16,6 @@ _EPS = 1e-9  # c·|v| = 2.0000000000000004 must round like 2 (ceil and floor ali
 
 
 @njit(cache=True)
-def tour_cost(d: np.ndarray, x: np.ndarray, closed: bool) -> float:  # pragma: no cover
-    """Path length of permutation ``x`` (plus the closing leg when ``closed``)."""
-    s = 0.0
-    for i in range(x.shape[0] - 1):
-        s += d[x[i], x[i + 1]]
-    if closed:
-        s += d[x[-1], x[0]]
-    return s
-
-
-@njit(cache=True)
 def _difference_at(x: np.ndarray, y: np.ndarray, out: np.ndarray, indices: np.ndarray
                    ) -> int:  # pragma: no cover
     """``x ⊖ y`` into ``out`` (k, 2), fixing the positions ``indices`` in that order; returns k.
