@@ -14,13 +14,21 @@ from __future__ import annotations
 import importlib
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint, Unreachable
+if TYPE_CHECKING:
+    from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint, Unreachable
 
+# Everything is imported on first use, so ``import weldpath`` (and the CLI's start, during
+# which Ctrl-C must exit cleanly) loads no numpy.
 _LAZY = {
+    "Leg": "weldpath.plan_data",
+    "MeshRef": "weldpath.plan_data",
+    "Plan": "weldpath.plan_data",
+    "PlanJoint": "weldpath.plan_data",
+    "Unreachable": "weldpath.plan_data",
     "PlanParams": "weldpath.config",
     "CheckReport": "weldpath.checking",
     "check_plan": "weldpath.checking",

@@ -107,15 +107,24 @@ class PlanParams:
             raise ParameterError(f"sequencer_params must be {ptype.__name__} for sequencer "
                                  f"{self.sequencer!r}, got {type(self.sequencer_params).__name__}")
         if self.home is not None:
-            h = tuple(float(v) for v in self.home)
-            if len(h) != 3 or not all(math.isfinite(v) for v in h):
+            try:
+                h = tuple(float(v) for v in self.home)
+            except (TypeError, ValueError):
+                raise ParameterError(f"home must be three numbers x, y, z; got {self.home!r}"
+                                     ) from None
+            if len(h) != 3 or not all(math.isfinite(v) and abs(v) <= 1e7 for v in h):
                 raise ParameterError(f"home must be three finite numbers x, y, z; got {self.home}")
             object.__setattr__(self, "home", h)
             if self.closed:
                 raise ParameterError("a route from home already returns home: give home or "
                                      "closed, not both")
         if self.start is not None:
+            if isinstance(self.start, bool) or not isinstance(self.start, str | int):
+                raise ParameterError(f"start must be a joint id, got {self.start!r}")
             object.__setattr__(self, "start", str(self.start))
+        for what, obj in (("local", self.local_params), ("sequence", self.sequencer_params),
+                          ("robot", self.robot)):
+            check_finite(obj, what)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
 
@@ -188,12 +197,22 @@ class PlanParams:
     def from_toml(cls, path: str | Path) -> PlanParams:
         """Read a TOML configuration file (layout in the module docstring)."""
         p = Path(path)
+        if p.exists() and not p.is_file():
+            raise InputError("not a regular file (a folder?): give a TOML file", path=str(p))
         try:
+            if p.stat().st_size > 16 << 20:
+                raise InputError("larger than 16 MiB: not a configuration file", path=str(p))
             data = tomllib.loads(p.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise InputError("configuration file not found", path=str(p)) from None
+        except UnicodeDecodeError:
+            raise InputError("not a TOML file (not UTF-8 text)", path=str(p)) from None
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"invalid TOML: {exc}", path=str(p)) from None
+        except RecursionError:
+            raise InputError("invalid TOML: nested too deeply", path=str(p)) from None
+        except OSError as exc:
+            raise InputError(f"cannot read: {exc.strerror or exc}", path=str(p)) from None
         return cls.from_dict(data, source=str(p))
 
     @classmethod
@@ -236,6 +255,21 @@ class PlanParams:
 
 
 # -- helpers -------------------------------------------------------------------------------
+
+def check_finite(obj: Any, what: str) -> None:
+    """Refuse NaN in any float field of a params dataclass, and infinity where the default is
+    finite: such numbers would reach the Numba kernels (the boundary check of every stage)."""
+    if not is_dataclass(obj):
+        return
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, float) and not math.isfinite(v):
+            default = f.default if f.default is not MISSING else None
+            if math.isnan(v) or not (isinstance(default, float) and not math.isfinite(default)):
+                raise ParameterError(f"[{what}] {f.name} must be a finite number, got {v}")
+        elif is_dataclass(v):
+            check_finite(v, what)
+
 
 def _fields(obj: Any) -> dict[str, Any]:
     """Public fields of a params dataclass as JSON/TOML-friendly values."""
@@ -295,6 +329,11 @@ def _coerce(value: Any, default: Any, what: str, source: str) -> Any:
     elif isinstance(default, int | float):
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise bad("a number")
+        if isinstance(value, float) and not math.isfinite(value) and (
+                not isinstance(default, float) or math.isfinite(default)):
+            raise bad("a finite number")  # (NaN or infinity would reach the Numba kernels)
+        if isinstance(value, int) and abs(value) > 2**62:
+            raise bad("a number of sensible size")
         if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, float):
             if not value.is_integer():
                 raise bad("an integer")
@@ -303,6 +342,8 @@ def _coerce(value: Any, default: Any, what: str, source: str) -> Any:
             value = float(value)
     elif isinstance(default, str) and not isinstance(value, str):
         raise bad("a string")
+    elif default is None and isinstance(value, float) and not math.isfinite(value):
+        raise bad("a finite number")
     if isinstance(value, list):
         value = tuple(value)
     return value

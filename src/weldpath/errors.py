@@ -95,5 +95,14 @@ class PlanFileError(WeldpathError):
     """A plan file is malformed or of an unknown schema."""
 
 
+class PlanVerificationError(WeldpathError):
+    """A plan just computed fails its own check (``weldpath check``'s rules): it is not
+    written. ``failures`` are the check's failures."""
+
+    def __init__(self, message: str, failures: Sequence[object] = ()) -> None:
+        self.failures = tuple(failures)
+        super().__init__(message)
+
+
 class MissingDependencyError(WeldpathError, ImportError):
     """An optional dependency is needed for this feature and is not installed."""

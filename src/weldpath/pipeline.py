@@ -33,7 +33,15 @@ from weldpath.errors import JointError, NoPathError
 from weldpath.inputs import Joint, Workpiece, load_workpiece, read_joints
 from weldpath.legs import LegMatrix, coarse_estimates, nearest_pairs, plan_legs, refine_legs
 from weldpath.legs.matrix import straight_matrix
-from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint, Unreachable
+from weldpath.plan_data import (
+    Leg,
+    MeshRef,
+    Plan,
+    PlanJoint,
+    Unreachable,
+    joints_digest,
+    meshes_digest,
+)
 from weldpath.sequencing.base import (
     SequenceProblem,
     SequenceResult,
@@ -83,7 +91,7 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     p = params or PlanParams()
     seed = p.seed if seed is None else int(seed)
     t0 = time.perf_counter()
-    env = (build_environment(workpiece, joints, p.environment, p.skip_unreachable)
+    env = (build_environment(workpiece, joints, p.environment, p.skip_unreachable, home=p.home)
            if workpiece is not None else None)
     t_env = time.perf_counter() - t0
     unreachable = env.unreachable if env is not None else ()
@@ -330,6 +338,7 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
     meshes = tuple(MeshRef(_mesh_path(s.path), s.sha256) for s in workpiece.sources
                    ) if workpiece is not None else ()
     total = float(sum(leg.length for leg in plan_legs_))
+    gap = (total - bound) / bound if bound is not None and bound > 0 else None
     return Plan(
         joints=pj,
         sequence=tuple(route.ids[i] for i in order),
@@ -344,6 +353,9 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
         times=times,
         statistics=statistics(env, legs, result),
         unreachable=tuple(unreachable),
+        joints_sha256=joints_digest(pj),
+        workpiece_sha256=meshes_digest(meshes),
+        stated_gap=gap,
     )
 
 

@@ -123,6 +123,17 @@ class Plan:
     unreachable: tuple[Unreachable, ...] = ()
     poses: tuple[WeldPose, ...] = ()  #: one per joint, in ``joints`` order; () if not computed
     cycle_time: CycleTime | None = None
+    #: canonical sha256 of the joints (ids, positions, normals; :func:`joints_digest`), so
+    #: ``weldpath check`` notices a joint removed or moved; ``None`` in files written before it
+    joints_sha256: str | None = None
+    #: the joint file the plan was made from (path relative to the plan file, sha256 of bytes)
+    joints_file: MeshRef | None = None
+    #: sha256 of the mesh list (:func:`meshes_digest`): a mesh dropped from the list is noticed
+    workpiece_sha256: str | None = None
+    #: units the mesh and joint files are written in (they are scaled to mm when read)
+    input_units: str = "mm"
+    #: the ``gap`` as stated in a plan file read from disk (``None``: not stated or computed)
+    stated_gap: float | None = None
 
     @property
     def gap(self) -> float | None:
@@ -149,3 +160,24 @@ class Plan:
             return np.empty((0, 3))
         parts = [self.legs[0].waypoints] + [leg.waypoints[1:] for leg in self.legs[1:]]
         return np.concatenate(parts)
+
+
+def joints_digest(joints: Any) -> str:
+    """Canonical sha256 of joints (anything with ``id``, ``position`` and ``normal``): the ids
+    exactly as written, positions and normals as float64 in mm, in order. It is recomputed from
+    a plan file's ``joints`` or from the joint file, so it ties a plan to its joints."""
+    import hashlib
+    import json
+
+    rows = [[str(j.id), [float(v) for v in np.asarray(j.position).reshape(-1)],
+             None if j.normal is None else [float(v) for v in np.asarray(j.normal).reshape(-1)]]
+            for j in joints]
+    text = json.dumps(rows, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def meshes_digest(meshes: Any) -> str:
+    """sha256 of a mesh list (the ``sha256`` of each :class:`MeshRef`, in order)."""
+    import hashlib
+
+    return hashlib.sha256("\n".join(m.sha256 for m in meshes).encode()).hexdigest()

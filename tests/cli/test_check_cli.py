@@ -93,7 +93,8 @@ def test_wrong_length_fails(plan_file: Path) -> None:
     r = run_cli("check", _broken(plan_file, edit), "--json")
     assert r.returncode == 1
     fails = json.loads(r.stdout)["failures"]
-    assert [(f["check"], f["leg"]) for f in fails] == [("length", 2)]
+    # the total moved too, so the stated gap and optimal flag no longer agree with the bound
+    assert [(f["check"], f["leg"]) for f in fails if f["check"] != "bound"] == [("length", 2)]
     assert math.isclose(fails[0]["values"]["stated"] - fails[0]["values"]["measured"], 1.0)
 
 
@@ -110,12 +111,12 @@ def test_wrong_total_and_broken_join(plan_file: Path) -> None:
     assert "FAIL length: total_length" in r.stdout
 
 
-def test_changed_mesh_warns_and_missing_mesh_fails(plan_file: Path, tmp_path: Path) -> None:
+def test_changed_mesh_and_missing_mesh_fail(plan_file: Path, tmp_path: Path) -> None:
     data = json.loads(plan_file.read_text())
     data["workpiece"]["meshes"][0]["sha256"] = "0" * 64
-    warned = _broken(plan_file, lambda d: d.update(workpiece=data["workpiece"]))
-    r = run_cli("check", warned)
-    assert r.returncode == 0 and "warning: mesh" in r.stdout
+    changed = _broken(plan_file, lambda d: d.update(workpiece=data["workpiece"]))
+    r = run_cli("check", changed)
+    assert r.returncode == 1 and "FAIL workpiece: mesh" in r.stdout
     moved = tmp_path / "plan.json"  # mesh paths are relative: elsewhere they are missing
     moved.write_text(plan_file.read_text())
     r = run_cli("check", moved)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from weldpath.cli.common import print_json
+from weldpath.checking import MAX_CLEARANCE
+from weldpath.cli.common import number_type, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,8 +17,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "keeping the clearance from the meshes (exact segment-vs-triangle "
                        "distances). Exit 0 if OK, 1 if not.")
     p.add_argument("plan", type=Path, metavar="PLAN.json", help="plan file to check")
-    p.add_argument("--clearance", type=float, metavar="MM",
+    p.add_argument("--clearance", type=number_type(0, MAX_CLEARANCE, "--clearance"),
+                   metavar="MM",
                    help="clearance to require (default: the plan's parameters.clearance)")
+    p.add_argument("--joints", type=Path, metavar="FILE",
+                   help="joint file the plan must hold exactly (default: the one recorded in "
+                   "the plan, when present)")
     p.add_argument("--json", action="store_true", help="print a JSON report")
     p.set_defaults(run=run)
 
@@ -27,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from weldpath.outputs.plan_file import read_plan
 
     plan = read_plan(args.plan)
-    report = check_plan(plan, clearance=args.clearance)
+    report = check_plan(plan, clearance=args.clearance, joints_path=args.joints)
     if args.json:
         print_json(report.to_dict())
         return 0 if report.ok else 1
@@ -42,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"FAIL {f}")
     c = report.checked
     clear = c.get("clearance")
-    detail = (f", clearance {clear:g} mm (closest approach {c['min_distance']:.3f} mm, "
+    detail = (f", clearance {clear:g} mm (closest approach {c['min_distance']:.6g} mm, "
               f"{c['triangles']} triangles)" if isinstance(clear, float)
               and c.get("min_distance") is not None else "")
     if report.ok:

@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         params = dataclasses.replace(params, skip_unreachable=True)
     workpiece = load_workpiece(meshes)
     done = execute(args, params, workpiece, read_joints(joints_file), args.out,
-                   mesh_names=tuple(p.stem for p in meshes))
+                   mesh_names=tuple(p.stem for p in meshes), joints_path=joints_file)
     rows = comparison(done, params, progress=not args.no_progress)
     done.files.update(write_programs(done.plan, args.out))
     if not args.no_figures:

@@ -19,6 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from weldpath.cli.common import check_figure_path
+
+    check_figure_path(args.png, "--png")
     inputs = load_inputs(args)
     env = build_env(args, inputs)
     g = env.grid

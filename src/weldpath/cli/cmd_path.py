@@ -12,7 +12,15 @@ import dataclasses
 
 import numpy as np
 
-from weldpath.cli.common import add_grid_args, add_input_args, build_env, load_inputs, print_json
+from weldpath.cli.common import (
+    add_grid_args,
+    add_input_args,
+    build_env,
+    int_type,
+    load_inputs,
+    number_type,
+    print_json,
+)
 from weldpath.errors import NoPathError
 from weldpath.local import DEFAULT_PLANNER, PLANNERS
 
@@ -43,7 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="random seed for stochastic planners (default %(default)s)")
     a = p.add_argument_group("planner parameters (used by planners that have them, e.g. aco)")
     for name, kind, text in PLANNER_OPTIONS:
-        a.add_argument(f"--{name}", type=kind, metavar="N" if kind is int else "X", help=text)
+        parse = (int_type(0, 10**7, f"--{name}") if kind is int
+                 else number_type(0, 1e6, f"--{name}", strict_low=False))
+        a.add_argument(f"--{name}", type=parse, metavar="N" if kind is int else "X", help=text)
     add_grid_args(p)
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -52,6 +62,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from weldpath.cli.common import check_figure_path
+
+    check_figure_path(args.png, "--png")
     inputs = load_inputs(args)
     env = build_env(args, inputs)
     va, vb = env.virtual_of(args.from_id), env.virtual_of(args.to_id)  # unknown id: exit 2

@@ -177,16 +177,45 @@ class Outputs:
     stages: Any = None  #: :class:`weldpath.pipeline.Stages` of the run
 
 
+#: Files ``weldpath plan`` may write into --out (replaced together, stale ones removed).
+PLAN_OUTPUTS = ("plan.json", "plan.png", "plan.html", "convergence.png")
+
+
+def verify_plan(plan: Plan, workpiece: Workpiece | None) -> None:
+    """Run ``weldpath check``'s rules on a plan just computed, against the triangles in
+    memory; raise :class:`PlanVerificationError` (nothing is written) if any fails."""
+    from weldpath.checking import check_plan
+    from weldpath.errors import PlanVerificationError
+
+    tris = workpiece.triangles if workpiece is not None else None
+    report = check_plan(plan, triangles=tris, check_meshes=workpiece is not None)
+    if not report.ok:
+        shown = "; ".join(str(f) for f in report.failures[:5])
+        more = f" (and {len(report.failures) - 5} more)" if len(report.failures) > 5 else ""
+        raise PlanVerificationError(f"the plan fails its own check, not written: {shown}{more}",
+                                    report.failures)
+
+
 def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece | None,
-            joints: list, out: Path, mesh_names: tuple[str, ...] = ()) -> Outputs:
-    """Plan and write plan.json (+ figures); shared by ``plan`` and ``demo``."""
+            joints: list, out: Path, mesh_names: tuple[str, ...] = (),
+            final: Path | None = None, joints_path: Path | None = None,
+            units: str = "mm") -> Outputs:
+    """Plan, verify, and write plan.json (+ figures) into ``out``; shared by ``plan`` and
+    ``demo``. ``final``: the folder ``out`` will be moved to (paths in the plan are relative
+    to it); ``joints_path``: the joint file, recorded with its sha256; ``units``: of the files."""
+    from weldpath.inputs.mesh import file_sha256
     from weldpath.outputs.plan_file import write_plan
     from weldpath.pipeline import run_stages
+    from weldpath.plan_data import MeshRef, joints_digest
 
     progress = not getattr(args, "no_progress", False)
     stages = run_stages(workpiece, joints, params, progress=progress)
-    result = stages.plan
-    files = {"plan": write_plan(result, out / "plan.json")}
+    result = dataclasses.replace(
+        stages.plan, joints_sha256=joints_digest(stages.plan.joints), input_units=units,
+        joints_file=(MeshRef(os.path.abspath(joints_path), file_sha256(joints_path))
+                     if joints_path is not None else None))
+    verify_plan(result, workpiece)
+    files = {"plan": write_plan(result, out / "plan.json", base_dir=final or out)}
     if not getattr(args, "no_figures", False):
         from weldpath.outputs.html import write_plan_html
         from weldpath.plotting.plan_plot import save_plan_figure
@@ -203,13 +232,23 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
                              title=f"Iterative process of the {name} sequencer (cf. Fig. 11)",
                              xlabel="iteration", ylabel="route length (mm)")
             files["convergence"] = out / "convergence.png"
+    if final is not None:
+        files = {k: final / Path(v).name for k, v in files.items()}
     return Outputs(result, files, stages)
 
 
 def run(args: argparse.Namespace) -> int:
-    params = params_from_args(args)
-    inputs = load_inputs(args)
-    done = execute(args, params, inputs.workpiece, inputs.joints, args.out)
+    from weldpath.outputs.atomic import StagedFolder
+
+    staged = StagedFolder.prepare(args.out, PLAN_OUTPUTS)  # a bad --out stops here, first
+    try:
+        params = params_from_args(args)
+        inputs = load_inputs(args)
+        done = execute(args, params, inputs.workpiece, inputs.joints, staged.path,
+                       final=args.out, joints_path=inputs.joints_path, units=inputs.units)
+        staged.commit()
+    finally:
+        staged.discard()
     if args.json:
         print_json(summary(done))
     else:

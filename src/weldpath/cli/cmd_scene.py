@@ -27,6 +27,8 @@ def run(args: argparse.Namespace) -> int:
     from weldpath.errors import ParameterError
     from weldpath.scenes import GENERATED_SCENES, scene_description, write_scene
 
+    if args.out.exists() and not args.out.is_dir():
+        raise ParameterError(f"--out {args.out} is an existing file, not a folder")
     if args.name not in GENERATED_SCENES and (args.welds is not None or args.seed is not None):
         raise ParameterError(f"scene {args.name!r} has fixed joints: --welds and --seed apply "
                              f"only to {', '.join(GENERATED_SCENES)}")

@@ -4,18 +4,35 @@ Exit codes: 0 success, 1 a check failed (``weldpath check``), 2 bad input or par
 (message on stderr, no traceback), 3 no collision-free path.
 """
 
+# ruff: noqa: E402  (the SIGINT handler is installed before the imports, see below)
 from __future__ import annotations
+
+import os as _os
+import signal as _signal
+
+
+def _early_exit(signum: int, frame: object) -> None:
+    """Ctrl-C while the CLI is still starting: one line, exit 130 (nothing to clean up)."""
+    _os.write(2, b"weldpath: interrupted\n")
+    _os._exit(130)
+
+
+if __name__ == "__main__":  # python -m weldpath.cli.main: covers the imports below too
+    _signal.signal(_signal.SIGINT, _early_exit)
 
 import argparse
 import contextlib
 import importlib
 import logging
 import os
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 from weldpath import __version__
-from weldpath.errors import NoPathError, WeldpathError
+from weldpath.errors import NoPathError, PlanVerificationError, WeldpathError
 
 #: Sub-commands in help order; each is ``weldpath.cli.cmd_<name>`` with ``register`` and ``run``.
 COMMANDS: tuple[str, ...] = ("demo", "plan", "path", "check", "export", "grid", "scene",
@@ -46,30 +63,80 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(
-        level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
-        format="weldpath: %(levelname)s: %(message)s",
-    )
-    if not args.command:
-        parser.print_help()
-        return EXIT_INPUT
-    try:
-        return int(args.run(args) or 0)
-    except NoPathError as exc:
-        print(f"weldpath: no path: {exc}", file=sys.stderr)
-        return EXIT_NO_PATH
-    except WeldpathError as exc:
-        print(f"weldpath: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
+    """Run one command; returns the exit code. Ctrl-C at any moment: one line on stderr and
+    exit 130 (:func:`_interruptible`)."""
+    with _interruptible() as interrupted:
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            logging.basicConfig(
+                level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
+                format="weldpath: %(levelname)s: %(message)s",
+            )
+            if not args.command:
+                parser.print_help()
+                return EXIT_INPUT
+            return int(args.run(args) or 0)
+        except NoPathError as exc:
+            print(f"weldpath: no path: {exc}", file=sys.stderr)
+            return EXIT_NO_PATH
+        except PlanVerificationError as exc:
+            print(f"weldpath: error: {exc}", file=sys.stderr)
+            return EXIT_CHECK_FAILED
+        except WeldpathError as exc:
+            print(f"weldpath: error: {exc}", file=sys.stderr)
+            return EXIT_INPUT
+        except KeyboardInterrupt:
+            return _report_interrupt()
+        except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
+            with contextlib.suppress(OSError):
+                sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+            return 0
+        except Exception:
+            # An interruption can surface as another exception (a broken process pool, a
+            # Numba error wrapping KeyboardInterrupt): after Ctrl-C it is still Ctrl-C.
+            if interrupted():
+                return _report_interrupt()
+            raise
+    return EXIT_INTERRUPTED  # (not reached: the block returns)
+
+
+EXIT_INTERRUPTED = 130
+
+
+def _report_interrupt() -> int:
+    with contextlib.suppress(Exception):
         print("weldpath: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
-        with contextlib.suppress(OSError):
-            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
-        return 0
+        sys.stderr.flush()
+    return EXIT_INTERRUPTED
+
+
+@contextlib.contextmanager
+def _interruptible() -> Iterator[Callable[[], bool]]:
+    """SIGINT raises KeyboardInterrupt (so pools are stopped, finished legs cached and staged
+    outputs discarded on the way out) and is remembered; a second Ctrl-C during that cleanup
+    exits at once with 130 and one line. Only in the main thread with Python's default
+    handler in place (so an embedding application keeps its own)."""
+    state = {"hits": 0}
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) not in (signal.default_int_handler,
+                                                       _early_exit)):
+        yield lambda: False
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        state["hits"] += 1
+        if state["hits"] > 1:
+            with contextlib.suppress(OSError):
+                os.write(2, b"weldpath: interrupted\n")
+            os._exit(EXIT_INTERRUPTED)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: state["hits"] > 0
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 if __name__ == "__main__":

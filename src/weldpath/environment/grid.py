@@ -19,6 +19,12 @@ from weldpath.errors import GridTooLargeError, ParameterError
 log = logging.getLogger(__name__)
 
 Rule = Literal["distance", "paper"]
+#: Range of cell and clearance, mm: below 1 µm or above 10 m no grid makes sense, and these
+#: limits keep every index and distance computation far from overflow.
+MIN_CELL = 1e-3
+MAX_LENGTH = 1e4
+#: Cells per axis at most (int32 indices in the kernels).
+MAX_AXIS_CELLS = 2**31 - 1
 RULES: tuple[str, ...] = ("distance", "paper")
 
 
@@ -55,15 +61,31 @@ class GridParams:
     max_memory_bytes: int = 4 * 2**30
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.cell) and self.cell > 0):
-            raise ParameterError(f"cell must be a positive length in mm, got {self.cell}")
-        if not (math.isfinite(self.clearance) and self.clearance >= 0):
-            raise ParameterError(f"clearance must be >= 0 mm, got {self.clearance}")
+        # Every number here reaches Numba kernels: validate type, finiteness and range first.
+        for name in ("cell", "clearance"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ParameterError(f"{name} must be a number of mm, got {v!r}")
+        if not (math.isfinite(self.cell) and MIN_CELL <= self.cell <= MAX_LENGTH):
+            raise ParameterError(f"cell must be a positive length in mm, from {MIN_CELL:g} to "
+                                 f"{MAX_LENGTH:g}, got {self.cell}")
+        if not (math.isfinite(self.clearance) and 0 <= self.clearance <= MAX_LENGTH):
+            raise ParameterError(f"clearance must be between 0 and {MAX_LENGTH:g} mm, got "
+                                 f"{self.clearance}")
+        m = self.max_memory_bytes
+        if isinstance(m, bool) or not isinstance(m, int) or m < 1:
+            raise ParameterError(f"max_memory_bytes must be a positive integer, got {m!r}")
+        if isinstance(self.margin_cells, bool) or not isinstance(self.margin_cells, int):
+            raise ParameterError(f"margin_cells must be an integer, got {self.margin_cells!r}")
         if self.rule not in RULES:
             raise ParameterError(f"rule must be one of {', '.join(RULES)}, got {self.rule!r}")
         if self.bounds is not None:
-            b = tuple(float(v) for v in self.bounds)
-            if len(b) != 6 or not all(math.isfinite(v) for v in b):
+            try:
+                b = tuple(float(v) for v in self.bounds)
+            except (TypeError, ValueError):
+                raise ParameterError("bounds must be six numbers xmin,ymin,zmin,xmax,ymax,zmax"
+                                     ) from None
+            if len(b) != 6 or not all(math.isfinite(v) and abs(v) <= 1e7 for v in b):
                 raise ParameterError(
                     "bounds must be six finite numbers xmin,ymin,zmin,xmax,ymax,zmax"
                 )
@@ -167,7 +189,14 @@ def grid_frame(
     # Cell centres sit on the global lattice k * cell, so cropping never shifts cells.
     first = np.floor(lo / params.cell + 0.5)
     last = np.floor(hi / params.cell + 0.5)
-    shape = np.maximum(1, (last - first + 1).astype(np.int64))
+    count = last - first + 1  # float: checked before it becomes an integer
+    if not np.isfinite(count).all() or (count > MAX_AXIS_CELLS).any():
+        cells = float(np.prod(np.maximum(count, 1.0)))
+        raise GridTooLargeError(
+            f"grid of about {cells:.3g} cells ({' x '.join(f'{c:.3g}' for c in count)}) at "
+            f"cell {params.cell:g} mm: far too large; use a larger cell or crop with --bounds",
+            int(min(cells * 6, 2**62)), params.max_memory_bytes)
+    shape = np.maximum(1, count.astype(np.int64))
     origin = first * params.cell
     return origin, (int(shape[0]), int(shape[1]), int(shape[2]))
 

@@ -7,6 +7,7 @@ everything the local planners need.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -49,6 +50,16 @@ class EnvironmentParams:
     coarse_block: int = 16
 
     def __post_init__(self) -> None:
+        from weldpath.environment.virtual import MAX_SNAP
+
+        snap = self.max_snap
+        if isinstance(snap, bool) or not isinstance(snap, int) or not 0 <= snap <= MAX_SNAP:
+            raise ParameterError(f"max_snap must be an integer number of cells in 0..{MAX_SNAP}, "
+                                 f"got {snap!r}")
+        f = self.far_warning_cells
+        if isinstance(f, bool) or not isinstance(f, int | float) or not (
+                math.isfinite(f) and f >= 0):
+            raise ParameterError(f"far_warning_cells must be a finite number >= 0, got {f!r}")
         if self.coarse_block < 0:
             raise ParameterError(f"coarse_block must be >= 0 (0 = off), got {self.coarse_block}")
 
@@ -95,20 +106,28 @@ class Environment:
         return np.array([v.position for v in self.virtual]).reshape(-1, 3)
 
 
+#: Far-joint warnings logged one by one; the rest are counted in one line.
+SHOWN_WARNINGS = 10
+
+
 def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, ...],
-                      params: EnvironmentParams | None = None, skip_unreachable: bool = False
+                      params: EnvironmentParams | None = None, skip_unreachable: bool = False,
+                      home: np.ndarray | tuple[float, float, float] | None = None
                       ) -> Environment:
     """Grid model of the space around ``workpiece``, its exact clearance checker, and the
     virtual weld joint of every joint (paper section 3, steps 1-4).
 
     Joints without a virtual joint raise one :class:`UnreachableJointsError` listing all of
     them; with ``skip_unreachable`` they are left out of the environment's joints instead and
-    listed in :attr:`Environment.unreachable` (with a warning).
+    listed in :attr:`Environment.unreachable` (with a warning). ``home``: a robot home
+    position the grid must include (so it can be snapped to a free cell).
     """
     params = params or EnvironmentParams()
     t0 = time.perf_counter()
     gp = params.grid
-    pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints))])
+    extra = [] if home is None else [np.asarray(home, dtype=np.float64).reshape(1, 3)]
+    pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints)),
+                          *extra])
     bounds = np.stack([pts.min(axis=0), pts.max(axis=0)])
     grid = build_grid(workpiece.triangles, bounds, gp)
     radius = max(gp.band, gp.clearance + params.far_warning_cells * gp.cell) + 1e-6
@@ -116,12 +135,21 @@ def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, .
     warnings = []
     far = checker.point_distance(joints_array(list(joints)))
     limit = params.far_warning_cells * gp.cell
+    n_far = 0
     for j, d in zip(joints, far):
         if d > limit:
+            n_far += 1
+            if n_far > SHOWN_WARNINGS:
+                continue
             msg = (f"joint {j.id} is {'more than ' if d >= radius - 1e-5 else ''}{d:.1f} mm from "
                    f"every surface (over {params.far_warning_cells:g} cells): is it on the part?")
             log.warning(msg)
             warnings.append(msg)
+    if n_far > SHOWN_WARNINGS:
+        msg = (f"... and {n_far - SHOWN_WARNINGS} more joints (of {n_far}) far from every "
+               "surface")
+        log.warning(msg)
+        warnings.append(msg)
     snapped = classify_joints(grid, joints, params.max_snap)
     lost = tuple(s for s in snapped if isinstance(s, Unreachable))
     if lost and not skip_unreachable:

@@ -45,6 +45,10 @@ class VirtualJoint:
 
 #: Joints classified per batch: bounds the (batch, (2 max_snap + 3)^3, 3) work arrays.
 BATCH = 512
+#: Largest max_snap (cells): 20 cells search 43^3 = 79,507 cells per joint.
+MAX_SNAP = 20
+#: Work-array entries (joints x offsets) per batch at most, so a large max_snap shrinks batches.
+_BATCH_ENTRIES = 4_000_000
 
 
 def _offsets(max_snap: int) -> np.ndarray:
@@ -74,9 +78,10 @@ def classify_joints(grid: VoxelGrid, joints: list[Joint] | tuple[Joint, ...], ma
     """
     js = list(joints)
     offs = _offsets(max_snap)
+    batch = max(1, min(BATCH, _BATCH_ENTRIES // len(offs)))
     out: list[VirtualJoint | Unreachable] = []
-    for lo in range(0, len(js), BATCH):
-        out += _classify_batch(grid, js[lo: lo + BATCH], offs, max_snap)
+    for lo in range(0, len(js), batch):
+        out += _classify_batch(grid, js[lo: lo + batch], offs, max_snap)
     return tuple(out)
 
 

@@ -3,8 +3,10 @@
 ``ax,ay,az`` (JSON ``approach_x``) is an optional reference direction for the tool's x axis at
 that joint (see weldpath.robot.poses).
 
-Ids are kept as strings exactly as written. Every error names the file and, for CSV, the
-1-based line number, so a user with 3000 welds can find the bad row.
+Ids are kept as strings exactly as written (JSON ids may be strings or integers, never
+booleans or lists). Every error names the file and, for CSV, the 1-based line number, so a user
+with 3000 welds can find the bad row. A file with more than ``max_joints`` joints (default
+100,000) is refused before it is parsed in full; coordinates are scaled to mm from ``units``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,14 @@ import numpy as np
 from weldpath.errors import InputError, JointError
 
 _REQUIRED = ("id", "x", "y", "z")
+#: Joints a file may hold by default (a car body has 4,000-6,000 spot welds).
+MAX_JOINTS = 100_000
+#: Largest |coordinate| accepted, mm (10 km): beyond any workcell, and far from overflow.
+MAX_COORD = 1e7
+#: Scale of each input unit to mm.
+UNITS: dict[str, float] = {"mm": 1.0, "m": 1000.0, "in": 25.4}
+#: Joint files larger than this are refused unread.
+MAX_FILE_BYTES = 1 << 30
 _NORMAL = ("nx", "ny", "nz")
 _REFERENCE = ("ax", "ay", "az")
 
@@ -45,22 +55,39 @@ class Joint:
         return out
 
 
-def _number(text: Any, what: str, path: str, line: int | None, joint_id: str | None) -> float:
+def _number(text: Any, what: str, path: str, line: int | None, joint_id: str | None,
+            scale: float = 1.0) -> float:
+    if isinstance(text, bool) or not isinstance(text, str | int | float):
+        raise JointError(f"{what} is not a number: {_short(text)}", joint_id, path, line)
     try:
         value = float(text)
-    except (TypeError, ValueError):
-        raise JointError(f"{what} is not a number: {text!r}", joint_id, path, line) from None
+    except (TypeError, ValueError, OverflowError):
+        raise JointError(f"{what} is not a number: {_short(text)}", joint_id, path,
+                         line) from None
     if not math.isfinite(value):
-        raise JointError(f"{what} is not finite ({text})", joint_id, path, line)
+        raise JointError(f"{what} is not finite ({_short(text)})", joint_id, path, line)
+    value *= scale
+    if abs(value) > MAX_COORD:
+        raise JointError(f"{what} = {value:g} mm is beyond +-{MAX_COORD:g} mm", joint_id, path,
+                         line)
     return value
 
 
-def _make_joint(raw: dict[str, Any], path: str, line: int | None) -> Joint:
+def _short(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _make_joint(raw: dict[str, Any], path: str, line: int | None, scale: float = 1.0) -> Joint:
     jid = raw.get("id")
+    if isinstance(jid, bool) or not isinstance(jid, str | int | type(None)):
+        raise JointError(f"joint id must be a string or an integer, got {_short(jid)}", None,
+                         path, line)
     if jid is None or str(jid).strip() == "":
         raise JointError("joint has no id", None, path, line)
-    jid = str(jid).strip()
-    pos = np.array([_number(raw.get(k), f"joint {jid}: {k}", path, line, jid) for k in "xyz"])
+    jid = str(jid)  # kept exactly as written
+    pos = np.array([_number(raw.get(k), f"joint {jid}: {k}", path, line, jid, scale)
+                    for k in "xyz"])
     normal = None
     present = [raw.get(k) not in (None, "") for k in _NORMAL]
     if any(present):
@@ -86,9 +113,12 @@ def _make_joint(raw: dict[str, Any], path: str, line: int | None) -> Joint:
     return Joint(jid, pos, normal, reference)
 
 
-def _read_csv(path: Path) -> list[tuple[Joint, int | None]]:
+def _read_csv(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, int | None]]:
     with open(path, newline="", encoding="utf-8-sig") as fh:
-        rows = list(csv.reader(fh))
+        try:
+            rows = _limited_rows(csv.reader(fh), max_joints, path)
+        except csv.Error as exc:
+            raise InputError(f"not a CSV joint file: {exc}", path=str(path)) from None
     # skip leading blank lines / comments
     start = 0
     while start < len(rows) and (not rows[start] or rows[start][0].lstrip().startswith("#")):
@@ -96,6 +126,10 @@ def _read_csv(path: Path) -> list[tuple[Joint, int | None]]:
     if start == len(rows):
         raise InputError("joint file is empty", path=str(path))
     header = [h.strip().lower() for h in rows[start]]
+    dup = sorted({h for h in header if header.count(h) > 1 and h})
+    if dup:
+        raise InputError(f"header names column {', '.join(dup)} more than once", path=str(path),
+                         line=start + 1)
     missing = [k for k in _REQUIRED if k not in header]
     if missing:
         raise InputError(
@@ -112,19 +146,41 @@ def _read_csv(path: Path) -> list[tuple[Joint, int | None]]:
                 f"expected {len(header)} fields ({','.join(header)}), found {len(row)}",
                 path=str(path), line=line,
             )
-        out.append((_make_joint(dict(zip(header, row)), str(path), line), line))
+        out.append((_make_joint(dict(zip(header, row)), str(path), line, scale), line))
     return out
 
 
-def _read_json(path: Path) -> list[tuple[Joint, int | None]]:
+def _limited_rows(reader: Any, max_joints: int, path: Path) -> list[list[str]]:
+    """The rows of ``reader``, refusing a file with more than ``max_joints`` data rows as soon
+    as the row after them is read (a header and comment lines are allowed for)."""
+    rows = []
+    data = 0
+    for row in reader:
+        rows.append(row)
+        if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
+            data += 1
+            if data > max_joints + 1:
+                raise InputError(f"more than {max_joints:,} joints: refused (raise the limit "
+                                 "with --max-joints, or split the job)", path=str(path))
+    return rows
+
+
+def _read_json(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, int | None]]:
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON: {exc.msg}", path=str(path), line=exc.lineno) from None
+    except ValueError as exc:
+        raise InputError(f"invalid JSON: {exc}", path=str(path)) from None
+    except RecursionError:
+        raise InputError("invalid JSON: nested too deeply", path=str(path)) from None
     if isinstance(data, dict):
         data = data.get("joints", data)
     if not isinstance(data, list):
         raise InputError('JSON must be a list of joints or {"joints": [...]}', path=str(path))
+    if len(data) > max_joints:
+        raise InputError(f"{len(data):,} joints, more than {max_joints:,}: refused (raise the "
+                         "limit with --max-joints, or split the job)", path=str(path))
     out = []
     for k, item in enumerate(data):
         if not isinstance(item, dict):
@@ -148,19 +204,53 @@ def _read_json(path: Path) -> list[tuple[Joint, int | None]]:
                 raise JointError(f"joint #{k + 1}: approach_x must be [ax, ay, az]",
                                  str(raw.get("id")), str(path))
             raw.update(zip(_REFERENCE, ref))
-        out.append((_make_joint(raw, str(path), None), None))
+        if "id" in raw and raw["id"] is not None and (
+                isinstance(raw["id"], bool) or not isinstance(raw["id"], str | int)):
+            raise JointError(f"joint #{k + 1}: id must be a string or an integer, got "
+                             f"{_short(raw['id'])}", None, str(path))
+        for key in ("x", "y", "z", *_NORMAL, *_REFERENCE):
+            v = raw.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+                raise JointError(f"joint #{k + 1}: {key} must be a number, got {_short(v)}",
+                                 str(raw.get("id")), str(path))
+        out.append((_make_joint(raw, str(path), None, scale), None))
     return out
 
 
-def read_joints(path: str | os.PathLike[str], min_joints: int = 2) -> list[Joint]:
-    """Read weld joints from ``path`` (``.csv`` or ``.json``), checking ids and coordinates."""
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a finite number")
+
+
+def check_units(units: str) -> float:
+    """The scale to mm of ``units`` (``mm``, ``m`` or ``in``); InputError otherwise."""
+    if units not in UNITS:
+        raise InputError(f"units must be one of {', '.join(UNITS)}, got {units!r}")
+    return UNITS[units]
+
+
+def read_joints(path: str | os.PathLike[str], min_joints: int = 2, units: str = "mm",
+                max_joints: int = MAX_JOINTS) -> list[Joint]:
+    """Read weld joints from ``path`` (``.csv`` or ``.json``), checking ids and coordinates.
+
+    ``units``: the unit of the file's coordinates (scaled to mm); ``max_joints``: a file with
+    more joints is refused before it is parsed in full."""
     p = Path(path)
+    scale = check_units(units)
     if not p.exists():
         raise InputError("joint file not found", path=str(p))
+    if not p.is_file():
+        raise InputError("not a regular file (a folder or a device?): give a CSV or JSON "
+                         "joint file", path=str(p))
     try:
-        entries = _read_json(p) if p.suffix.lower() == ".json" else _read_csv(p)
+        if p.stat().st_size > MAX_FILE_BYTES:
+            raise InputError(f"joint file is larger than {MAX_FILE_BYTES >> 20} MiB: refused",
+                             path=str(p))
+        entries = (_read_json(p, scale, max_joints) if p.suffix.lower() == ".json"
+                   else _read_csv(p, scale, max_joints))
     except UnicodeDecodeError:
         raise InputError("joint file is not UTF-8 text", path=str(p)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read joint file: {exc.strerror or exc}", path=str(p)) from None
     seen: dict[str, int | None] = {}
     for joint, line in entries:
         if joint.id in seen:
@@ -168,6 +258,9 @@ def read_joints(path: str | os.PathLike[str], min_joints: int = 2) -> list[Joint
             where = f" (first on line {first})" if first is not None else ""
             raise JointError(f"duplicate joint id {joint.id!r}{where}", joint.id, str(p), line)
         seen[joint.id] = line
+    if len(entries) > max_joints:
+        raise InputError(f"{len(entries):,} joints, more than {max_joints:,}: refused (raise "
+                         "the limit with --max-joints, or split the job)", path=str(p))
     if len(entries) < min_joints:
         raise InputError(f"need at least {min_joints} joints, found {len(entries)}", path=str(p))
     return [j for j, _ in entries]

@@ -22,6 +22,8 @@ log = logging.getLogger(__name__)
 SUPPORTED_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf")
 #: A workpiece whose largest extent is below this many "mm" is probably in metres.
 METRES_SUSPECT_EXTENT = 20.0
+#: Largest |vertex coordinate| accepted, mm (as for joints).
+MAX_COORD = 1e7
 
 
 @dataclass(frozen=True)
@@ -83,9 +85,11 @@ def file_sha256(path: str | os.PathLike[str]) -> str:
     return h.hexdigest()
 
 
-def _load_triangles(path: Path) -> np.ndarray:
+def _load_triangles(path: Path, scale: float = 1.0) -> np.ndarray:
     if not path.exists():
         raise InputError("mesh file not found", path=str(path))
+    if not path.is_file():
+        raise InputError("not a regular file (a folder or a device?)", path=str(path))
     if path.suffix.lower() not in SUPPORTED_SUFFIXES:
         raise InputError(
             f"unsupported mesh format {path.suffix!r}; use one of {', '.join(SUPPORTED_SUFFIXES)}",
@@ -93,14 +97,24 @@ def _load_triangles(path: Path) -> np.ndarray:
         )
     try:
         loaded = trimesh.load(str(path), force="mesh", process=False)
+    except ImportError:  # trimesh reaches for an optional codec on bytes it cannot parse
+        raise InputError(f"cannot read mesh: not a valid {path.suffix.lstrip('.').upper()} "
+                         "file", path=str(path)) from None
     except Exception as exc:  # trimesh raises many types for corrupt files
-        raise InputError(f"cannot read mesh: {exc}", path=str(path)) from None
-    tri = np.asarray(getattr(loaded, "triangles", np.empty((0, 3, 3))), dtype=np.float64)
+        raise InputError(f"cannot read mesh: {_short(exc)}", path=str(path)) from None
+    try:
+        tri = np.asarray(getattr(loaded, "triangles", np.empty((0, 3, 3))), dtype=np.float64)
+    except Exception as exc:  # a corrupt file trimesh loaded without complaint
+        raise InputError(f"cannot read mesh: {_short(exc)}", path=str(path)) from None
     if tri.size == 0:
         raise InputError("mesh has no triangles (empty or unreadable file)", path=str(path))
     tri = tri.reshape(-1, 3, 3)
     if not np.isfinite(tri).all():
         raise InputError("mesh has NaN or infinite vertex coordinates", path=str(path))
+    tri = tri * scale
+    if np.abs(tri).max() > MAX_COORD:
+        raise InputError(f"mesh has vertex coordinates beyond +-{MAX_COORD:g} mm",
+                         path=str(path))
     # Drop degenerate (zero-area) triangles: they carry no surface and upset projections.
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     keep = area2 > 1e-12
@@ -111,17 +125,30 @@ def _load_triangles(path: Path) -> np.ndarray:
     return np.ascontiguousarray(tri[keep])
 
 
-def load_workpiece(paths: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...]
-                   ) -> Workpiece:
-    """Read and merge the workpiece meshes (part, fixtures, clamps); units are mm."""
+def _short(exc: BaseException) -> str:
+    text = str(exc) or type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def load_workpiece(paths: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...],
+                   units: str = "mm") -> Workpiece:
+    """Read and merge the workpiece meshes (part, fixtures, clamps), scaled from ``units``
+    (``mm``, ``m`` or ``in``) to mm."""
+    from weldpath.inputs.joints import check_units
+
+    scale = check_units(units)
     if not paths:
         raise InputError("no mesh files given")
     tris, sources, index = [], [], []
     for i, p in enumerate(paths):
         path = Path(p)
-        tri = _load_triangles(path)
+        tri = _load_triangles(path, scale)
         tris.append(tri)
-        sources.append(MeshSource(path, file_sha256(path), int(tri.shape[0])))
+        try:
+            digest = file_sha256(path)
+        except OSError as exc:
+            raise InputError(f"cannot read mesh: {exc.strerror or exc}", path=str(path)) from None
+        sources.append(MeshSource(path, digest, int(tri.shape[0])))
         index.append(np.full(tri.shape[0], i, dtype=np.int32))
     work = Workpiece(np.concatenate(tris), tuple(sources), np.concatenate(index))
     extent = float(np.max(work.bounds[1] - work.bounds[0]))
@@ -131,3 +158,19 @@ def load_workpiece(paths: list[str | os.PathLike[str]] | tuple[str | os.PathLike
             extent,
         )
     return work
+
+
+def check_extent(workpiece: Workpiece | None, positions: np.ndarray | None = None) -> None:
+    """Refuse a job whose meshes (with the joints) span less than
+    :data:`METRES_SUSPECT_EXTENT` mm: it is almost surely in metres, and would plan a
+    0.00 mm route inside one cell. The message says how to read it (``--units m``)."""
+    if workpiece is None:
+        return
+    pts = workpiece.triangles.reshape(-1, 3)
+    if positions is not None and len(positions):
+        pts = np.concatenate([pts, np.asarray(positions, dtype=np.float64).reshape(-1, 3)])
+    extent = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
+    if extent < METRES_SUSPECT_EXTENT:
+        raise InputError(f"the job is only {extent:.3g} mm across: the meshes and joints look "
+                         "like metres (weldpath works in mm); read them with --units m (or "
+                         "--units in), or scale them to mm")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 from weldpath.errors import ParameterError
@@ -62,6 +63,17 @@ class LegParams:
     serial_below: int = 24
 
     def __post_init__(self) -> None:
+        for name in ("neighbours", "all_pairs_below", "max_rounds", "serial_below"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ParameterError(f"legs {name} must be an integer, got {v!r}")
+        for name in ("workers", "batch_size"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int)):
+                raise ParameterError(f"legs {name} must be an integer, got {v!r}")
+        if self.cache_dir is not None and not isinstance(self.cache_dir, str | os.PathLike):
+            raise ParameterError(f"legs cache_dir must be a folder path (a string), got "
+                                 f"{self.cache_dir!r}")
         if self.mode not in LEG_MODES:
             raise ParameterError(f"legs mode must be one of {', '.join(LEG_MODES)}, "
                                  f"got {self.mode!r}")

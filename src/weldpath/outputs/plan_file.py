@@ -27,7 +27,14 @@ from weldpath.plan_data import (
     PlanJoint,
     Unreachable,
     WeldPose,
+    joints_digest,
+    meshes_digest,
 )
+
+#: Largest coordinate accepted in a plan file, mm (10 km): far beyond any cell, and small
+#: enough that no grid or distance computation on it can overflow.
+MAX_COORD = 1e7
+UNITS = {"mm": 1.0, "m": 1000.0, "in": 25.4}
 
 
 def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
@@ -35,8 +42,8 @@ def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> 
     out = {
         "schema": plan.schema,
         "units": plan.units,
-        "workpiece": {"meshes": [{"path": _relative(m.path, base_dir), "sha256": m.sha256}
-                                 for m in plan.meshes]},
+        "workpiece": _workpiece(plan, base_dir),
+        "joints_sha256": plan.joints_sha256 or joints_digest(plan.joints),
         "parameters": _clean(plan.parameters),
         "joints": [_joint(j) for j in plan.joints],
         "sequence": list(plan.sequence),
@@ -58,26 +65,49 @@ def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> 
     return out
 
 
-def write_plan(plan: Plan, path: str | os.PathLike[str]) -> Path:
-    """Write ``plan`` to ``path`` atomically (an error leaves no half-written file)."""
+def write_plan(plan: Plan, path: str | os.PathLike[str],
+               base_dir: str | os.PathLike[str] | None = None) -> Path:
+    """Write ``plan`` to ``path`` atomically (an error leaves no half-written file). Paths in
+    it are relative to ``base_dir`` (default: the file's folder; a staged write gives the
+    folder the file will be moved to)."""
     dest = Path(path)
-    text = json.dumps(plan_to_dict(plan, dest.parent), indent=1, allow_nan=False)
+    base = dest.parent if base_dir is None else Path(base_dir)
+    text = json.dumps(plan_to_dict(plan, base), indent=1, allow_nan=False)
     return atomic_write_text(dest, text + "\n")
 
 
 def read_plan(path: str | os.PathLike[str]) -> Plan:
     """Read and validate a plan file; mesh paths become absolute (resolved beside the file)."""
     p = Path(path)
+    if p.exists() and not p.is_file():
+        raise PlanFileError(f"{p}: not a regular file")
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
+        if p.stat().st_size > MAX_PLAN_BYTES:
+            raise PlanFileError(f"{p}: larger than {MAX_PLAN_BYTES >> 20} MiB: not a plan file")
+        data = json.loads(p.read_text(encoding="utf-8"), parse_constant=_no_constant)
     except FileNotFoundError:
         raise PlanFileError(f"{p}: plan file not found") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (UnicodeDecodeError, json.JSONDecodeError, ValueError) as exc:
         raise PlanFileError(f"{p}: not a JSON plan file: {exc}") from None
+    except RecursionError:
+        raise PlanFileError(f"{p}: not a plan file (JSON nested too deeply)") from None
+    except OSError as exc:
+        raise PlanFileError(f"{p}: cannot read: {exc.strerror or exc}") from None
     try:
         return plan_from_dict(data, p.parent)
     except PlanFileError as exc:
         raise PlanFileError(f"{p}: {exc}") from None
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError,
+            RecursionError) as exc:  # a shape no field check anticipated: still the file's fault
+        raise PlanFileError(f"{p}: malformed plan file ({type(exc).__name__}: {exc})") from None
+
+
+#: Plan files larger than this are refused unread (a million-leg plan is far smaller).
+MAX_PLAN_BYTES = 1 << 30
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not allowed: a plan file holds only finite numbers")
 
 
 def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) -> Plan:
@@ -98,6 +128,23 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
             raise PlanFileError(f"{where[:-1]}: expected an object")
         meshes.append(MeshRef(_absolute(_get(m, "path", str, where), base_dir),
                               _get(m, "sha256", str, where)))
+    work_sha = work.get("sha256")
+    if work_sha is not None and not isinstance(work_sha, str):
+        raise PlanFileError("workpiece.sha256: expected a string")
+    input_units = work.get("units", "mm")
+    if input_units not in UNITS:
+        raise PlanFileError(f"workpiece.units: expected one of {', '.join(UNITS)}, got "
+                            f"{input_units!r}")
+    joints_file = None
+    jf = work.get("joints")
+    if jf is not None:
+        if not isinstance(jf, dict):
+            raise PlanFileError("workpiece.joints: expected an object")
+        joints_file = MeshRef(_absolute(_get(jf, "path", str, "workpiece.joints."), base_dir),
+                              _get(jf, "sha256", str, "workpiece.joints."))
+    joints_sha = data.get("joints_sha256")
+    if joints_sha is not None and not isinstance(joints_sha, str):
+        raise PlanFileError("joints_sha256: expected a string")
     joints = []
     for k, j in enumerate(_get(data, "joints", list)):
         where = f"joints[{k}]."
@@ -107,11 +154,12 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         if "virtual" not in j:
             raise PlanFileError(f"{where}virtual: missing")
         virtual = j["virtual"]
-        joints.append(PlanJoint(str(_get(j, "id", (str, int), where)),
+        joints.append(PlanJoint(_id(j, "id", where),
                                 _point(j.get("position"), where + "position"),
                                 None if virtual is None else _point(virtual, where + "virtual"),
                                 None if normal is None else _point(normal, where + "normal")))
-    sequence = tuple(str(s) for s in _get(data, "sequence", list))
+    sequence = tuple(_id({"id": s}, "id", f"sequence[{k}].")
+                     for k, s in enumerate(_get(data, "sequence", list)))
     unreachable = []
     raw = data.get("unreachable", [])  # optional: files written before it existed lack it
     if not isinstance(raw, list):
@@ -120,7 +168,7 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         where = f"unreachable[{k}]."
         if not isinstance(u, dict):
             raise PlanFileError(f"unreachable[{k}]: expected an object")
-        unreachable.append(Unreachable(str(_get(u, "id", (str, int), where)),
+        unreachable.append(Unreachable(_id(u, "id", where),
                                        _get(u, "reason", str, where)))
     legs = []
     for k, leg in enumerate(_get(data, "legs", list)):
@@ -129,14 +177,14 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
             raise PlanFileError(f"legs[{k}]: expected an object")
         wp = _points(leg.get("waypoints"), where + "waypoints")
         clear = leg.get("min_clearance")
-        legs.append(Leg(str(_get(leg, "from", (str, int), where)),
-                        str(_get(leg, "to", (str, int), where)),
+        legs.append(Leg(_id(leg, "from", where), _id(leg, "to", where),
                         _number(leg.get("length"), where + "length"), wp,
                         str(leg.get("planner", "")),
                         None if clear is None else _number(clear, where + "min_clearance")))
     legs = _read_leg_times(data, legs)
     home = data.get("home")
     bound = data.get("lower_bound")
+    gap = data.get("gap")
     optimal = data.get("optimal")
     if optimal is not None and not isinstance(optimal, bool):
         raise PlanFileError(f"optimal: expected true, false or null, got {optimal!r}")
@@ -159,6 +207,11 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         unreachable=tuple(unreachable),
         poses=_read_poses(data),
         cycle_time=_read_cycle_time(data),
+        joints_sha256=joints_sha,
+        joints_file=joints_file,
+        workpiece_sha256=work_sha,
+        input_units=input_units,
+        stated_gap=None if gap is None else _number(gap, "gap"),
     )
 
 
@@ -204,7 +257,7 @@ def _read_poses(data: dict[str, Any]) -> tuple[WeldPose, ...]:
         where = f"poses[{k}]."
         if not isinstance(p, dict):
             raise PlanFileError(f"poses[{k}]: expected an object")
-        pid = str(_get(p, "id", (str, int), where))
+        pid = _id(p, "id", where)
         if pid not in ids:
             raise PlanFileError(f"{where}id: {pid!r} is not a joint")
         q = p.get("quaternion")
@@ -247,15 +300,50 @@ _TYPE_NAMES = {dict: "an object", list: "a list", str: "a string", bool: "true/f
 
 
 def _number(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise PlanFileError(f"{where}: expected a finite number, got {v!r}")
-    return float(v)
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise PlanFileError(f"{where}: expected a finite number, got {_short(v)}")
+    try:
+        f = float(v)
+    except OverflowError:  # an integer too large for a float
+        f = math.inf
+    if not math.isfinite(f):
+        raise PlanFileError(f"{where}: expected a finite number, got {_short(v)}")
+    return f
+
+
+def _coord(v: Any, where: str) -> float:
+    f = _number(v, where)
+    if abs(f) > MAX_COORD:
+        raise PlanFileError(f"{where}: coordinate {f:g} mm is beyond +-{MAX_COORD:g} mm")
+    return f
+
+
+def _id(d: dict[str, Any], key: str, where: str) -> str:
+    """A joint id: a string (kept exactly) or an integer (not a boolean, list, ...)."""
+    v = _get(d, key, (str, int), where)
+    return str(v)
+
+
+def _short(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _workpiece(plan: Plan, base_dir: str | os.PathLike[str] | None) -> dict[str, Any]:
+    out: dict[str, Any] = {"meshes": [{"path": _relative(m.path, base_dir), "sha256": m.sha256}
+                                      for m in plan.meshes],
+                           "sha256": plan.workpiece_sha256 or meshes_digest(plan.meshes),
+                           "units": plan.input_units}
+    if plan.joints_file is not None:
+        out["joints"] = {"path": _relative(plan.joints_file.path, base_dir),
+                         "sha256": plan.joints_file.sha256}
+    return out
 
 
 def _point(v: Any, where: str) -> np.ndarray:
     if not isinstance(v, list) or len(v) != 3:
         raise PlanFileError(f"{where}: expected [x, y, z], got {v!r}")
-    return np.array([_number(c, where) for c in v], dtype=np.float64)
+    return np.array([_coord(c, where) for c in v], dtype=np.float64)
 
 
 def _points(v: Any, where: str) -> np.ndarray:
