@@ -67,7 +67,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     exit 130 (:func:`_interruptible`)."""
     with _interruptible() as interrupted:
         try:
-            parser = build_parser()
+            with _exit_on_sigint():  # some libraries swallow KeyboardInterrupt on import
+                parser = build_parser()
             args = parser.parse_args(argv)
             logging.basicConfig(
                 level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
@@ -76,7 +77,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not args.command:
                 parser.print_help()
                 return EXIT_INPUT
-            return int(args.run(args) or 0)
+            code = int(args.run(args) or 0)
+            # a library that swallowed KeyboardInterrupt let the run finish: still Ctrl-C
+            return _report_interrupt() if interrupted() else code
         except NoPathError as exc:
             print(f"weldpath: no path: {exc}", file=sys.stderr)
             return EXIT_NO_PATH
@@ -112,6 +115,21 @@ def _report_interrupt() -> int:
 
 
 @contextlib.contextmanager
+def _exit_on_sigint() -> Iterator[None]:
+    """While the sub-commands are imported, Ctrl-C exits at once (130, one line): there is
+    nothing to clean up yet, and imported libraries (trimesh) catch BaseException."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
+        yield
+        return
+    old = signal.signal(signal.SIGINT, _early_exit)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
 def _interruptible() -> Iterator[Callable[[], bool]]:
     """SIGINT raises KeyboardInterrupt (so pools are stopped, finished legs cached and staged
     outputs discarded on the way out) and is remembered; a second Ctrl-C during that cleanup
@@ -139,5 +157,15 @@ def _interruptible() -> Iterator[Callable[[], bool]]:
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+def cli() -> None:
+    """The ``weldpath`` executable: :func:`main`, then exit with its code. Once the run is over
+    a late Ctrl-C changes nothing (its outputs are complete), so it is ignored while Python
+    shuts down rather than turned into a traceback."""
+    code = main()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    cli()

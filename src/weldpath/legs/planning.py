@@ -34,6 +34,7 @@ from weldpath.environment import Environment
 from weldpath.legs.cache import LegCache, cache_dir, canonical, context_key, leg_key
 from weldpath.legs.matrix import Leg, LegMatrix, Pair, straight_matrix
 from weldpath.legs.params import LegParams
+from weldpath.legs.verify import leg_problem
 from weldpath.local import PLANNERS, PathStatus, polyline_length
 
 log = logging.getLogger(__name__)
@@ -109,24 +110,35 @@ def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], p
                                           params.straight_first))
     found: dict[bytes, Leg] = {}
     todo: list[Ends] = []
+    dropped = 0
     for a, b in keys:
         key = leg_key(a, b)
         hit = cache.get(a, b) if cache is not None else None
+        if hit is not None and (why := leg_problem(env, a, b, hit)) is not None:
+            dropped += 1  # a cache that cannot lie: a failing entry is planned again
+            if dropped <= 10:
+                log.warning("leg cache %s: dropping a leg that fails the leg rule (%s); "
+                            "planning it again", cache.path if cache else "", why)
+            hit = None
         if hit is not None:
             found[key] = hit
         elif key not in found:
             found[key] = Leg(math.nan, np.empty((0, 3)), "todo")
             todo.append((a, b))
+    if dropped > 10:
+        log.warning("leg cache: %d legs dropped in all", dropped)
     n_cached = len(found) - len(todo)
     task = (planner, planner_params, int(seed), params.straight_first)
     done: list[tuple[np.ndarray, np.ndarray, Leg]] = []
+    salvaged: list[tuple[np.ndarray, np.ndarray, Leg]] = []
     try:
-        for (a, b), leg in zip(todo, _run(env, todo, task, params, executor, progress, label)):
+        for (a, b), leg in zip(todo, _run(env, todo, task, params, executor, progress, label,
+                                          salvaged)):
             found[leg_key(a, b)] = leg
             done.append((a, b, leg))
     finally:  # interrupted or not, what was planned is kept
-        if cache is not None and done:
-            cache.add(done)
+        if cache is not None and (done or salvaged or dropped):
+            cache.add(salvaged + done)
             cache.save()
     counts = dict.fromkeys(("straight", "planner", "none", "capped"), 0)
     for (i, j), (a, b) in zip(wanted, keys):
@@ -174,11 +186,13 @@ def _pool_context() -> Any:
 
 
 def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
-         executor: Executor | None, progress: bool, label: str) -> Iterator[Leg]:
+         executor: Executor | None, progress: bool, label: str,
+         salvaged: list[tuple[np.ndarray, np.ndarray, Leg]] | None = None) -> Iterator[Leg]:
     """Plan ``todo`` serially or in batches on a pool; yields the legs in input order.
 
     On an interruption the pool's pending batches are cancelled and its workers stopped
-    before the exception goes on (the caller caches what was yielded)."""
+    before the exception goes on; the legs of batches that had finished out of order are put
+    in ``salvaged`` (the caller caches them with what was yielded)."""
     from tqdm import tqdm
 
     bar = tqdm(total=len(todo), unit="leg", desc=label, file=sys.stderr, leave=False,
@@ -197,23 +211,38 @@ def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
             max_workers=min(workers, len(batches)), mp_context=_pool_context(),
             initializer=_init_worker, initargs=(env,))
         futures: list[Future] = []
+        taken = 0
         try:
             futures = [pool.submit(_plan_batch, bt, task, None if own else env) for bt in batches]
             for fut in futures:
                 part = fut.result()
                 yield from part
+                taken += 1
                 bar.update(len(part))
         except BaseException:
-            for fut in futures:
-                fut.cancel()
-            if own:
-                _stop(pool)
+            if salvaged is not None:
+                salvaged += _finished(batches[taken:], futures[taken:])
+            if own:  # (no cancel(): the pool would then fail setting BrokenProcessPool on
+                _stop(pool)  # cancelled futures, a traceback from its manager thread)
+            else:
+                for fut in futures:
+                    fut.cancel()
             raise
         finally:
             if own:
                 pool.shutdown(wait=True, cancel_futures=True)
     finally:
         bar.close()
+
+
+def _finished(batches: list[list[Ends]], futures: list[Future]
+              ) -> list[tuple[np.ndarray, np.ndarray, Leg]]:
+    """The legs of those ``futures`` that finished without error (their ``batches``)."""
+    out = []
+    for batch, fut in zip(batches, futures):
+        if fut.done() and not fut.cancelled() and fut.exception(timeout=0) is None:
+            out += [(a, b, leg) for (a, b), leg in zip(batch, fut.result())]
+    return out
 
 
 def _stop(pool: Executor) -> None:
