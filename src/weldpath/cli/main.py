@@ -69,7 +69,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             with _exit_on_sigint():  # some libraries swallow KeyboardInterrupt on import
                 parser = build_parser()
-            args = parser.parse_args(argv)
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help, --version, or a usage error (exit 2)
+                return exc.code if isinstance(exc.code, int) else EXIT_INPUT
             logging.basicConfig(
                 level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
                 format="weldpath: %(levelname)s: %(message)s",
