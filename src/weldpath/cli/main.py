@@ -135,8 +135,9 @@ def _exit_on_sigint() -> Iterator[None]:
 @contextlib.contextmanager
 def _interruptible() -> Iterator[Callable[[], bool]]:
     """SIGINT raises KeyboardInterrupt (so pools are stopped, finished legs cached and staged
-    outputs discarded on the way out) and is remembered; a second Ctrl-C during that cleanup
-    exits at once with 130 and one line. Only in the main thread with Python's default
+    outputs discarded on the way out) and is remembered, also when a library swallows it (the
+    run then still ends with 130); every write on the way is atomic, so a second Ctrl-C during
+    the cleanup leaves nothing half-written either. Only in the main thread with Python's default
     handler in place (so an embedding application keeps its own)."""
     state = {"hits": 0}
     if (threading.current_thread() is not threading.main_thread()
@@ -147,17 +148,27 @@ def _interruptible() -> Iterator[Callable[[], bool]]:
 
     def handler(signum: int, frame: Any) -> None:
         state["hits"] += 1
-        if state["hits"] > 1:
-            with contextlib.suppress(OSError):
-                os.write(2, b"weldpath: interrupted\n")
-            os._exit(EXIT_INTERRUPTED)
         raise KeyboardInterrupt
 
+    def unraisable(info: Any) -> None:
+        # KeyboardInterrupt raised inside a C callback (Numba's object cache, ctypes) cannot
+        # propagate: Python would print it and go on. Deliver it again, in Python code.
+        if isinstance(info.exc_value, KeyboardInterrupt):
+            import _thread
+
+            # (from another thread: raised here, inside the hook, it would be lost again)
+            threading.Timer(0.01, _thread.interrupt_main).start()
+            return
+        old_hook(info)
+
+    old_hook = sys.unraisablehook
     signal.signal(signal.SIGINT, handler)
+    sys.unraisablehook = unraisable
     try:
         yield lambda: state["hits"] > 0
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        sys.unraisablehook = old_hook
 
 
 def cli() -> None:

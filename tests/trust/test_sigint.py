@@ -1,0 +1,126 @@
+"""Ctrl-C always works: SIGINT at seeded random moments (import, grid, legs on 1 and 2
+workers, writing) exits 130 within 2 s with one line and no traceback, leaves no worker
+behind, never a half-written or mixed output folder, a loadable cache, and a rerun succeeds.
+
+Subprocesses (a real signal, a real pool); the scene is small and figures are off, so the 20
+runs take about half a minute."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from tests.pipeline.scenes import write_clamp_scene
+
+RUNS = 20
+SEED = 20240  # the moments are random, but the same on every run of the suite
+
+
+def _joints(path: Path, n: int = 24) -> None:
+    rng = np.random.default_rng(0)
+    rows = ["id,x,y,z,nx,ny,nz"]
+    while len(rows) <= n:
+        x, y = rng.uniform(-45, 45, 2)
+        if abs(x) > 8:
+            rows.append(f"j{len(rows)},{x:.2f},{y:.2f},2,0,0,1")
+    path.write_text("\n".join(rows) + "\n")
+
+
+def _command(folder: Path, out: Path, workers: int) -> list[str]:
+    return [sys.executable, "-m", "weldpath.cli.main", "plan",
+            "--mesh", str(folder / "plate.stl"), "--mesh", str(folder / "clamp.stl"),
+            "--joints", str(folder / "many.csv"), "--out", str(out), "--no-figures",
+            "--no-progress", "--no-straight-first", "--set", "legs.mode=all",
+            "--set", "legs.serial_below=1", "--workers", str(workers),
+            "--set", f"legs.cache_dir={str(folder / 'cache')!r}"]
+
+
+def _group_alive(pgid: int) -> list[int]:
+    """Processes still in process group ``pgid`` (the run and its workers)."""
+    alive = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if os.getpgid(int(entry.name)) == pgid:
+                    alive.append(int(entry.name))
+            except (ProcessLookupError, PermissionError):
+                pass
+    return alive
+
+
+def _consistent(out: Path, folder: Path) -> None:
+    """The output folder is absent or one complete run; nothing staged is left over; every
+    cache file loads."""
+    leftovers = [p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.tmp")]
+    assert leftovers == []
+    if out.exists():
+        assert sorted(p.name for p in out.iterdir()) == ["plan.json"]
+        json.loads((out / "plan.json").read_text())
+    for f in (folder / "cache").glob("*.npz"):
+        with np.load(f) as z:
+            assert len(z["length"]) == len(z["offsets"]) - 1
+
+
+@pytest.mark.skipif(sys.platform == "win32" or not Path("/proc").is_dir(),
+                    reason="POSIX signals and /proc")
+def test_sigint_at_random_moments(tmp_path: Path) -> None:
+    folder = tmp_path / "scene"
+    write_clamp_scene(folder)
+    _joints(folder / "many.csv")
+    rng = np.random.default_rng(SEED)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # a previous complete run in one of the folders: interrupted reruns must keep it whole
+    prev = tmp_path / "out-prev"
+    subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True,
+                   timeout=120)
+    shutil.rmtree(folder / "cache")
+    outcomes = []
+    t_start = time.monotonic()
+    for k in range(RUNS):
+        workers = 1 + k % 2
+        out = prev if k % 4 == 0 else tmp_path / f"out-{k}"
+        delay = float(rng.uniform(0.05, 2.0))
+        proc = subprocess.Popen(_command(folder, out, workers), env=env, text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                start_new_session=True)
+        time.sleep(delay)
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            pytest.fail(f"run {k} (delay {delay:.2f} s, {workers} workers) hung after SIGINT")
+        took = time.monotonic() - sent
+        where = f"run {k}: delay {delay:.2f} s, {workers} workers: rc {proc.returncode}"
+        assert "Traceback" not in err, f"{where}\n{err}"
+        if proc.returncode == 0:  # the signal came after the work was done
+            assert (out / "plan.json").is_file(), where
+        else:
+            assert proc.returncode == 130, f"{where}\n{err}"
+            assert err.strip().splitlines()[-1:] == ["weldpath: interrupted"], f"{where}\n{err}"
+            assert len(err.strip().splitlines()) == 1, f"{where}\n{err}"
+            assert took < 2.0, f"{where}: exited {took:.2f} s after SIGINT"
+        deadline = time.monotonic() + 2.0
+        while _group_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _group_alive(proc.pid) == [], f"{where}: orphan processes"
+        _consistent(out, folder)
+        outcomes.append(proc.returncode)
+    assert outcomes.count(130) >= RUNS // 2  # most signals came while working
+    # a rerun succeeds, from the legs cached by the interrupted runs
+    done = subprocess.run([*_command(folder, prev, 2), "--json"], env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["legs"]["cached"] > 0
+    _consistent(prev, folder)
+    assert time.monotonic() - t_start < 60
