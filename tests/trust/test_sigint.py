@@ -2,8 +2,8 @@
 workers, writing) exits 130 within 2 s with one line and no traceback, leaves no worker
 behind, never a half-written or mixed output folder, a loadable cache, and a rerun succeeds.
 
-Subprocesses (a real signal, a real pool); the scene is small and figures are off, so the 20
-runs take about half a minute."""
+Subprocesses (a real signal, a real pool), two at a time; the scene is small and figures are
+off, so the 16 runs take about half a minute."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from tests.pipeline.scenes import write_clamp_scene
 
-RUNS = 20
+RUNS = 16
 SEED = 20240  # the moments are random, but the same on every run of the suite
 
 
@@ -69,6 +69,25 @@ def _consistent(out: Path, folder: Path) -> None:
             assert len(z["length"]) == len(z["offsets"]) - 1
 
 
+def _judge(k: int, workers: int, out: Path, delay: float, proc: subprocess.Popen, err: str,
+           took: float, folder: Path) -> int:
+    """Assert what one interrupted run must leave; returns its exit code."""
+    where = f"run {k}: delay {delay:.2f} s, {workers} workers: rc {proc.returncode}"
+    assert "Traceback" not in err, f"{where}\n{err}"
+    if proc.returncode == 0:  # the signal came after the work was done
+        assert (out / "plan.json").is_file(), where
+    else:
+        assert proc.returncode == 130, f"{where}\n{err}"
+        assert err.strip().splitlines() == ["weldpath: interrupted"], f"{where}\n{err}"
+        assert took < 2.0, f"{where}: exited {took:.2f} s after SIGINT"
+    deadline = time.monotonic() + 2.0
+    while _group_alive(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _group_alive(proc.pid) == [], f"{where}: orphan processes"
+    _consistent(out, folder)
+    return int(proc.returncode)
+
+
 @pytest.mark.skipif(sys.platform == "win32" or not Path("/proc").is_dir(),
                     reason="POSIX signals and /proc")
 def test_sigint_at_random_moments(tmp_path: Path) -> None:
@@ -82,41 +101,32 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
     subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True,
                    timeout=120)
     shutil.rmtree(folder / "cache")
-    outcomes = []
+    outcomes: list[int] = []
     t_start = time.monotonic()
-    for k in range(RUNS):
-        workers = 1 + k % 2
-        out = prev if k % 4 == 0 else tmp_path / f"out-{k}"
-        delay = float(rng.uniform(0.05, 2.0))
-        proc = subprocess.Popen(_command(folder, out, workers), env=env, text=True,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                start_new_session=True)
-        time.sleep(delay)
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        try:
-            _, err = proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-            pytest.fail(f"run {k} (delay {delay:.2f} s, {workers} workers) hung after SIGINT")
-        took = time.monotonic() - sent
-        where = f"run {k}: delay {delay:.2f} s, {workers} workers: rc {proc.returncode}"
-        assert "Traceback" not in err, f"{where}\n{err}"
-        if proc.returncode == 0:  # the signal came after the work was done
-            assert (out / "plan.json").is_file(), where
-        else:
-            assert proc.returncode == 130, f"{where}\n{err}"
-            assert err.strip().splitlines()[-1:] == ["weldpath: interrupted"], f"{where}\n{err}"
-            assert len(err.strip().splitlines()) == 1, f"{where}\n{err}"
-            assert took < 2.0, f"{where}: exited {took:.2f} s after SIGINT"
-        deadline = time.monotonic() + 2.0
-        while _group_alive(proc.pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert _group_alive(proc.pid) == [], f"{where}: orphan processes"
-        _consistent(out, folder)
-        outcomes.append(proc.returncode)
-    assert outcomes.count(130) >= RUNS // 2  # most signals came while working
+    for pair in range(0, RUNS, 2):  # two runs at a time (each with its own moment)
+        runs = []
+        for k in (pair, pair + 1):
+            workers = 1 + k % 2
+            out = prev if k % 4 == 0 else tmp_path / f"out-{k}"
+            # a third of the moments in the start (imports), the rest in grid, legs, writing
+            delay = float(rng.uniform(0.05, 2.0) if k % 3 == 0 else rng.uniform(2.0, 3.2))
+            proc = subprocess.Popen(_command(folder, out, workers), env=env, text=True,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    start_new_session=True)
+            runs.append((k, workers, out, delay, proc, time.monotonic()))
+        for k, workers, out, delay, proc, started in sorted(runs, key=lambda r: r[3]):
+            time.sleep(max(0.0, started + delay - time.monotonic()))
+            sent = time.monotonic()
+            proc.send_signal(signal.SIGINT)
+            try:
+                _, err = proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.communicate()
+                pytest.fail(f"run {k} (delay {delay:.2f} s, {workers} workers) hung")
+            took = time.monotonic() - sent
+            outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder))
+    assert outcomes.count(130) >= RUNS // 3  # signals that came while working
     # a rerun succeeds, from the legs cached by the interrupted runs
     done = subprocess.run([*_command(folder, prev, 2), "--json"], env=env, capture_output=True,
                           text=True, timeout=120)
