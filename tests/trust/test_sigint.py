@@ -98,8 +98,10 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     # a previous complete run in one of the folders: interrupted reruns must keep it whole
     prev = tmp_path / "out-prev"
+    t0 = time.monotonic()
     subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True,
                    timeout=120)
+    whole = time.monotonic() - t0  # moments are drawn over the length of a whole run
     shutil.rmtree(folder / "cache")
     outcomes: list[int] = []
     t_start = time.monotonic()
@@ -109,7 +111,8 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
             workers = 1 + k % 2
             out = prev if k % 4 == 0 else tmp_path / f"out-{k}"
             # a third of the moments in the start (imports), the rest in grid, legs, writing
-            delay = float(rng.uniform(0.05, 2.0) if k % 3 == 0 else rng.uniform(2.0, 3.2))
+            delay = float(rng.uniform(0.05, 0.55 * whole) if k % 3 == 0
+                          else rng.uniform(0.55 * whole, 0.95 * whole))
             proc = subprocess.Popen(_command(folder, out, workers), env=env, text=True,
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                     start_new_session=True)
