@@ -455,7 +455,9 @@ def check_clearance(plan: Plan, geo: Geometry, checker: ClearanceChecker,
         worst = min(worst, closest)
         for v in bad:
             report.fail("clearance", v.message(), k, **v.values())
-        if leg.min_clearance is not None and leg.min_clearance > closest + TOL:
+        # (both sides measure only up to their checker's reach: compare below the smaller)
+        if leg.min_clearance is not None and \
+                min(leg.min_clearance, checker.radius) > closest + TOL:
             report.fail("clearance", f"states min_clearance {leg.min_clearance:.6f} mm, it "
                         f"measures {closest:.6f} mm", k, stated=leg.min_clearance,
                         measured=closest)

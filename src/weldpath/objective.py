@@ -94,6 +94,7 @@ def record_objective(plan: Plan, objective: str, bound: float, optimal: bool) ->
     if objective == "time":
         total = float(sum(leg.time_s or 0.0 for leg in plan.legs))
         obj = Objective("time", "s", total, bound, optimal)
-        return dataclasses.replace(plan, objective=obj, lower_bound=None, optimal=None)
+        return dataclasses.replace(plan, objective=obj, lower_bound=None, optimal=None,
+                                   stated_gap=None)
     return dataclasses.replace(plan, objective=Objective("length", "mm", plan.total_length,
                                                          plan.lower_bound, plan.optimal))
