@@ -64,5 +64,6 @@ def test_plan_states_the_grid_before_building_it(tmp_path: Path,
             "--max-memory", "0.01"]
     assert main(args) == 2
     err = capsys.readouterr().err
-    assert " M cells of 0.5 mm, about " in err and "GiB to build" in err
+    assert "weldpath: grid " in err and " M cells of 0.5 mm, about " in err
+    assert "GiB to build" in err
     assert "would need" in err  # the refusal, with its estimate

@@ -229,7 +229,10 @@ def test_interrupted_rerun_leaves_no_mixed_folder(cli: Cli, scene_dir, tmp_path:
 
     monkeypatch.setattr(cmd_plan, "verify_plan", interrupted)
     code, _, err = cli(*_plan_args(scene, out, "--seed", "3"))
-    assert code == 130 and err.strip() == "weldpath: interrupted"
+    from weldpath.cli.cmd_plan import GRID_LINE
+
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith(GRID_LINE)]
+    assert code == 130 and lines == ["weldpath: interrupted"]
     assert (out / "plan.json").read_text() == before
     assert (out / "plan.png").read_text() == "old picture"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

@@ -20,6 +20,8 @@ import numpy as np
 import pytest
 from tests.pipeline.scenes import write_clamp_scene
 
+from weldpath.cli.cmd_plan import GRID_LINE
+
 RUNS = 16
 SEED = 20240  # the moments are random, but the same on every run of the suite
 
@@ -78,7 +80,8 @@ def _judge(k: int, workers: int, out: Path, delay: float, proc: subprocess.Popen
         assert (out / "plan.json").is_file(), where
     else:
         assert proc.returncode == 130, f"{where}\n{err}"
-        assert err.strip().splitlines() == ["weldpath: interrupted"], f"{where}\n{err}"
+        lines = [ln for ln in err.strip().splitlines() if not ln.startswith(GRID_LINE)]
+        assert lines == ["weldpath: interrupted"], f"{where}\n{err}"
         assert took < 2.0, f"{where}: exited {took:.2f} s after SIGINT"
     deadline = time.monotonic() + 2.0
     while _group_alive(proc.pid) and time.monotonic() < deadline:

@@ -247,6 +247,10 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
     return Outputs(result, files, stages)
 
 
+#: Start of the line ``plan`` prints on stderr before building the grid (:func:`announce_grid`).
+GRID_LINE = "weldpath: grid "
+
+
 def announce_grid(workpiece: Workpiece, joints: list, params: PlanParams) -> None:
     """Say on stderr how big the grid will be before building it (a car body is ~100 M
     cells); the build itself refuses a grid over ``--max-memory``."""
@@ -255,7 +259,7 @@ def announce_grid(workpiece: Workpiece, joints: list, params: PlanParams) -> Non
     shape, need = grid_plan(workpiece, joints, params.environment, params.home)
     g = params.environment.grid
     cells = shape[0] * shape[1] * shape[2]
-    print(f"grid {shape[0]} x {shape[1]} x {shape[2]} = {cells / 1e6:.1f} M cells of "
+    print(f"{GRID_LINE}{shape[0]} x {shape[1]} x {shape[2]} = {cells / 1e6:.1f} M cells of "
           f"{g.cell:g} mm, about {need / 2**30:.2f} GiB to build "
           f"(limit {g.max_memory_bytes / 2**30:.2f} GiB)", file=sys.stderr)
 
