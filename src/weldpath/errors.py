@@ -97,3 +97,7 @@ class PlanFileError(WeldpathError):
 
 class MissingDependencyError(WeldpathError, ImportError):
     """An optional dependency is needed for this feature and is not installed."""
+
+
+class ClusterError(WeldpathError):
+    """A Dask scheduler cannot be reached or a cluster cannot be started (``--scheduler``)."""

@@ -5,7 +5,8 @@
   shortest possible leg and the planner is not run.
 * **Parallel batches**: legs are planned in batches over a process pool (the environment is
   shipped once per worker by the pool initializer), serially when there are few, or on any
-  :class:`concurrent.futures.Executor` the caller passes.
+  :class:`concurrent.futures.Executor` the caller passes (a Dask executor gets the environment
+  once per job, :mod:`weldpath.distributed`).
 * **The disk cache** (:mod:`weldpath.legs.cache`): legs are keyed by their end points inside a
   context (mesh, grid, planner, parameters, seed, code), so re-sequencing a job plans nothing.
   Legs finished before an interruption (Ctrl-C) are cached too.
@@ -87,8 +88,9 @@ def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], p
     Without an environment (no mesh) every leg is the straight segment. Cached legs are read
     from and new legs written to the disk cache when ``params.cache``. ``executor``: any
     :class:`concurrent.futures.Executor` to run the batches on (the environment then travels
-    with every batch); default a process pool of ``params.workers``. ``label`` names the
-    progress bar (e.g. the lazy round).
+    with every batch, except to an executor with ``ship_environment``, such as a Dask
+    executor, which sends it once); default a process pool of ``params.workers``. ``label``
+    names the progress bar (e.g. the lazy round).
     """
     t0 = time.perf_counter()
     legs = base if base is not None else straight_matrix(points, ids)
@@ -181,9 +183,12 @@ def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
     before the exception goes on (the caller caches what was yielded)."""
     from tqdm import tqdm
 
+    from weldpath.distributed import as_leg_executor
+
     bar = tqdm(total=len(todo), unit="leg", desc=label, file=sys.stderr, leave=False,
                disable=not (progress and sys.stderr.isatty()))
-    workers = params.workers or os.cpu_count() or 1
+    executor = as_leg_executor(executor)  # a Dask executor ships the environment once
+    workers = getattr(executor, "workers", None) or params.workers or os.cpu_count() or 1
     try:
         if not todo or (executor is None and (workers == 1 or len(todo) < params.serial_below)):
             for a, b in todo:
@@ -198,7 +203,8 @@ def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
             initializer=_init_worker, initargs=(env,))
         futures: list[Future] = []
         try:
-            futures = [pool.submit(_plan_batch, bt, task, None if own else env) for bt in batches]
+            env_arg = None if own else _environment_for(pool, env)
+            futures = [pool.submit(_plan_batch, bt, task, env_arg) for bt in batches]
             for fut in futures:
                 part = fut.result()
                 yield from part
@@ -214,6 +220,14 @@ def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
                 pool.shutdown(wait=True, cancel_futures=True)
     finally:
         bar.close()
+
+
+def _environment_for(executor: Executor, env: Environment) -> Any:
+    """What a caller's executor passes its batches as the environment: the handle of its
+    ``ship_environment(env)`` when it has one (sent once per job, e.g. a Dask broadcast,
+    :mod:`weldpath.distributed.executor`), else the environment itself (sent every batch)."""
+    ship = getattr(executor, "ship_environment", None)
+    return ship(env) if ship is not None else env
 
 
 def _stop(pool: Executor) -> None:

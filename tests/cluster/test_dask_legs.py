@@ -1,0 +1,83 @@
+"""Legs on a Dask cluster: the same plan as in one process and on a process pool, the
+environment sent once per job, retries and lost workers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from tests.cluster.conftest import strip_timings
+
+import weldpath
+from weldpath.distributed import as_leg_executor, is_dask_executor
+from weldpath.distributed.executor import DaskLegExecutor
+from weldpath.outputs.plan_file import plan_to_dict
+from weldpath.scenes import get_scene
+
+
+def _job(scene: str = "fixture", **options: Any) -> dict[str, Any]:
+    s = get_scene(scene)
+    return {"meshes": list(s.meshes), "joints": s.joints, "cache": False, **options}
+
+
+def test_same_plan_on_one_process_a_pool_and_dask(dask_client: Any) -> None:
+    kw = _job(mode="all")
+    serial = weldpath.plan(workers=1, **kw)
+    pool = weldpath.plan(workers=2, serial_below=1, **kw)
+    dask = weldpath.plan(executor=dask_client.get_executor(), **kw)
+    assert serial.statistics["legs"]["planned"] > 0
+    ref = strip_timings(plan_to_dict(serial))
+    assert strip_timings(plan_to_dict(pool)) == ref
+    assert strip_timings(plan_to_dict(dask)) == ref
+
+
+def test_environment_goes_to_the_workers_once_per_job(dask_client: Any) -> None:
+    ex = DaskLegExecutor(dask_client)
+    plan = weldpath.plan(executor=ex, **_job("paper", mode="neighbours", neighbours=2))
+    assert plan.statistics["legs"]["lazy_rounds"] >= 2  # several plan_legs calls ...
+    assert ex.stats["scatters"] == 1  # ... one transfer
+    assert ex.stats["tasks"] >= 2
+
+
+def test_a_client_executor_is_wrapped_once(dask_client: Any) -> None:
+    cf = dask_client.get_executor()
+    assert is_dask_executor(cf) and is_dask_executor(dask_client)
+    assert as_leg_executor(cf) is as_leg_executor(cf)
+    assert isinstance(as_leg_executor(dask_client), DaskLegExecutor)
+    assert as_leg_executor(None) is None
+
+
+#: Helpers that run on the workers. They are compiled into a module the workers cannot import,
+#: so cloudpickle ships them by value (the test module itself is not importable there).
+_HELPERS = """
+import os
+from pathlib import Path
+
+
+def fail_once(marker):
+    if not os.path.exists(marker):
+        Path(marker).write_text("failed")
+        raise RuntimeError("first attempt fails")
+    return "ok"
+
+
+def die_once(marker):
+    if not os.path.exists(marker):
+        Path(marker).write_text("died")
+        os._exit(1)  # the worker process is lost, as on a machine crash
+    return "ok"
+"""
+_NS: dict[str, Any] = {"__name__": "weldpath_test_helpers_not_importable"}
+exec(compile(_HELPERS, "<worker helpers>", "exec"), _NS)
+
+
+def test_a_failing_task_is_retried(dask_client: Any, tmp_path: Path) -> None:
+    ex = DaskLegExecutor(dask_client, retries=2)
+    assert ex.submit(_NS["fail_once"], str(tmp_path / "m")).result(timeout=60) == "ok"
+
+
+def test_a_lost_worker_does_not_lose_the_job(dask_client: Any, tmp_path: Path,
+                                             ) -> None:
+    ex = DaskLegExecutor(dask_client)
+    assert ex.submit(_NS["die_once"], str(tmp_path / "m")).result(timeout=120) == "ok"
+    dask_client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests
