@@ -10,11 +10,13 @@ import argparse
 import dataclasses
 import os
 import tomllib
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from weldpath.cli.common import add_grid_args, add_input_args, load_inputs, parse_point, print_json
+from weldpath.cli.executors import add_executor_args, leg_executor_from_args
 from weldpath.config import PlanParams
 from weldpath.errors import InputError
 from weldpath.inputs import Workpiece
@@ -42,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_algorithm_args(p)
     add_grid_args(p)
     add_output_args(p, default_out=Path("weldpath-plan"))
+    add_executor_args(p)
     p.set_defaults(run=run)
 
 
@@ -178,16 +181,28 @@ class Outputs:
 
 
 def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece | None,
-            joints: list, out: Path, mesh_names: tuple[str, ...] = ()) -> Outputs:
-    """Plan and write plan.json (+ figures); shared by ``plan`` and ``demo``."""
-    from weldpath.outputs.plan_file import write_plan
+            joints: list, out: Path, mesh_names: tuple[str, ...] = (),
+            executor: Executor | None = None) -> Outputs:
+    """Plan and write plan.json (+ figures); shared by ``plan`` and ``demo``. ``executor``
+    runs the legs (default: the process pool)."""
     from weldpath.pipeline import run_stages
 
     progress = not getattr(args, "no_progress", False)
-    stages = run_stages(workpiece, joints, params, progress=progress)
-    result = stages.plan
+    stages = run_stages(workpiece, joints, params, executor=executor, progress=progress)
+    files = write_outputs(stages.plan, workpiece, out, getattr(args, "no_figures", False),
+                          mesh_names)
+    return Outputs(stages.plan, files, stages)
+
+
+def write_outputs(result: Plan, workpiece: Workpiece | None, out: Path,
+                  no_figures: bool = False, mesh_names: tuple[str, ...] = ()
+                  ) -> dict[str, Path]:
+    """Write plan.json and, unless ``no_figures``, plan.png, plan.html and convergence.png
+    into ``out``; shared by ``plan``, ``demo`` and ``batch``. Returns the files by kind."""
+    from weldpath.outputs.plan_file import write_plan
+
     files = {"plan": write_plan(result, out / "plan.json")}
-    if not getattr(args, "no_figures", False):
+    if not no_figures:
         from weldpath.outputs.html import write_plan_html
         from weldpath.plotting.plan_plot import save_plan_figure
 
@@ -203,13 +218,15 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
                              title=f"Iterative process of the {name} sequencer (cf. Fig. 11)",
                              xlabel="iteration", ylabel="route length (mm)")
             files["convergence"] = out / "convergence.png"
-    return Outputs(result, files, stages)
+    return files
 
 
 def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     inputs = load_inputs(args)
-    done = execute(args, params, inputs.workpiece, inputs.joints, args.out)
+    with leg_executor_from_args(args) as executor:
+        done = execute(args, params, inputs.workpiece, inputs.joints, args.out,
+                       executor=executor)
     if args.json:
         print_json(summary(done))
     else:

@@ -14,7 +14,14 @@ from weldpath.errors import ClusterError, ParameterError
 log = logging.getLogger(__name__)
 
 #: Seconds to wait for a remote scheduler before giving up.
-CONNECT_TIMEOUT_S = 30.0
+CONNECT_TIMEOUT_S = 10.0
+
+
+def _quiet_dask_logs() -> None:
+    """Dask logs every connection at INFO; keep that for ``-vv`` only."""
+    level = logging.DEBUG if log.getEffectiveLevel() <= logging.DEBUG else logging.WARNING
+    for name in ("distributed", "dask"):
+        logging.getLogger(name).setLevel(level)
 
 
 @contextlib.contextmanager
@@ -26,9 +33,11 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None,
     ``scheduler`` (``tcp://HOST:8786``): connect to a running cluster (closed again on exit,
     the cluster keeps running). Without it: start a ``LocalCluster`` of ``n_workers``
     processes (default: CPU count) with ``threads_per_worker`` threads each, listening on
-    127.0.0.1 only and without a dashboard; it is shut down on exit.
+    127.0.0.1 only (its HTTP endpoint on a free port, not 8787); it is shut down on exit.
+    Dask's own INFO messages are silenced unless weldpath logs at DEBUG (``-vv``).
     """
     distributed = require_distributed()
+    _quiet_dask_logs()
     if n_workers is not None and n_workers < 1:
         raise ParameterError(f"Dask workers must be >= 1, got {n_workers}")
     if scheduler:
@@ -49,7 +58,7 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None,
     try:
         cluster = distributed.LocalCluster(
             n_workers=workers, threads_per_worker=threads_per_worker, processes=True,
-            host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+            host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise ClusterError(f"cannot start a local Dask cluster: {exc}") from None
     log.info("started a local Dask cluster: %d workers x %d threads on 127.0.0.1", workers,
