@@ -18,8 +18,8 @@ from weldpath import __version__
 from weldpath.errors import NoPathError, WeldpathError
 
 #: Sub-commands in help order; each is ``weldpath.cli.cmd_<name>`` with ``register`` and ``run``.
-COMMANDS: tuple[str, ...] = ("demo", "plan", "path", "check", "export", "grid", "scene",
-                              "experiment")
+COMMANDS: tuple[str, ...] = ("demo", "plan", "batch", "path", "check", "export", "grid",
+                              "scene", "experiment")
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_INPUT, EXIT_NO_PATH = 0, 1, 2, 3
 

@@ -1,0 +1,87 @@
+"""weldpath batch: the jobs file, planning every job, failures, skipping unchanged jobs."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+from tests.cli.helpers import run_cli
+
+from weldpath.batch import INPUTS_KEY, read_jobs, run_batch, write_summary
+from weldpath.errors import InputError
+from weldpath.outputs.plan_file import read_plan
+
+NO_CACHE = {"legs": {"cache": False}}
+
+
+def test_jobs_file_paths_are_relative_to_it_and_layers_merge(jobs_file: Path) -> None:
+    jobs = read_jobs(jobs_file)
+    assert [j.name for j in jobs] == ["paper", "points", "broken"]
+    assert jobs[0].meshes == (jobs_file.parent / "paper" / "part.stl",)
+    assert jobs[1].meshes == ()
+    assert jobs[1].params == {"legs": {"mode": "all"}, "plan": {"seed": 2, "closed": True}}
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("[[job]]\nname = 'a'\njoints = 'j.csv'\n[[job]]\nname = 'a'\njoints = 'j.csv'\n",
+     "duplicate job name"),
+    ("[[job]]\nname = 'a/b'\njoints = 'j.csv'\n", "folder name"),
+    ("[[job]]\nname = 'a'\n", "joints"),
+    ("[[job]]\nname = 'a'\njoints = 'j.csv'\nmesh = 'x.stl'\n", "unknown key 'mesh'"),
+    ("[defaults]\nseed = 1\n", "unknown key 'seed'"),
+    ("title = 'x'\n", "unknown table"),
+    ("[defaults]\n", "no jobs"),
+])
+def test_bad_jobs_files_name_the_problem(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "jobs.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(InputError, match=message) as err:
+        read_jobs(path)
+    assert str(path) in str(err.value)
+
+
+def test_every_job_planned_a_failing_one_reported_and_unchanged_ones_skipped(
+        jobs_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    jobs = read_jobs(jobs_file)
+    first = run_batch(jobs, out, NO_CACHE)
+    assert [r.status for r in first] == ["planned", "planned", "failed"]
+    assert "missing.csv" in (first[2].error or "")
+    plan = read_plan(out / "paper" / "plan.json")
+    assert set(plan.parameters[INPUTS_KEY]) == {"joints_sha256", "parameters_sha256",
+                                                "weldpath"}
+    files = write_summary(first, out)
+    rows = list(csv.DictReader(files["csv"].open(encoding="utf-8")))
+    assert [r["status"] for r in rows] == ["planned", "planned", "failed"]
+    assert float(rows[0]["length_mm"]) == pytest.approx(plan.total_length, rel=1e-5)
+    assert rows[0]["cycle_time_s"] and rows[0]["unreachable"] == "0"
+    assert "broken" in files["html"].read_text(encoding="utf-8")
+
+    again = run_batch(jobs, out, NO_CACHE)
+    assert [r.status for r in again] == ["skipped", "skipped", "failed"]
+    assert again[0].plan is not None and again[0].plan.total_length == plan.total_length
+    # execution knobs do not make a job stale; the parameters and the joint file do
+    assert run_batch(jobs, out, {"legs": {"cache": False, "workers": 1}})[0].status == "skipped"
+    assert run_batch(jobs, out, {"legs": {"cache": False}, "plan": {"seed": 5}}
+                     )[0].status == "planned"
+    joints = jobs_file.parent / "paper" / "joints.csv"
+    joints.write_text(joints.read_text(encoding="utf-8") + "\n", encoding="utf-8")
+    assert [r.status for r in run_batch(jobs, out, NO_CACHE)][:2] == ["planned", "planned"]
+    assert run_batch(jobs, out, NO_CACHE, force=True)[1].status == "planned"
+
+
+def test_cli_writes_the_figures_and_the_summary(jobs_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    r = run_cli("batch", jobs_file, "--out", out, "--no-cache", "--json")
+    assert r.returncode == 1, r.stderr  # one job failed, the others are planned
+    report = json.loads(r.stdout)
+    assert [j["status"] for j in report["jobs"]] == ["planned", "planned", "failed"]
+    for f in ("plan.json", "plan.png", "plan.html"):
+        assert (out / "paper" / f).is_file()
+    assert (out / "summary.csv").is_file() and (out / "summary.html").is_file()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[[job]]\nname = 'x'\n", encoding="utf-8")
+    r = run_cli("batch", bad, "--out", out)
+    assert r.returncode == 2 and "joints" in r.stderr
