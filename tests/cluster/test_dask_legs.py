@@ -66,6 +66,11 @@ def die_once(marker):
         Path(marker).write_text("died")
         os._exit(1)  # the worker process is lost, as on a machine crash
     return "ok"
+
+
+def die_once_with(marker, env):
+    die_once(marker)
+    return len(env.joints)
 """
 _NS: dict[str, Any] = {"__name__": "weldpath_test_helpers_not_importable"}
 exec(compile(_HELPERS, "<worker helpers>", "exec"), _NS)
@@ -81,3 +86,17 @@ def test_a_lost_worker_does_not_lose_the_job(dask_client: Any, tmp_path: Path,
     ex = DaskLegExecutor(dask_client)
     assert ex.submit(_NS["die_once"], str(tmp_path / "m")).result(timeout=120) == "ok"
     dask_client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests
+
+
+def test_a_lost_worker_keeps_the_broadcast_environment(dask_client: Any, tmp_path: Path) -> None:
+    from weldpath.environment import build_environment
+    from weldpath.inputs import load_workpiece, read_joints
+
+    s = get_scene("paper")
+    env = build_environment(load_workpiece(list(s.meshes)), read_joints(s.joints))
+    ex = DaskLegExecutor(dask_client)
+    handle = ex.ship_environment(env)
+    fut = ex.submit(_NS["die_once_with"], str(tmp_path / "m"), handle)
+    assert fut.result(timeout=120) == len(env.joints)
+    assert ex.ship_environment(env) is handle and ex.stats["scatters"] == 1
+    dask_client.wait_for_workers(2, timeout=60)
