@@ -12,6 +12,7 @@ A job is a mesh set, a joint file and parameters, e.g. one per robot station. Th
     name = "station-1"              # the job's folder under --out: letters, digits, . _ -
     meshes = ["st1/part.stl", "st1/clamps.stl"]   # omitted or []: no mesh, straight legs
     joints = "st1/joints.csv"
+    units = "mm"                    # optional: of the mesh and joint files (mm, m, in)
     config = "st1/weldpath.toml"    # optional
     [job.params]                    # optional
     plan = { seed = 1, skip_unreachable = true }
@@ -19,11 +20,11 @@ A job is a mesh set, a joint file and parameters, e.g. one per robot station. Th
 Parameters, in increasing precedence: the defaults, ``defaults.config``, ``defaults.params``,
 the job's ``config``, the job's ``params``, then the caller's overrides (``--no-cache``...).
 
-**Skipping unchanged jobs.** Every plan written by a batch records what it was made from in
-``parameters.inputs`` (docs/plan-format.md): the sha256 of the joint file, a sha256 of the
-parameters that decide the result and the weldpath version; the mesh sha256 are in
-``workpiece.meshes``. A job whose folder already holds a plan with the same hashes is not
-planned again.
+**Skipping unchanged jobs.** A plan records the sha256 of its meshes (``workpiece.meshes``),
+of its joint file (``workpiece.joints``) and the files' units (``workpiece.units``); a batch
+adds ``parameters.inputs`` (docs/plan-format.md): a sha256 of the parameters that decide the
+result and the weldpath version. A job whose folder already holds a plan with the same hashes
+is not planned again.
 
 **Where jobs run.** Without a Dask client the jobs run one after another in this process,
 each planning its legs on the process pool. With a client (:func:`run_batch` ``client=``)
@@ -52,6 +53,7 @@ from typing import Any
 from weldpath.config import PlanParams
 from weldpath.errors import InputError, PlanFileError, WeldpathError
 from weldpath.inputs import Joint, Workpiece
+from weldpath.inputs.joints import UNITS
 from weldpath.outputs.atomic import atomic_write_text
 from weldpath.plan_data import Plan
 
@@ -63,10 +65,11 @@ EXECUTION_KEYS: tuple[str, ...] = ("workers", "batch_size", "serial_below", "cac
 #: Key of :attr:`Plan.parameters` holding the input hashes of a batch job.
 INPUTS_KEY = "inputs"
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
-_JOB_KEYS = ("name", "meshes", "joints", "config", "params")
+_JOB_KEYS = ("name", "meshes", "joints", "units", "config", "params")
 _DEFAULT_KEYS = ("config", "params")
 
-Writer = Callable[[Plan, "Workpiece | None", Path], dict[str, Path]]
+#: ``writer(plan, workpiece, job, folder) -> (plan as written, files by kind)``
+Writer = Callable[[Plan, "Workpiece | None", "JobSpec", Path], tuple[Plan, dict[str, Path]]]
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,7 @@ class JobSpec:
     joints: Path
     params: dict[str, Any]  #: nested parameters (configuration layout), all layers merged
     source: str  #: "FILE: job NAME", for messages
+    units: str = "mm"  #: units of the mesh and joint files
 
 
 @dataclass
@@ -139,11 +143,15 @@ def read_jobs(path: str | Path) -> list[JobSpec]:
         joints = job.get("joints")
         if not isinstance(joints, str):
             raise InputError(f"{where}: joints = \"FILE\" is required", path=str(p))
+        units = job.get("units", "mm")
+        if units not in UNITS:
+            raise InputError(f"{where}: units must be one of {', '.join(UNITS)}, got {units!r}",
+                             path=str(p))
         params: dict[str, Any] = {}
         for layer in (*layers, *_layers(job, base, where, p)):
             params = merge_params(params, layer)
         out.append(JobSpec(name, tuple(base / m for m in meshes), base / joints, params,
-                           f"{p}: {where}"))
+                           f"{p}: {where}", units))
     return out
 
 
@@ -227,14 +235,18 @@ def parameters_sha256(params: PlanParams) -> str:
 
 
 def job_inputs(spec: JobSpec, params: PlanParams) -> dict[str, Any]:
-    """What a job's plan records in ``parameters.inputs`` (plus the mesh hashes, which the
-    plan already holds in ``workpiece.meshes``)."""
+    """Everything a job's plan is compared on: the hashes of its files and units (which the
+    plan holds in ``workpiece``) and what it records in ``parameters.inputs``."""
     import weldpath
 
     return {"meshes_sha256": [file_sha256(m) for m in spec.meshes],
-            "joints_sha256": file_sha256(spec.joints),
+            "joints_sha256": file_sha256(spec.joints), "units": spec.units,
             "parameters_sha256": parameters_sha256(params),
             "weldpath": weldpath.__version__}
+
+
+#: The keys of :func:`job_inputs` a plan records in ``parameters.inputs``.
+RECORDED: tuple[str, ...] = ("parameters_sha256", "weldpath")
 
 
 def up_to_date(plan_path: Path, inputs: dict[str, Any]) -> Plan | None:
@@ -249,17 +261,18 @@ def up_to_date(plan_path: Path, inputs: dict[str, Any]) -> Plan | None:
         log.info("re-planning: %s", exc)
         return None
     recorded = plan.parameters.get(INPUTS_KEY)
-    if not isinstance(recorded, dict):
+    if not isinstance(recorded, dict) or plan.joints_file is None:
         return None
     same = ([m.sha256 for m in plan.meshes] == inputs["meshes_sha256"]
-            and all(recorded.get(k) == inputs[k]
-                    for k in ("joints_sha256", "parameters_sha256", "weldpath")))
+            and plan.joints_file.sha256 == inputs["joints_sha256"]
+            and plan.input_units == inputs["units"]
+            and all(recorded.get(k) == inputs[k] for k in RECORDED))
     return plan if same else None
 
 
 def with_inputs(plan: Plan, inputs: dict[str, Any]) -> Plan:
-    """``plan`` recording ``inputs`` in ``parameters.inputs`` (without the mesh hashes)."""
-    record = {k: v for k, v in inputs.items() if k != "meshes_sha256"}
+    """``plan`` recording the :data:`RECORDED` keys of ``inputs`` in ``parameters.inputs``."""
+    record = {k: inputs[k] for k in RECORDED}
     return dataclasses.replace(plan, parameters={**plan.parameters, INPUTS_KEY: record})
 
 
@@ -308,13 +321,15 @@ def run_batch(jobs: Sequence[JobSpec], out: str | Path, overrides: dict[str, Any
     Jobs whose plan is up to date are skipped unless ``force``. A failing job (bad input, no
     path, a crash) is reported in its result and the others go on. ``client``: a Dask client
     to run each job as one task (``retries`` re-runs); default: one after another here.
-    ``writer(plan, workpiece, folder)`` writes a job's files (default: plan.json only).
+    ``writer(plan, workpiece, job, folder)`` records the joint file in the plan and writes
+    the job's files (default: :func:`write_plan_only`; the CLI also verifies the plan and
+    draws the figures).
     ``on_result`` is called as each job finishes.
     """
     from weldpath.inputs import load_workpiece, read_joints
 
     root = Path(out)
-    write = writer or _write_plan_only
+    write = writer or write_plan_only
     results: dict[str, JobResult] = {}
 
     def done(res: JobResult) -> None:
@@ -333,8 +348,10 @@ def run_batch(jobs: Sequence[JobSpec], out: str | Path, overrides: dict[str, Any
                 done(JobResult(spec.name, "skipped", folder, old, None, old.times.get("total"),
                                {"plan": folder / "plan.json"}))
                 continue
-            workpiece = load_workpiece(list(spec.meshes)) if spec.meshes else None
-            todo.append(_Prepared(spec, params, inputs, workpiece, read_joints(spec.joints)))
+            workpiece = (load_workpiece(list(spec.meshes), units=spec.units) if spec.meshes
+                         else None)
+            todo.append(_Prepared(spec, params, inputs, workpiece,
+                                  read_joints(spec.joints, units=spec.units)))
         except WeldpathError as exc:
             done(JobResult(spec.name, "failed", folder, error=str(exc)))
 
@@ -347,7 +364,7 @@ def run_batch(jobs: Sequence[JobSpec], out: str | Path, overrides: dict[str, Any
             return
         plan = with_inputs(outcome, job.inputs)
         try:
-            files = write(plan, job.workpiece, folder)
+            plan, files = write(plan, job.workpiece, job.spec, folder)
         except (OSError, WeldpathError) as exc:
             done(JobResult(job.spec.name, "failed", folder, plan, f"writing: {exc}"))
             return
@@ -393,10 +410,17 @@ def _run_on_cluster(client: Any, todo: list[_Prepared],
         raise
 
 
-def _write_plan_only(plan: Plan, workpiece: Workpiece | None, folder: Path) -> dict[str, Path]:
+def write_plan_only(plan: Plan, workpiece: Workpiece | None, job: JobSpec, folder: Path
+                    ) -> tuple[Plan, dict[str, Path]]:
+    """The default writer: ``folder/plan.json``, recording the job's joint file and units."""
     from weldpath.outputs.plan_file import write_plan
+    from weldpath.plan_data import MeshRef, joints_digest
 
-    return {"plan": write_plan(plan, folder / "plan.json")}
+    plan = dataclasses.replace(plan, joints_sha256=joints_digest(plan.joints),
+                               input_units=job.units,
+                               joints_file=MeshRef(str(job.joints.resolve()),
+                                                   file_sha256(job.joints)))
+    return plan, {"plan": write_plan(plan, folder / "plan.json")}
 
 
 # -- the summary -----------------------------------------------------------------------------

@@ -12,6 +12,7 @@ pure sequencing of weld points.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -26,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from weldpath import robot
+from weldpath.approach import apply_approach
 from weldpath.config import PlanParams
 from weldpath.environment import Environment, build_environment
 from weldpath.environment.virtual import snap_joint
@@ -33,7 +35,15 @@ from weldpath.errors import JointError, NoPathError
 from weldpath.inputs import Joint, Workpiece, load_workpiece, read_joints
 from weldpath.legs import LegMatrix, coarse_estimates, nearest_pairs, plan_legs, refine_legs
 from weldpath.legs.matrix import straight_matrix
-from weldpath.plan_data import Leg, MeshRef, Plan, PlanJoint, Unreachable
+from weldpath.plan_data import (
+    Leg,
+    MeshRef,
+    Plan,
+    PlanJoint,
+    Unreachable,
+    joints_digest,
+    meshes_digest,
+)
 from weldpath.sequencing.base import (
     SequenceProblem,
     SequenceResult,
@@ -80,27 +90,41 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
                params: PlanParams | None = None, seed: int | None = None,
                executor: Executor | None = None, progress: bool = False) -> Stages:
     """:func:`plan`, keeping the environment, leg matrix and sequencing problem."""
+    from weldpath import progress as bars
+
+    with bars.shown(progress):
+        return _run_stages(workpiece, joints, params, seed, executor, progress)
+
+
+def _run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
+                params: PlanParams | None, seed: int | None, executor: Executor | None,
+                progress: bool) -> Stages:
     p = params or PlanParams()
     seed = p.seed if seed is None else int(seed)
     t0 = time.perf_counter()
-    env = (build_environment(workpiece, joints, p.environment, p.skip_unreachable)
+    env = (build_environment(workpiece, joints, p.environment, p.skip_unreachable, home=p.home)
            if workpiece is not None else None)
     t_env = time.perf_counter() - t0
     unreachable = env.unreachable if env is not None else ()
     check_start(p, unreachable)
     route = Route.of(env, env.joints if env is not None else joints, p)
+    route, no_approach = apply_approach(env, env.joints if env is not None else joints, route, p)
     exact = proves_optimality(p, len(route.ids))
     lazy = env is not None and p.legs.lazy(route.n, exact=exact)
     legs = straight_matrix(route.points, route.ids)
     if lazy and env is not None and p.legs.estimates and not exact:
+        t_est = time.perf_counter()
         legs.estimate = coarse_estimates(env, route.points)
+        legs.stats["estimate_time_s"] = time.perf_counter() - t_est
     legs = plan_legs(env, route.points, route.ids, p.local, p.local_params, seed, p.legs,
                      pairs=route.initial_pairs(p, legs) if lazy else None, base=legs,
                      executor=executor, progress=progress,
                      label="legs, round 1" if lazy else "legs")
     route, legs, isolated = drop_isolated(env, route, legs, p, seed, executor, progress)
-    unreachable = in_joint_order(joints, (*unreachable, *isolated))
-    solve = Solver(route, p, seed, lower_bounds=exact or legs.estimate is None)
+    unreachable = in_joint_order(joints, (*unreachable, *no_approach, *isolated))
+    from weldpath.objective import make_solver, record_objective
+
+    solve = make_solver(route, p, seed, lower_bounds=exact or legs.estimate is None)
     if lazy:
         legs = refine_legs(env, legs, solve.used_pairs, p.local, p.local_params, seed, p.legs,
                            executor=executor, progress=progress)
@@ -109,14 +133,18 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     check_reachable(problem, result, legs)
     order = route.joint_order(result, problem)
     t_bound = time.perf_counter()
+    if lazy and not result.optimal:
+        legs = tighten_bound(env, legs, solve, p, seed, executor, progress)
     bound, optimal = solve.bound(legs, result)
-    times = {"environment": t_env, "legs": float(legs.stats["time_s"]),
+    times = {"environment": t_env, "estimates": float(legs.stats.get("estimate_time_s", 0.0)),
+             "legs": float(legs.stats["time_s"]),
              "sequence": solve.time_s, "bound": time.perf_counter() - t_bound}
     times["total"] = time.perf_counter() - t0
     plan_ = assemble(env, joints, route, legs, order, result, bound, optimal, p, seed, times,
                      workpiece, unreachable)
     plan_ = robot.annotate(plan_, p.robot, {j.id: j.reference for j in joints},
                            workpiece.triangles if workpiece is not None else None)
+    plan_ = record_objective(plan_, p.objective, bound, optimal)
     return Stages(plan_, env, route, legs, problem, result, solve)
 
 
@@ -150,6 +178,8 @@ class Route:
     n: int  #: number of joints
     start: int | None
     has_home: bool
+    #: (n, 3) the virtual joints when ``points`` are approach points (weldpath.approach)
+    virtual: np.ndarray | None = None
 
     @classmethod
     def of(cls, env: Environment | None, joints: Sequence[Joint], p: PlanParams) -> Route:
@@ -200,7 +230,8 @@ class Route:
         joints = [i for i in keep if i < self.n]
         start = joints.index(self.start) if self.start is not None else None
         return Route(tuple(self.ids[i] for i in keep), self.points[list(keep)].copy(),
-                     len(joints), start, self.has_home)
+                     len(joints), start, self.has_home,
+                     None if self.virtual is None else self.virtual[joints].copy())
 
     def nodes(self, order: Sequence[int], closed: bool) -> list[int]:
         """Point indices the route passes, with home at both ends or the first joint again."""
@@ -235,11 +266,13 @@ class Solver:
         self.offset = 0.0
         self.last: tuple[SequenceProblem, SequenceResult] | None = None
 
-    def problem(self, legs: LegMatrix, bounds: bool = False) -> SequenceProblem:
+    def problem(self, legs: LegMatrix, bounds: bool = False, settle: bool = False
+                ) -> SequenceProblem:
         """The sequencing problem on ``legs``; ``bounds``: on the matrix of lower bounds
-        (planned lengths, straight lines elsewhere) that plan bounds are computed on."""
+        (planned lengths, straight lines elsewhere) that plan bounds are computed on;
+        ``settle``: on planned legs only (see ``LegParams.explore_rounds``)."""
         r, n = self.route, self.route.n
-        d = legs.dist if bounds else legs.sequencing_matrix(self.lower_bounds)
+        d = legs.dist if bounds else legs.sequencing_matrix(self.lower_bounds, settle)
         if not r.has_home:
             return SequenceProblem(d, r.ids, start=r.start, closed=self.p.closed)
         base = SequenceProblem(d[:n, :n], r.ids[:n])
@@ -253,12 +286,19 @@ class Solver:
         return with_home(base, h, home_id=HOME)
 
     def __call__(self, legs: LegMatrix) -> tuple[SequenceProblem, SequenceResult]:
+        """Sequence on ``legs``; from the second call on, starting from the last order."""
         from weldpath.sequencing.registry import solve_sequence
 
-        problem = self.problem(legs)
+        settle = not self.lower_bounds and self.rounds >= self.p.legs.explore_rounds
         t0 = time.perf_counter()
-        result = solve_sequence(problem, self.p.sequencer, self.p.sequencer_params,
-                                np.random.default_rng(self.seed), allow_missing=True)
+        for planned_only in ((True, False) if settle else (False,)):
+            problem = self.problem(legs, settle=planned_only)
+            if self.last is not None and self.last[0].n == problem.n:
+                problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
+            result = solve_sequence(problem, self.p.sequencer, self.p.sequencer_params,
+                                    np.random.default_rng(self.seed), allow_missing=True)
+            if not result.stats.get("missing_legs"):  # (settling failed: explore once more)
+                break
         self.time_s += time.perf_counter() - t0
         self.rounds += 1
         self.last = (problem, result)
@@ -282,17 +322,53 @@ class Solver:
             return result.length - self.offset, True
         from weldpath.sequencing.bound import lower_bound
 
-        problem = self.problem(legs, bounds=True)
         length = result.length - self.offset
-        if self.offset:  # home + start: bound the home tour without the start (a relaxation)
+        lb = lower_bound(self._bound_problem(legs))
+        proven = lb.optimal and math.isclose(lb.value, length, rel_tol=1e-9)
+        return max(float(lb.value), 0.0), proven
+
+    def bound_pairs(self, legs: LegMatrix, iterations: int = 100) -> list[tuple[int, int]]:
+        """The unplanned pairs (``i < j``) that the 1-tree bound on ``legs`` rests on: their
+        straight-line lengths are what keeps the bound low (``LegParams.bound_rounds``)."""
+        from weldpath.sequencing.bound import lower_bound
+
+        if legs.n <= 12:  # the bound is the exact DP there: no tree to tighten
+            return []
+        lb = lower_bound(self._bound_problem(legs), method="1-tree", iterations=iterations)
+        return legs.unplanned((int(a), int(b)) for a, b in lb.edges)
+
+    def _bound_problem(self, legs: LegMatrix) -> SequenceProblem:
+        """The problem the bound is computed on: the matrix of lower bounds; with home and a
+        start, the home tour without the start (a relaxation, since ``offset`` is not a
+        length)."""
+        problem = self.problem(legs, bounds=True)
+        if self.offset:
             n = self.route.n
             h = problem.dist[n, :n] - self.offset
             h[self.route.start] += self.offset
             problem = with_home(SequenceProblem(problem.dist[:n, :n], problem.ids[:n]), h,
                                 home_id=HOME)
-        lb = lower_bound(problem)
-        proven = lb.optimal and math.isclose(lb.value, length, rel_tol=1e-9)
-        return max(float(lb.value), 0.0), proven
+        return problem
+
+
+def tighten_bound(env: Environment | None, legs: LegMatrix, solve: Solver, p: PlanParams,
+                  seed: int, executor: Executor | None, progress: bool) -> LegMatrix:
+    """Plan the unplanned legs the 1-tree bound rests on, ``p.legs.bound_rounds`` times.
+
+    In lazy mode an unplanned pair counts at its straight-line length; on a car body the
+    cheapest such pairs are welds on the two sides of a sheet, metres apart for the torch, and
+    the 1-tree takes exactly those. Planning them raises the bound to what the legs really
+    cost; it stays a bound, since a planned length is never below the straight line.
+    """
+    for k in range(p.legs.bound_rounds):
+        pairs = solve.bound_pairs(legs)
+        if not pairs:
+            break
+        log.info("bound round %d: the bound rests on %d unplanned legs", k + 1, len(pairs))
+        legs = plan_legs(env, legs.points, legs.ids, p.local, p.local_params, seed, p.legs,
+                         pairs=pairs, base=legs, executor=executor, progress=progress,
+                         label=f"legs for the bound, round {k + 1}")
+    return legs
 
 
 def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegMatrix) -> None:
@@ -302,9 +378,12 @@ def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegM
         return
     pairs = legs.missing_pairs()
     listed = ", ".join(f"{a}-{b}" for a, b in pairs[:20]) + (" ..." if len(pairs) > 20 else "")
+    capped = (f" ({len(legs.capped)} of them because the planner's search budget ran out: "
+              "raise its max_expansions)" if legs.capped else "")
     raise NoPathError(
-        f"no collision-free path for {len(pairs)} joint pair(s) ({listed}) and no weld order "
-        f"avoids them (the best order still needs {', '.join(f'{a}-{b}' for a, b in used)}); "
+        f"no collision-free path for {len(pairs)} joint pair(s) ({listed}){capped} and no weld "
+        f"order avoids them (the best order still needs "
+        f"{', '.join(f'{a}-{b}' for a, b in used)}); "
         "check those joints, lower the clearance or use a finer cell", pairs=pairs)
 
 
@@ -324,12 +403,16 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
         plan_legs_.append(Leg(route.ids[a], route.ids[b], float(legs.dist[a, b]), wp, source,
                               clear))
     at = {jid: i for i, jid in enumerate(route.ids[: route.n])}
+    virtual = route.points if route.virtual is None else route.virtual
     pj = tuple(PlanJoint(j.id, np.asarray(j.position, dtype=np.float64),
-                         route.points[at[j.id]].copy() if j.id in at else None, j.normal)
+                         virtual[at[j.id]].copy() if j.id in at else None, j.normal,
+                         route.points[at[j.id]].copy()
+                         if j.id in at and route.virtual is not None else None)
                for j in joints)
     meshes = tuple(MeshRef(_mesh_path(s.path), s.sha256) for s in workpiece.sources
                    ) if workpiece is not None else ()
     total = float(sum(leg.length for leg in plan_legs_))
+    gap = (total - bound) / bound if bound is not None and bound > 0 else None
     return Plan(
         joints=pj,
         sequence=tuple(route.ids[i] for i in order),
@@ -344,6 +427,9 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
         times=times,
         statistics=statistics(env, legs, result),
         unreachable=tuple(unreachable),
+        joints_sha256=joints_digest(pj),
+        workpiece_sha256=meshes_digest(meshes),
+        stated_gap=gap,
     )
 
 
@@ -356,7 +442,7 @@ def plan_parameters(p: PlanParams, seed: int, env: Environment | None, legs: Seq
     return {"cell": g.cell, "clearance": g.clearance if env is not None else 0.0,
             "rule": g.rule, "local": p.local, "planners": sorted({leg.planner for leg in legs}),
             "sequencer": p.sequencer, "seed": seed, "straight_first": p.legs.straight_first,
-            "config": config}
+            "approach": p.approach, "objective": p.objective, "config": config}
 
 
 def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult
@@ -364,6 +450,7 @@ def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult
     """Solver statistics for the plan file: legs, sequencer (with its history), grid."""
     out: dict[str, Any] = {
         "legs": dict(legs.stats),
+        "leg_rounds": list(legs.rounds),
         "sequencer": {"name": result.sequencer, "iterations": result.iterations,
                       "time_s": result.time_s, "optimal": result.optimal,
                       "length": result.length, "history": list(result.history),
@@ -371,6 +458,10 @@ def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult
     }
     if env is not None:
         g = env.grid
+        coarse = env.coarse
+        out["coarse"] = ({"block": coarse.block, "regions": coarse.n_regions,
+                          "edges": len(coarse.indices) // 2, "time_s": coarse.time_s,
+                          "bytes": coarse.nbytes} if coarse is not None else None)
         out["environment"] = {"shape": list(g.shape), "cells": g.n_cells,
                               "obstacle_cells": g.obstacle_cells, "time_s": env.time_s,
                               "warnings": list(env.warnings),

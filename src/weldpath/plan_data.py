@@ -23,6 +23,18 @@ class PlanJoint:
     #: (3,) mm, the free cell centre the torch plans from; ``None`` for an unreachable joint
     virtual: np.ndarray | None
     normal: np.ndarray | None = None
+    #: (3,) mm, the approach point ``position + D * normal`` when planned with an approach
+    #: distance D (``[plan] approach``): the legs end there, and the torch moves straight
+    #: from it to the weld and back (docs/robot-programs.md, "Approach and retract")
+    approach: np.ndarray | None = None
+
+    @property
+    def stop(self) -> np.ndarray | None:
+        """Where the legs reach this joint: its approach point if it has one, else its
+        virtual joint (``None`` for an unreachable joint)."""
+        if self.virtual is None:
+            return None
+        return self.approach if self.approach is not None else self.virtual
 
 
 #: Why a joint has no virtual joint (:func:`weldpath.environment.virtual.classify_joints`) or
@@ -32,7 +44,9 @@ REASON_SHELL = "inside the obstacle shell"
 REASON_OUTSIDE = "outside the grid"
 REASON_NORMAL_SIDE = "no free cell on its normal side within max_snap"
 REASON_NO_LEG = "no collision-free leg to any other joint"
-REASONS = (REASON_SEALED, REASON_SHELL, REASON_OUTSIDE, REASON_NORMAL_SIDE, REASON_NO_LEG)
+REASON_APPROACH = "approach move not clear"  #: weldpath.approach: the approach rule fails
+REASONS = (REASON_SEALED, REASON_SHELL, REASON_OUTSIDE, REASON_NORMAL_SIDE, REASON_NO_LEG,
+           REASON_APPROACH)
 
 
 @dataclass(frozen=True)
@@ -94,6 +108,25 @@ class CycleTime:
 
 
 @dataclass(frozen=True)
+class Objective:
+    """What the sequencer minimised (``"length"``, mm, or ``"time"``, s of leg motion), the
+    route's ``total`` in that unit, the proven ``lower_bound`` and whether it is optimal."""
+
+    name: str
+    unit: str
+    total: float
+    lower_bound: float | None = None
+    optimal: bool | None = None
+
+    @property
+    def gap(self) -> float | None:
+        """``(total - lower_bound) / lower_bound``; ``None`` without a positive bound."""
+        if self.lower_bound is None or not self.lower_bound > 0:
+            return None
+        return (self.total - self.lower_bound) / self.lower_bound
+
+
+@dataclass(frozen=True)
 class MeshRef:
     """A workpiece mesh the plan was made for; ``path`` is relative to the plan file."""
 
@@ -123,6 +156,18 @@ class Plan:
     unreachable: tuple[Unreachable, ...] = ()
     poses: tuple[WeldPose, ...] = ()  #: one per joint, in ``joints`` order; () if not computed
     cycle_time: CycleTime | None = None
+    objective: Objective | None = None  #: what the order minimises, with its bound
+    #: canonical sha256 of the joints (ids, positions, normals; :func:`joints_digest`), so
+    #: ``weldpath check`` notices a joint removed or moved; ``None`` in files written before it
+    joints_sha256: str | None = None
+    #: the joint file the plan was made from (path relative to the plan file, sha256 of bytes)
+    joints_file: MeshRef | None = None
+    #: sha256 of the mesh list (:func:`meshes_digest`): a mesh dropped from the list is noticed
+    workpiece_sha256: str | None = None
+    #: units the mesh and joint files are written in (they are scaled to mm when read)
+    input_units: str = "mm"
+    #: the ``gap`` as stated in a plan file read from disk (``None``: not stated or computed)
+    stated_gap: float | None = None
 
     @property
     def gap(self) -> float | None:
@@ -149,3 +194,24 @@ class Plan:
             return np.empty((0, 3))
         parts = [self.legs[0].waypoints] + [leg.waypoints[1:] for leg in self.legs[1:]]
         return np.concatenate(parts)
+
+
+def joints_digest(joints: Any) -> str:
+    """Canonical sha256 of joints (anything with ``id``, ``position`` and ``normal``): the ids
+    exactly as written, positions and normals as float64 in mm, in order. It is recomputed from
+    a plan file's ``joints`` or from the joint file, so it ties a plan to its joints."""
+    import hashlib
+    import json
+
+    rows = [[str(j.id), [float(v) for v in np.asarray(j.position).reshape(-1)],
+             None if j.normal is None else [float(v) for v in np.asarray(j.normal).reshape(-1)]]
+            for j in joints]
+    text = json.dumps(rows, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def meshes_digest(meshes: Any) -> str:
+    """sha256 of a mesh list (the ``sha256`` of each :class:`MeshRef`, in order)."""
+    import hashlib
+
+    return hashlib.sha256("\n".join(m.sha256 for m in meshes).encode()).hexdigest()

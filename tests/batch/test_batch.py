@@ -33,6 +33,7 @@ def test_jobs_file_paths_are_relative_to_it_and_layers_merge(jobs_file: Path) ->
     ("[defaults]\nseed = 1\n", "unknown key 'seed'"),
     ("title = 'x'\n", "unknown table"),
     ("[defaults]\n", "no jobs"),
+    ("[[job]]\nname = 'a'\njoints = 'j.csv'\nunits = 'ft'\n", "units"),
 ])
 def test_bad_jobs_files_name_the_problem(tmp_path: Path, text: str, message: str) -> None:
     path = tmp_path / "jobs.toml"
@@ -50,8 +51,8 @@ def test_every_job_planned_a_failing_one_reported_and_unchanged_ones_skipped(
     assert [r.status for r in first] == ["planned", "planned", "failed"]
     assert "missing.csv" in (first[2].error or "")
     plan = read_plan(out / "paper" / "plan.json")
-    assert set(plan.parameters[INPUTS_KEY]) == {"joints_sha256", "parameters_sha256",
-                                                "weldpath"}
+    assert set(plan.parameters[INPUTS_KEY]) == {"parameters_sha256", "weldpath"}
+    assert plan.joints_file is not None and plan.joints_file.path.endswith("joints.csv")
     files = write_summary(first, out)
     rows = list(csv.DictReader(files["csv"].open(encoding="utf-8")))
     assert [r["status"] for r in rows] == ["planned", "planned", "failed"]

@@ -51,12 +51,21 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from weldpath.batch import JobResult, read_jobs, run_batch, summary_rows, write_summary
-    from weldpath.cli.cmd_plan import write_outputs
+    from weldpath.cli.cmd_plan import PLAN_OUTPUTS, write_outputs
+    from weldpath.outputs.atomic import StagedFolder
 
     jobs = read_jobs(args.jobs)
 
-    def writer(plan: Any, workpiece: Any, folder: Path) -> dict[str, Path]:
-        return write_outputs(plan, workpiece, folder, args.no_figures)
+    def writer(plan: Any, workpiece: Any, job: Any, folder: Path) -> tuple[Any, dict[str, Path]]:
+        """As ``weldpath plan`` writes: verified, all files of the job replaced together."""
+        staged = StagedFolder.prepare(folder, PLAN_OUTPUTS)
+        try:
+            done = write_outputs(plan, workpiece, staged.path, args.no_figures, final=folder,
+                                 joints_path=job.joints, units=job.units)
+            staged.commit()
+        finally:
+            staged.discard()
+        return done
 
     def report(res: JobResult) -> None:
         if args.json:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import sys
 import tomllib
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -70,6 +71,13 @@ def add_algorithm_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--skip-unreachable", action="store_true", default=None,
                    help="plan the other joints when some cannot be reached (no free cell near "
                    "them, or no collision-free leg); the plan lists them under 'unreachable'")
+    g.add_argument("--approach", type=float, metavar="D",
+                   help="approach distance, mm: legs run between approach points D along each "
+                   "weld's normal, the torch moves straight in and out (default: legs between "
+                   "virtual joints)")
+    g.add_argument("--objective", choices=("length", "time"),
+                   help="what the sequencer minimises: route length (default) or motion time "
+                   "under the [robot] limits")
     g.add_argument("--config", type=Path, metavar="FILE",
                    help="TOML configuration (or a plan.json to repeat its run)")
 
@@ -107,7 +115,7 @@ def params_from_args(args: argparse.Namespace) -> PlanParams:
         over["local"]["planner"] = args.local
     if args.sequencer is not None:
         over["sequence"]["sequencer"] = args.sequencer
-    for key in ("start", "closed", "seed", "skip_unreachable"):
+    for key in ("start", "closed", "seed", "skip_unreachable", "approach", "objective"):
         if getattr(args, key) is not None:
             over["plan"][key] = getattr(args, key)
     if args.home is not None:
@@ -180,28 +188,61 @@ class Outputs:
     stages: Any = None  #: :class:`weldpath.pipeline.Stages` of the run
 
 
+#: Files ``weldpath plan`` may write into --out (replaced together, stale ones removed).
+PLAN_OUTPUTS = ("plan.json", "plan.png", "plan.html", "convergence.png")
+
+
+def verify_plan(plan: Plan, workpiece: Workpiece | None) -> None:
+    """Run ``weldpath check``'s rules on a plan just computed, against the triangles in
+    memory; raise :class:`PlanVerificationError` (nothing is written) if any fails."""
+    from weldpath.checking import check_plan
+    from weldpath.errors import PlanVerificationError
+
+    tris = workpiece.triangles if workpiece is not None else None
+    report = check_plan(plan, triangles=tris, check_meshes=workpiece is not None)
+    if not report.ok:
+        shown = "; ".join(str(f) for f in report.failures[:5])
+        more = f" (and {len(report.failures) - 5} more)" if len(report.failures) > 5 else ""
+        raise PlanVerificationError(f"the plan fails its own check, not written: {shown}{more}",
+                                    report.failures)
+
+
 def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece | None,
             joints: list, out: Path, mesh_names: tuple[str, ...] = (),
-            executor: Executor | None = None) -> Outputs:
-    """Plan and write plan.json (+ figures); shared by ``plan`` and ``demo``. ``executor``
-    runs the legs (default: the process pool)."""
+            final: Path | None = None, joints_path: Path | None = None,
+            units: str = "mm", executor: Executor | None = None) -> Outputs:
+    """Plan, verify, and write plan.json (+ figures) into ``out``; shared by ``plan`` and
+    ``demo``. ``final``: the folder ``out`` will be moved to (paths in the plan are relative
+    to it); ``joints_path``: the joint file, recorded with its sha256; ``units``: of the files;
+    ``executor``: runs the legs (default: the process pool)."""
     from weldpath.pipeline import run_stages
 
     progress = not getattr(args, "no_progress", False)
+    if workpiece is not None and joints:
+        announce_grid(workpiece, joints, params)
     stages = run_stages(workpiece, joints, params, executor=executor, progress=progress)
-    files = write_outputs(stages.plan, workpiece, out, getattr(args, "no_figures", False),
-                          mesh_names)
-    return Outputs(stages.plan, files, stages)
+    result, files = write_outputs(stages.plan, workpiece, out, getattr(args, "no_figures", False),
+                                  mesh_names, final, joints_path, units)
+    return Outputs(result, files, stages)
 
 
-def write_outputs(result: Plan, workpiece: Workpiece | None, out: Path,
-                  no_figures: bool = False, mesh_names: tuple[str, ...] = ()
-                  ) -> dict[str, Path]:
-    """Write plan.json and, unless ``no_figures``, plan.png, plan.html and convergence.png
-    into ``out``; shared by ``plan``, ``demo`` and ``batch``. Returns the files by kind."""
+def write_outputs(plan: Plan, workpiece: Workpiece | None, out: Path, no_figures: bool = False,
+                  mesh_names: tuple[str, ...] = (), final: Path | None = None,
+                  joints_path: Path | None = None, units: str = "mm"
+                  ) -> tuple[Plan, dict[str, Path]]:
+    """Record the inputs in ``plan``, verify it, and write plan.json and, unless
+    ``no_figures``, plan.png, plan.html and convergence.png into ``out``; shared by ``plan``,
+    ``demo`` and ``batch``. Returns the plan as written and the files by kind."""
+    from weldpath.inputs.mesh import file_sha256
     from weldpath.outputs.plan_file import write_plan
+    from weldpath.plan_data import MeshRef, joints_digest
 
-    files = {"plan": write_plan(result, out / "plan.json")}
+    result = dataclasses.replace(
+        plan, joints_sha256=joints_digest(plan.joints), input_units=units,
+        joints_file=(MeshRef(os.path.abspath(joints_path), file_sha256(joints_path))
+                     if joints_path is not None else None))
+    verify_plan(result, workpiece)
+    files = {"plan": write_plan(result, out / "plan.json", base_dir=final or out)}
     if not no_figures:
         from weldpath.outputs.html import write_plan_html
         from weldpath.plotting.plan_plot import save_plan_figure
@@ -216,17 +257,47 @@ def write_outputs(result: Plan, workpiece: Workpiece | None, out: Path,
             name = result.statistics["sequencer"]["name"]
             plot_convergence({f"{name}: best length": history}, out / "convergence.png",
                              title=f"Iterative process of the {name} sequencer (cf. Fig. 11)",
-                             xlabel="iteration", ylabel="route length (mm)")
+                             xlabel="iteration", ylabel=_history_label(result))
             files["convergence"] = out / "convergence.png"
-    return files
+    if final is not None:
+        files = {k: final / Path(v).name for k, v in files.items()}
+    return result, files
+
+
+def announce_grid(workpiece: Workpiece, joints: list, params: PlanParams) -> None:
+    """Say on stderr how big the grid will be before building it (a car body is ~100 M
+    cells); the build itself refuses a grid over ``--max-memory``."""
+    from weldpath.environment.model import grid_plan
+
+    shape, need = grid_plan(workpiece, joints, params.environment, params.home)
+    g = params.environment.grid
+    cells = shape[0] * shape[1] * shape[2]
+    print(f"grid {shape[0]} x {shape[1]} x {shape[2]} = {cells / 1e6:.1f} M cells of "
+          f"{g.cell:g} mm, about {need / 2**30:.2f} GiB to build "
+          f"(limit {g.max_memory_bytes / 2**30:.2f} GiB)", file=sys.stderr)
+
+
+def _history_label(plan: Plan) -> str:
+    """The convergence chart's y label in the objective's unit."""
+    if plan.objective is not None and plan.objective.name == "time":
+        return "leg motion time (s)"
+    return "route length (mm)"
 
 
 def run(args: argparse.Namespace) -> int:
-    params = params_from_args(args)
-    inputs = load_inputs(args)
-    with leg_executor_from_args(args) as executor:
-        done = execute(args, params, inputs.workpiece, inputs.joints, args.out,
-                       executor=executor)
+    from weldpath.outputs.atomic import StagedFolder
+
+    staged = StagedFolder.prepare(args.out, PLAN_OUTPUTS)  # a bad --out stops here, first
+    try:
+        params = params_from_args(args)
+        inputs = load_inputs(args)
+        with leg_executor_from_args(args) as executor:
+            done = execute(args, params, inputs.workpiece, inputs.joints, staged.path,
+                           final=args.out, joints_path=inputs.joints_path, units=inputs.units,
+                           executor=executor)
+        staged.commit()
+    finally:
+        staged.discard()
     if args.json:
         print_json(summary(done))
     else:
@@ -244,6 +315,8 @@ def summary(done: Outputs) -> dict[str, Any]:
             "cycle_time": (None if p.cycle_time is None
                            else dataclasses.asdict(p.cycle_time)),
             "sequencer": p.statistics.get("sequencer", {}).get("name"),
+            "objective": None if p.objective is None else {
+                **dataclasses.asdict(p.objective), "gap": p.objective.gap},
             "unreachable": unreachable_list(p),
             "files": {k: str(v) for k, v in done.files.items()}}
 
@@ -278,6 +351,12 @@ def print_summary(done: Outputs) -> None:
     elif p.lower_bound is not None and p.gap is not None:
         bound = f" (lower bound {p.lower_bound:.2f} mm, gap {100 * p.gap:.2f} %)"
     print(f"total        {p.total_length:.2f} mm{bound}")
+    if p.objective is not None and p.objective.name == "time":
+        o = p.objective
+        note = "optimal for these legs" if o.optimal else (
+            f"lower bound {o.lower_bound:.3f} s, gap {100 * o.gap:.2f} %" if o.gap is not None
+            else "no bound")
+        print(f"objective    time: legs {o.total:.3f} s ({note})")
     print(f"legs         {int(legs.get('legs', 0))}: {int(legs.get('straight', 0))} straight, "
           f"{int(legs.get('planned', 0))} planned ({p.parameters.get('local')}), "
           f"{int(legs.get('cached', 0))} from cache")

@@ -36,11 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from weldpath.environment.labelling import BLOCKED
+from weldpath.environment.motion import cell_traversable
 
 log = logging.getLogger(__name__)
 
-_BLOCKED = np.uint8(BLOCKED)
 #: Largest number of regions one block may hold (uint8 labels, 0 = not traversable). Further
 #: regions of a block (only possible in pathological checkerboards) are merged into the last:
 #: the coarse level then joins them, which only makes its estimates optimistic there.
@@ -69,7 +68,7 @@ def _label_blocks(flags: np.ndarray, block: int, labels: np.ndarray) -> np.ndarr
                 for i in range(i0, i1):
                     for j in range(j0, j1):
                         for k in range(k0, k1):
-                            if labels[i, j, k] != 0 or (flags[i, j, k] & _BLOCKED) != 0:
+                            if labels[i, j, k] != 0 or not cell_traversable(flags, i, j, k):
                                 continue
                             if n < MAX_REGIONS:
                                 n += 1
@@ -93,7 +92,7 @@ def _label_blocks(flags: np.ndarray, block: int, labels: np.ndarray) -> np.ndarr
                                                 vj >= j1 or vk >= k1:
                                             continue
                                         if labels[vi, vj, vk] != 0 or \
-                                                (flags[vi, vj, vk] & _BLOCKED) != 0:
+                                                not cell_traversable(flags, vi, vj, vk):
                                             continue
                                         labels[vi, vj, vk] = lab
                                         stack[top, 0], stack[top, 1], stack[top, 2] = vi, vj, vk
@@ -189,7 +188,7 @@ def _edges(labels: np.ndarray, flags: np.ndarray, block: int, offsets: np.ndarra
                                 for a in range(min(i, vi), max(i, vi) + 1):
                                     for b in range(min(j, vj), max(j, vj) + 1):
                                         for c in range(min(k, vk), max(k, vk) + 1):
-                                            if flags[a, b, c] & _BLOCKED:
+                                            if not cell_traversable(flags, a, b, c):
                                                 ok = False
                                 if not ok:
                                     continue
@@ -212,6 +211,44 @@ def _edges(labels: np.ndarray, flags: np.ndarray, block: int, offsets: np.ndarra
                                 out[m, 0], out[m, 1] = r1, r2
                                 m += 1
     return out[:m]
+
+
+@njit(cache=True, inline="always")
+def _push(heap_d: np.ndarray, heap_v: np.ndarray, size: int, d: float, v: int
+          ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Push ``(d, v)`` on the binary min-heap ``heap_d``/``heap_v`` of ``size`` entries,
+    growing its arrays when full; returns the (possibly new) arrays and the new size."""
+    if size == heap_d.shape[0]:
+        heap_d = np.concatenate((heap_d, np.empty(size)))
+        heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
+    pos = size
+    while pos > 0 and heap_d[(pos - 1) >> 1] > d:
+        heap_d[pos], heap_v[pos] = heap_d[(pos - 1) >> 1], heap_v[(pos - 1) >> 1]
+        pos = (pos - 1) >> 1
+    heap_d[pos], heap_v[pos] = d, v
+    return heap_d, heap_v, size + 1
+
+
+@njit(cache=True, inline="always")
+def _pop(heap_d: np.ndarray, heap_v: np.ndarray, size: int) -> tuple[float, int, int]:
+    """Pop the smallest entry; returns (distance, node, new size)."""
+    du, u = heap_d[0], heap_v[0]
+    size -= 1
+    if size > 0:  # sift the last entry down from the root
+        xd, xv = heap_d[size], heap_v[size]
+        pos = 0
+        while True:
+            c = 2 * pos + 1
+            if c >= size:
+                break
+            if c + 1 < size and heap_d[c + 1] < heap_d[c]:
+                c += 1
+            if heap_d[c] >= xd:
+                break
+            heap_d[pos], heap_v[pos] = heap_d[c], heap_v[c]
+            pos = c
+        heap_d[pos], heap_v[pos] = xd, xv
+    return du, u, size
 
 
 @njit(cache=True)
@@ -239,34 +276,11 @@ def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
         v = sources[s]
         if source_dist[s] < out[v]:
             out[v] = source_dist[s]
-            if size == heap_d.shape[0]:
-                heap_d = np.concatenate((heap_d, np.empty(size)))
-                heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
-            pos = size
-            size += 1
-            while pos > 0 and heap_d[(pos - 1) >> 1] > source_dist[s]:
-                heap_d[pos], heap_v[pos] = heap_d[(pos - 1) >> 1], heap_v[(pos - 1) >> 1]
-                pos = (pos - 1) >> 1
-            heap_d[pos], heap_v[pos] = source_dist[s], v
+            heap_d, heap_v, size = _push(heap_d, heap_v, size, source_dist[s], v)
     limit = np.inf
     last = 0.0
     while size > 0:
-        du, u = heap_d[0], heap_v[0]
-        size -= 1
-        if size > 0:  # sift the last entry down from the root
-            xd, xv = heap_d[size], heap_v[size]
-            pos = 0
-            while True:
-                c = 2 * pos + 1
-                if c >= size:
-                    break
-                if c + 1 < size and heap_d[c + 1] < heap_d[c]:
-                    c += 1
-                if heap_d[c] >= xd:
-                    break
-                heap_d[pos], heap_v[pos] = heap_d[c], heap_v[c]
-                pos = c
-            heap_d[pos], heap_v[pos] = xd, xv
+        du, u, size = _pop(heap_d, heap_v, size)
         if done[u] or du > out[u]:
             continue
         if du > limit:
@@ -282,19 +296,55 @@ def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
             nd = du + weights[e]
             if nd < out[v]:
                 out[v] = nd
-                if size == heap_d.shape[0]:
-                    heap_d = np.concatenate((heap_d, np.empty(size)))
-                    heap_v = np.concatenate((heap_v, np.empty(size, dtype=np.int64)))
-                pos = size
-                size += 1
-                while pos > 0 and heap_d[(pos - 1) >> 1] > nd:
-                    heap_d[pos], heap_v[pos] = heap_d[(pos - 1) >> 1], heap_v[(pos - 1) >> 1]
-                    pos = (pos - 1) >> 1
-                heap_d[pos], heap_v[pos] = nd, v
+                heap_d, heap_v, size = _push(heap_d, heap_v, size, nd, v)
     for v in range(n):
         if not done[v]:
             out[v] = np.inf
     return last
+
+
+@njit(cache=True)
+def _nearest_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
+                  sources: np.ndarray, member_ptr: np.ndarray, members: np.ndarray, k: int,
+                  slack: float, out: np.ndarray, frontier: np.ndarray) -> None:
+    """One bounded Dijkstra per region of ``sources`` (S,): row ``s`` of ``out`` (S, n) gets the
+    graph distance to the region of every one of the ``n`` points that the search settled
+    (``inf`` elsewhere). A search stops ``slack`` mm after it has settled the regions of ``k``
+    points; ``frontier[s]`` is then the distance reached (every unsettled region is at least
+    that far), or ``inf`` when the search ran out of graph (unsettled regions are unreachable).
+    ``member_ptr``/``members``: the points of each region, CSR."""
+    n_reg = indptr.shape[0] - 1
+    for s in range(sources.shape[0]):
+        dist = np.full(n_reg, np.inf)
+        done = np.zeros(n_reg, dtype=np.bool_)
+        heap_d = np.empty(64)
+        heap_v = np.empty(64, dtype=np.int64)
+        src = sources[s]
+        dist[src] = 0.0
+        heap_d, heap_v, size = _push(heap_d, heap_v, 0, 0.0, src)
+        count = 0
+        limit = np.inf
+        reached = np.inf
+        while size > 0:
+            du, u, size = _pop(heap_d, heap_v, size)
+            if done[u] or du > dist[u]:
+                continue
+            if du > limit:
+                reached = du
+                break
+            done[u] = True
+            for m in range(member_ptr[u], member_ptr[u + 1]):
+                out[s, members[m]] = du
+                count += 1
+            if count >= k and limit == np.inf:
+                limit = du + slack
+            for e in range(indptr[u], indptr[u + 1]):
+                v = indices[e]
+                nd = du + weights[e]
+                if nd < dist[v]:
+                    dist[v] = nd
+                    heap_d, heap_v, size = _push(heap_d, heap_v, size, nd, v)
+        frontier[s] = reached
 
 
 @dataclass(frozen=True)
@@ -398,6 +448,27 @@ class CoarseGraph:
         out = np.empty(self.n_regions)
         last = _dijkstra(self.indptr, self.indices, self.weights, src, sd, tg, float(slack), out)
         return out, float(last)
+
+    def nearest(self, regions: np.ndarray, k: int, slack: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bounded one-to-many distances between points given by their ``regions`` (n,) (-1:
+        not traversable): one Dijkstra per distinct region, each stopped ``slack`` mm after it
+        has settled the regions of ``k`` points (see :func:`_nearest_rows`).
+
+        Returns the distinct regions (S,), their rows of distances to the n points (S, n),
+        ``inf`` where not settled, and each search's frontier (S,)."""
+        reg = np.asarray(regions, dtype=np.int64).reshape(-1)
+        distinct = np.unique(reg[reg >= 0])
+        order = np.argsort(reg, kind="stable")
+        order = order[reg[order] >= 0]
+        counts = np.bincount(reg[order], minlength=self.n_regions)
+        ptr = np.zeros(self.n_regions + 1, dtype=np.int64)
+        np.cumsum(counts, out=ptr[1:])
+        out = np.full((len(distinct), len(reg)), np.inf)
+        frontier = np.empty(len(distinct))
+        _nearest_rows(self.indptr, self.indices, self.weights, distinct, ptr,
+                      order.astype(np.int64), int(k), float(slack), out, frontier)
+        return distinct, out, frontier
 
     def connected(self, r1: int, r2: int) -> bool:
         """True if regions ``r1`` and ``r2`` (>= 0) lie in one component of the graph."""

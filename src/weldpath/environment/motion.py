@@ -89,9 +89,6 @@ def segment_acceptable(p: np.ndarray, q: np.ndarray, clearance: float, tris: np.
     return d2 >= tlim2
 
 
-#: Former name of :func:`segment_acceptable` (the planners' fast copy of the rule, now merged).
-segment_ok = segment_acceptable
-
 
 @njit(cache=True, inline="always")
 def cell_centre(out: np.ndarray, origin: np.ndarray, cell: float, i: int, j: int, k: int
@@ -185,11 +182,6 @@ def polyline_acceptable(points: np.ndarray, clearance: float, tris: np.ndarray,
                                     start, items, bmin, bsize, dims, cap2, seen, stamp)
     return out
 
-
-#: Former names (kept for callers outside the package, e.g. benchmarks/bench_local.py).
-polyline_ok = polyline_acceptable
-_point_dist2 = point_min_dist2
-MotionIndex = ClearanceChecker
 
 
 def empty_checker(radius: float = 1.0) -> ClearanceChecker:
@@ -337,8 +329,7 @@ def segment_acceptable_in(env: Environment, a: np.ndarray, b: np.ndarray) -> boo
 def traversable_index(grid: VoxelGrid, idx: np.ndarray) -> bool:
     """Cell ``idx`` lies inside ``grid`` and is neither OBSTACLE nor SEALED."""
     i, j, k = (int(v) for v in idx)
-    nx, ny, nz = grid.shape
-    return 0 <= i < nx and 0 <= j < ny and 0 <= k < nz and not grid.flags[i, j, k] & BLOCKED
+    return bool(cell_traversable(grid.flags, i, j, k))
 
 
 def join_endpoint(env: Environment, point: np.ndarray, tol: float

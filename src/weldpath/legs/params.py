@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 from weldpath.errors import ParameterError
@@ -33,6 +34,16 @@ class LegParams:
         60 joints are 1,770 legs; on a car body a leg across the body is a detour of metres).
     max_rounds
         Lazy mode: give up refining after this many sequence/plan rounds.
+    explore_rounds
+        Lazy mode with estimates: after this many rounds the sequencer may only use planned
+        legs (default 6). Estimates are close to the planned lengths, so without this limit a
+        heuristic sequencer keeps trading a planned leg for an unplanned one a little shorter
+        on paper: on 3,880 car-body welds more than 40 rounds of 4 legs each. The previous
+        order is then fully planned, so one more round always settles.
+    bound_rounds
+        Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
+        the 1-tree lower bound rests on before it is reported (default 2; 0 = report the bound
+        on straight lines as it is). See :func:`weldpath.pipeline.tighten_bound`.
     estimates
         Lazy mode with a sequencer that does not prove optimality: sequence unplanned pairs on
         the coarse level's collision-aware estimate (:mod:`weldpath.legs.estimate`) instead of
@@ -54,6 +65,8 @@ class LegParams:
     neighbours: int = 3
     all_pairs_below: int = 60
     max_rounds: int = 100
+    explore_rounds: int = 6
+    bound_rounds: int = 2
     estimates: bool = True
     cache: bool = True
     cache_dir: str | None = None
@@ -62,11 +75,24 @@ class LegParams:
     serial_below: int = 24
 
     def __post_init__(self) -> None:
+        for name in ("neighbours", "all_pairs_below", "max_rounds", "serial_below"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ParameterError(f"legs {name} must be an integer, got {v!r}")
+        for name in ("workers", "batch_size"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int)):
+                raise ParameterError(f"legs {name} must be an integer, got {v!r}")
+        if self.cache_dir is not None and not isinstance(self.cache_dir, str | os.PathLike):
+            raise ParameterError(f"legs cache_dir must be a folder path (a string), got "
+                                 f"{self.cache_dir!r}")
         if self.mode not in LEG_MODES:
             raise ParameterError(f"legs mode must be one of {', '.join(LEG_MODES)}, "
                                  f"got {self.mode!r}")
-        if self.neighbours < 1 or self.all_pairs_below < 2 or self.max_rounds < 1:
-            raise ParameterError("legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1")
+        if self.neighbours < 1 or self.all_pairs_below < 2 or self.max_rounds < 1 or \
+                self.explore_rounds < 1 or self.bound_rounds < 0:
+            raise ParameterError("legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1, "
+                                 "explore_rounds >= 1, bound_rounds >= 0")
         if self.workers is not None and self.workers < 1:
             raise ParameterError(f"workers must be >= 1, got {self.workers}")
         if self.batch_size is not None and self.batch_size < 1:

@@ -32,12 +32,16 @@ class SequenceProblem:
     ``np.inf`` marks a pair with no leg. The diagonal is ignored (stored as 0). ``start`` fixes
     the first joint; ``closed`` asks for a tour that returns to its first joint, whose
     closing leg then counts in the length. The matrix is copied and made read-only.
+    ``initial`` is an order to start from (a permutation of the nodes), for sequencers that
+    improve an order (ILS): lazy leg planning re-sequences a matrix that changed in a few
+    entries, and starting from the last order saves most of the work.
     """
 
     dist: np.ndarray
     ids: tuple[str, ...]
     start: int | None = None
     closed: bool = False
+    initial: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         d = np.array(self.dist, dtype=np.float64, copy=True)
@@ -74,6 +78,11 @@ class SequenceProblem:
         object.__setattr__(self, "ids", ids)
         object.__setattr__(self, "start", None if self.start is None else int(self.start))
         object.__setattr__(self, "closed", bool(self.closed))
+        if self.initial is not None:
+            order = tuple(int(v) for v in self.initial)
+            if sorted(order) != list(range(n)):
+                raise ParameterError(f"initial order is not a permutation of 0..{n - 1}")
+            object.__setattr__(self, "initial", order)
 
     @property
     def n(self) -> int:
@@ -145,13 +154,10 @@ class Sequencer(Protocol):
 
 def path_length(dist: np.ndarray, order: Sequence[int] | np.ndarray, closed: bool) -> float:
     """Sum of the legs along ``order``, plus the leg back to ``order[0]`` when ``closed``."""
-    o = np.asarray(order, dtype=np.intp)
-    if o.size < 2:
-        return 0.0
-    total = float(dist[o[:-1], o[1:]].sum())
-    if closed:
-        total += float(dist[o[-1], o[0]])
-    return total
+    from weldpath.sequencing.length import route_length
+
+    o = np.ascontiguousarray(order, dtype=np.int64).reshape(-1)
+    return float(route_length(np.ascontiguousarray(dist, dtype=np.float64), o, bool(closed)))
 
 
 def missing_legs(problem: SequenceProblem, order: Sequence[int]) -> list[tuple[str, str]]:

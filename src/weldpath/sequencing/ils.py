@@ -23,10 +23,12 @@ from typing import ClassVar
 
 import numpy as np
 
+from weldpath import progress
 from weldpath.errors import ParameterError
 from weldpath.sequencing import _localsearch as ls
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, make_result, penalised
 from weldpath.sequencing.exact import ExactParams, ExactSequencer
+from weldpath.sequencing.length import route_length
 
 log = logging.getLogger(__name__)
 
@@ -41,7 +43,9 @@ class ILSParams:
     reproducible). ``neighbours``: candidate list length (8 beat 10 and 12). ``max_segment``:
     longest block a kick moves; 500 makes the kick a plain random double bridge up to about 1000
     nodes and keeps it local beyond (measured best of 50/150/300/500/global at n = 1000, 2000).
-    ``exact_below``: problems with fewer nodes go to Held-Karp instead.
+    ``exact_below``: problems with fewer nodes go to Held-Karp instead. ``warm``: the fraction
+    of the kick budget used when the problem gives an ``initial`` order to start from (the
+    matrix changed little since that order was found).
     """
 
     kicks: int | None = None
@@ -50,12 +54,15 @@ class ILSParams:
     max_segment: int = 500
     chunk: int = 2000
     exact_below: int = 10
+    warm: float = 0.1
 
     def __post_init__(self) -> None:
         if self.kicks is not None and self.kicks < 0:
             raise ParameterError("ils kicks must be >= 0")
         if self.time_limit_s <= 0 or self.neighbours < 1 or self.max_segment < 1 or self.chunk < 1:
             raise ParameterError("ils needs time_limit_s > 0, neighbours, max_segment, chunk >= 1")
+        if not 0.0 < self.warm <= 1.0:
+            raise ParameterError("ils warm must be in (0, 1]")
         if not 0 <= self.exact_below <= 17:
             raise ParameterError("ils exact_below must be in 0..17 (Held-Karp memory)")
 
@@ -107,7 +114,7 @@ class ILSSequencer:
     ) -> SequenceResult:
         """Search for a short order; history holds the best length after each chunk."""
         p = params or ILSParams()
-        gen = rng if rng is not None else np.random.default_rng()
+        gen = rng if rng is not None else np.random.default_rng(0)  # same call, same order
         t0 = time.perf_counter()
         if problem.n < p.exact_below:
             res = ExactSequencer()(problem, ExactParams(max_joints=max(problem.n, 2)))
@@ -119,13 +126,20 @@ class ILSSequencer:
         finite = d[d < penalty]
         eps = 1e-9 * max(float(finite.max()) if finite.size else 1.0, 1e-12)
         nb = ls.neighbour_lists(d, p.neighbours)
-        tour = ls.nearest_neighbour_tour(d, int(gen.integers(m)))
+        first = int(gen.integers(m))
         budget = p.kick_budget(m)
+        if problem.initial is not None:  # warm start: the order given, as a closed tour
+            tour = np.array(problem.initial if dummy < 0 else (dummy, *problem.initial),
+                            dtype=np.int64)
+            budget = max(p.chunk, int(p.warm * budget)) if p.kicks is None else budget
+        else:
+            tour = ls.nearest_neighbour_tour(d, first)
         seg = max(1, min(p.max_segment, (m - 2) // 2))
         history: list[float] = []
         done = improving = 0
         stopped_by = "kicks"
-        length = ls.tour_length(d, tour)
+        length = route_length(d, tour, True)
+        shown = progress.bar(budget, f"sequence ({self.name}, {m} nodes)", "kick")
         while True:
             size = min(p.chunk, budget - done)
             kicks = np.empty((max(size, 0), 3), dtype=np.int64)
@@ -135,6 +149,7 @@ class ILSSequencer:
             length, better = ls.iterated_local_search(d, nb, tour, kicks, eps)
             done += max(size, 0)
             improving += better
+            shown.update(max(size, 0))
             history.append(self._real(length, dummy, problem, d, penalty))
             if done >= budget:
                 break
@@ -143,6 +158,7 @@ class ILSSequencer:
                 log.info("ils stopped on its %.1f s time limit after %d kicks", p.time_limit_s,
                          done)
                 break
+        shown.close()
         order = tour_to_order(tour, dummy)
         result = make_result(
             problem,
@@ -152,6 +168,7 @@ class ILSSequencer:
             iterations=done,
             history=history,
             stats={"kicks": done, "improving_kicks": improving, "stopped_by": stopped_by,
+                   "warm_start": problem.initial is not None,
                    "neighbours": min(p.neighbours, m - 1), "max_segment": seg},
         )
         if result.stats["missing_legs"]:
