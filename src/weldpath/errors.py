@@ -106,3 +106,7 @@ class PlanVerificationError(WeldpathError):
 
 class MissingDependencyError(WeldpathError, ImportError):
     """An optional dependency is needed for this feature and is not installed."""
+
+
+class ClusterError(WeldpathError):
+    """A Dask scheduler cannot be reached or a cluster cannot be started (``--scheduler``)."""

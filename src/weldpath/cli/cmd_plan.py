@@ -11,11 +11,13 @@ import dataclasses
 import os
 import sys
 import tomllib
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from weldpath.cli.common import add_grid_args, add_input_args, load_inputs, parse_point, print_json
+from weldpath.cli.executors import add_executor_args, leg_executor_from_args
 from weldpath.config import PlanParams
 from weldpath.errors import InputError
 from weldpath.inputs import Workpiece
@@ -43,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_algorithm_args(p)
     add_grid_args(p)
     add_output_args(p, default_out=Path("weldpath-plan"))
+    add_executor_args(p)
     p.set_defaults(run=run)
 
 
@@ -207,26 +210,40 @@ def verify_plan(plan: Plan, workpiece: Workpiece | None) -> None:
 def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece | None,
             joints: list, out: Path, mesh_names: tuple[str, ...] = (),
             final: Path | None = None, joints_path: Path | None = None,
-            units: str = "mm") -> Outputs:
+            units: str = "mm", executor: Executor | None = None) -> Outputs:
     """Plan, verify, and write plan.json (+ figures) into ``out``; shared by ``plan`` and
     ``demo``. ``final``: the folder ``out`` will be moved to (paths in the plan are relative
-    to it); ``joints_path``: the joint file, recorded with its sha256; ``units``: of the files."""
-    from weldpath.inputs.mesh import file_sha256
-    from weldpath.outputs.plan_file import write_plan
+    to it); ``joints_path``: the joint file, recorded with its sha256; ``units``: of the files;
+    ``executor``: runs the legs (default: the process pool)."""
     from weldpath.pipeline import run_stages
-    from weldpath.plan_data import MeshRef, joints_digest
 
     progress = not getattr(args, "no_progress", False)
     if workpiece is not None and joints:
         announce_grid(workpiece, joints, params)
-    stages = run_stages(workpiece, joints, params, progress=progress)
+    stages = run_stages(workpiece, joints, params, executor=executor, progress=progress)
+    result, files = write_outputs(stages.plan, workpiece, out, getattr(args, "no_figures", False),
+                                  mesh_names, final, joints_path, units)
+    return Outputs(result, files, stages)
+
+
+def write_outputs(plan: Plan, workpiece: Workpiece | None, out: Path, no_figures: bool = False,
+                  mesh_names: tuple[str, ...] = (), final: Path | None = None,
+                  joints_path: Path | None = None, units: str = "mm"
+                  ) -> tuple[Plan, dict[str, Path]]:
+    """Record the inputs in ``plan``, verify it, and write plan.json and, unless
+    ``no_figures``, plan.png, plan.html and convergence.png into ``out``; shared by ``plan``,
+    ``demo`` and ``batch``. Returns the plan as written and the files by kind."""
+    from weldpath.inputs.mesh import file_sha256
+    from weldpath.outputs.plan_file import write_plan
+    from weldpath.plan_data import MeshRef, joints_digest
+
     result = dataclasses.replace(
-        stages.plan, joints_sha256=joints_digest(stages.plan.joints), input_units=units,
+        plan, joints_sha256=joints_digest(plan.joints), input_units=units,
         joints_file=(MeshRef(os.path.abspath(joints_path), file_sha256(joints_path))
                      if joints_path is not None else None))
     verify_plan(result, workpiece)
     files = {"plan": write_plan(result, out / "plan.json", base_dir=final or out)}
-    if not getattr(args, "no_figures", False):
+    if not no_figures:
         from weldpath.outputs.html import write_plan_html
         from weldpath.plotting.plan_plot import save_plan_figure
 
@@ -244,7 +261,7 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
             files["convergence"] = out / "convergence.png"
     if final is not None:
         files = {k: final / Path(v).name for k, v in files.items()}
-    return Outputs(result, files, stages)
+    return result, files
 
 
 #: Start of the line ``plan`` prints on stderr before building the grid (:func:`announce_grid`).
@@ -278,8 +295,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         params = params_from_args(args)
         inputs = load_inputs(args)
-        done = execute(args, params, inputs.workpiece, inputs.joints, staged.path,
-                       final=args.out, joints_path=inputs.joints_path, units=inputs.units)
+        with leg_executor_from_args(args) as executor:
+            done = execute(args, params, inputs.workpiece, inputs.joints, staged.path,
+                           final=args.out, joints_path=inputs.joints_path, units=inputs.units,
+                           executor=executor)
         staged.commit()
     finally:
         staged.discard()
