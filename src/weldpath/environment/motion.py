@@ -297,6 +297,10 @@ def move_ok(flags: np.ndarray, memo: np.ndarray, i: int, j: int, k: int, d: int,
 
 
 _MEMOS: dict[int, tuple] = {}
+#: Expansions after which the move memo of a grid is dropped and begun afresh: its pages stay
+#: resident once written, so a long-lived worker would otherwise hold a memo for every block
+#: it ever searched (up to 8 bytes per cell of a car body).
+MEMO_EXPANSIONS = 4_000_000
 
 
 def move_memo(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
@@ -313,8 +317,20 @@ def move_memo(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: flo
     memo = np.zeros(slot_dims(flags.shape)[2], dtype=np.uint64)
     if entry is None or entry[0]() is not flags:
         weakref.finalize(flags, _MEMOS.pop, key, None)
-    _MEMOS[key] = (weakref.ref(flags), checker, sig, memo)
+    _MEMOS[key] = (weakref.ref(flags), checker, sig, memo, [0])
     return memo
+
+
+def memo_used(flags: np.ndarray, expansions: int) -> None:
+    """Count ``expansions`` against the memo of ``flags``; past :data:`MEMO_EXPANSIONS` it is
+    dropped, and the next :func:`move_memo` call starts a fresh one (decisions are then made
+    again; they do not change)."""
+    entry = _MEMOS.get(id(flags))
+    if entry is None or entry[0]() is not flags:
+        return
+    entry[4][0] += int(expansions)
+    if entry[4][0] > MEMO_EXPANSIONS:
+        _MEMOS.pop(id(flags), None)
 
 
 # --------------------------------------------------------------------------- world endpoints

@@ -17,6 +17,7 @@ import logging
 import time
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from weldpath.environment import Environment
 
@@ -54,17 +55,15 @@ def coarse_estimates(env: Environment, points: np.ndarray, k: int = ESTIMATED_NE
     reach = np.full(n, np.inf)  # how far i's search went (inf: it saw its whole component)
     one_way[ok] = rows[row_of[ok]]
     reach[ok] = frontier[row_of[ok]]
-    settled = np.isfinite(one_way)
-    both = np.minimum(one_way, one_way.T)
+    est = np.minimum(one_way, one_way.T)  # settled from either side
+    del one_way
     # unsettled both ways: at least as far as both searches reached, unless one of them saw
     # its whole component (then the pair is not connected)
-    far = np.maximum(reach[:, None], reach[None, :])
-    est = np.where(settled | settled.T, both, far)
+    np.copyto(est, np.maximum.outer(reach, reach), where=~np.isfinite(est))
     comp = np.where(ok, coarse.component[np.maximum(regions, 0)], -1)
-    apart = (comp[:, None] != comp[None, :]) | ~ok[:, None] | ~ok[None, :]
-    est[apart] = np.inf
-    straight = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
-    est = np.maximum(est, straight)
+    comp[~ok] = -1 - np.arange(int((~ok).sum()))  # a point not in a region joins nothing
+    est[np.not_equal.outer(comp, comp)] = np.inf
+    np.maximum(est, cdist(pts, pts), out=est)  # (cdist: no (n, n, 3) temporary)
     np.fill_diagonal(est, 0.0)
     log.info("coarse leg estimates for %d points (%d regions) in %.2f s", n, len(distinct),
              time.perf_counter() - t0)

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 Pair = tuple[int, int]
 
@@ -149,6 +150,6 @@ class LegMatrix:
 def straight_matrix(points: np.ndarray, ids: Sequence[str]) -> LegMatrix:
     """Straight-line lengths between ``points`` (n, 3), nothing planned yet (all lower bounds)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
+    d = cdist(pts, pts)  # (no (n, n, 3) temporary: 360 MB at 4,000 joints)
     n = len(pts)
     return LegMatrix(tuple(ids), pts, d, np.eye(n, dtype=bool))

@@ -277,6 +277,7 @@ class _Workspace:
         self.heap = np.empty(n, dtype=np.int64)
         self.hpos = np.empty(n, dtype=np.int64)
         self.stamp = 0
+        self.expansions = 0  #: expansions of all searches on it so far
 
     def next_stamp(self) -> int:
         if self.stamp >= 2**31 - 2:
@@ -291,10 +292,21 @@ _LOCAL = threading.local()
 _MAX_WORKSPACES = 2
 
 
+#: Expansions after which a workspace is dropped and allocated afresh. Its pages stay
+#: resident once touched, so a worker that plans legs all over a car body would otherwise end
+#: up holding state for every block it ever searched (2.5 GB per worker at 4,000 welds); a
+#: fresh workspace costs only the page faults of the next searches.
+WORKSPACE_EXPANSIONS = 2_000_000
+
+
 def workspace(n: int) -> _Workspace:
+    """The thread's work arrays for ``n`` slots (reused between searches; renewed after
+    :data:`WORKSPACE_EXPANSIONS`; see :func:`note_expansions`)."""
     cache: OrderedDict[int, _Workspace] = getattr(_LOCAL, "cache", None) or OrderedDict()
     _LOCAL.cache = cache
-    ws = cache.pop(n, None) or _Workspace(n)
+    ws = cache.pop(n, None)
+    if ws is None or ws.expansions > WORKSPACE_EXPANSIONS:
+        ws = _Workspace(n)
     cache[n] = ws
     while len(cache) > _MAX_WORKSPACES:
         cache.popitem(last=False)

@@ -32,6 +32,7 @@ from weldpath.environment.motion import (
     cell_slot,
     cell_traversable,
     join_endpoint,
+    memo_used,
     motion_index,
     move_memo,
     segment_acceptable_in,
@@ -201,6 +202,8 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
         flags, np.asarray(origin, dtype=np.float64), float(cell), float(clearance), mesh, memo, s,
         t, mode, move_set(mode), float(weight), int(max_expansions), ws.g, ws.f,
         ws.parent, ws.seen, ws.closed, ws.heap, ws.hpos, stamp, guide, coarse is not None)
+    ws.expansions += expansions
+    memo_used(flags, expansions)
     if outcome != FOUND:
         status = PathStatus.NO_PATH if outcome == NO_PATH else PathStatus.STOPPED
         return GridSearchResult(status, np.empty((0, 3), dtype=np.int64), expansions, los)
