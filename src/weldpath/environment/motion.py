@@ -33,8 +33,10 @@ which the rule decides exactly as on the environment's own checker (tested again
 
 from __future__ import annotations
 
+import contextlib
 import math
 import weakref
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -221,6 +223,29 @@ _KNOWN = np.uint64(1) << np.uint64(32)
 # (8 x 8 x 8 cells, 512 entries: one 4 KiB page of 8-byte values), a region touches about as
 # many pages as it holds blocks, and the memory a search makes resident follows the region it
 # searched, not the grid.
+@contextlib.contextmanager
+def small_pages() -> Iterator[None]:
+    """Arrays allocated inside are not backed by transparent huge pages.
+
+    NumPy asks Linux for 2 MiB huge pages on large allocations. For the per-cell state that
+    searches touch sparsely (the move memo, the search workspace) that makes every touched
+    4 KiB page cost 2 MiB: a worker planning legs over a car body grew to 3 GB. Outside Linux
+    (or an old NumPy) this does nothing."""
+    try:
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:  # pragma: no cover - NumPy < 2
+        try:
+            from numpy.core.multiarray import _set_madvise_hugepage
+        except ImportError:
+            yield
+            return
+    before = _set_madvise_hugepage(False)
+    try:
+        yield
+    finally:
+        _set_madvise_hugepage(before)
+
+
 def slot_dims(shape: tuple[int, int, int]) -> tuple[int, int, int]:
     """(blocks along y, blocks along z, number of slots) of the block-by-block layout of a
     grid of ``shape`` (slots: whole blocks, so a few more than cells)."""
@@ -314,7 +339,8 @@ def move_memo(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: flo
     entry = _MEMOS.get(key)
     if entry is not None and entry[0]() is flags and entry[1] is checker and entry[2] == sig:
         return entry[3]
-    memo = np.zeros(slot_dims(flags.shape)[2], dtype=np.uint64)
+    with small_pages():
+        memo = np.zeros(slot_dims(flags.shape)[2], dtype=np.uint64)
     if entry is None or entry[0]() is not flags:
         weakref.finalize(flags, _MEMOS.pop, key, None)
     _MEMOS[key] = (weakref.ref(flags), checker, sig, memo, [0])

@@ -28,6 +28,7 @@ from weldpath.environment.motion import (
     move_ok,
     segment_acceptable,
     slot_cell,
+    small_pages,
 )
 
 #: Search modes of the kernel.
@@ -269,13 +270,14 @@ class _Workspace:
     ``stamp``. Allocated but untouched, they cost address space, not memory."""
 
     def __init__(self, n: int) -> None:
-        self.g = np.empty(n)
-        self.f = np.empty(n)
-        self.parent = np.empty(n, dtype=np.int64)
-        self.seen = np.zeros(n, dtype=np.int32)
-        self.closed = np.zeros(n, dtype=np.int32)
-        self.heap = np.empty(n, dtype=np.int64)
-        self.hpos = np.empty(n, dtype=np.int64)
+        with small_pages():  # touched sparsely: 4 KiB pages, not 2 MiB ones
+            self.g = np.empty(n)
+            self.f = np.empty(n)
+            self.parent = np.empty(n, dtype=np.int64)
+            self.seen = np.zeros(n, dtype=np.int32)
+            self.closed = np.zeros(n, dtype=np.int32)
+            self.heap = np.empty(n, dtype=np.int64)
+            self.hpos = np.empty(n, dtype=np.int64)
         self.stamp = 0
         self.expansions = 0  #: expansions of all searches on it so far
 
