@@ -39,6 +39,8 @@ from weldpath.robot.params import RobotParams
 DEFAULT_SEQUENCER = "auto"
 SECTIONS = ("grid", "local", "sequence", "legs", "plan", "robot")
 _ENV_KEYS = ("max_snap", "far_warning_cells", "coarse_block")
+#: Flat option names that mean the same in two sections and set both.
+_SHARED: dict[str, tuple[str, ...]] = {"straight_first": ("legs", "local")}
 _PLAN_KEYS = ("start", "closed", "home", "seed", "skip_unreachable", "approach", "objective")
 
 
@@ -235,12 +237,14 @@ class PlanParams:
         data = {k: dict(v) for k, v in (base or {}).items()}
         data.setdefault("local", {})
         data.setdefault("sequence", {})
-        if options.get("local") is not None:
-            data["local"]["planner"] = options.pop("local")
-        options.pop("local", None)
-        if options.get("sequencer") is not None:
-            data["sequence"]["sequencer"] = options.pop("sequencer")
-        options.pop("sequencer", None)
+        # another algorithm than the base's: its fields are dropped, as on the command line
+        for option, section, key in (("local", "local", "planner"),
+                                     ("sequencer", "sequence", "sequencer")):
+            name = options.pop(option, None)
+            if name is not None:
+                if data[section].get(key, name) != name:
+                    data[section] = {}
+                data[section][key] = name
         data["local"].update(options.pop("local_params", None) or {})
         data["sequence"].update(options.pop("sequencer_params", None) or {})
         planner = data["local"].get("planner", DEFAULT_PLANNER)
@@ -258,10 +262,11 @@ class PlanParams:
             if not where:
                 raise ParameterError(f"unknown option {key!r} (not a plan, grid, legs, "
                                      f"{planner} or {seq} parameter)")
-            if len(where) > 1:
+            if len(where) > 1 and set(where) != set(_SHARED.get(key, ())):
                 raise ParameterError(f"option {key!r} is ambiguous ({', '.join(where)}); "
                                      "pass it in local_params= or sequencer_params=")
-            data.setdefault(where[0], {})[key] = value
+            for section in where:  # (a shared name means the same in every section)
+                data.setdefault(section, {})[key] = value
         return cls.from_dict(data, source="<options>")
 
 

@@ -67,3 +67,18 @@ def test_flat_options() -> None:
         PlanParams.from_options(local="aco", sequencer="pso", iterations=3)
     with pytest.raises(ParameterError, match="unknown option 'wheels'"):
         PlanParams.from_options(wheels=4)
+
+
+def test_straight_first_as_a_flat_option_sets_legs_and_planner() -> None:
+    """``weldpath.plan(..., straight_first=False)`` (docs/python-api.md) is not ambiguous: it
+    means the same for the leg matrix and the any-angle planner."""
+    p = PlanParams.from_options(None, local="lazy-theta", straight_first=False)
+    assert p.legs.straight_first is False and p.local_params.straight_first is False
+
+
+def test_another_planner_than_the_configs_drops_the_configs_planner_fields() -> None:
+    base = PlanParams.from_options(None, local="aco", ants=7).to_dict()
+    p = PlanParams.from_options(base, local="lazy-theta")
+    assert p.local == "lazy-theta" and not hasattr(p.local_params, "ants")
+    same = PlanParams.from_options(base, local="aco")
+    assert same.local_params.ants == 7  # the same planner keeps them
