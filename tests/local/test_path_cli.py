@@ -97,3 +97,17 @@ def test_unknown_joint_and_planner_exit_2(wall_files: tuple[Path, Path]) -> None
     res = run_cli("--mesh", mesh, "--joints", joints, "--from", "A", "--to", "B",
                   "--planner", "teleport")
     assert res.returncode == 2 and "teleport" in res.stderr
+
+
+def test_path_set_reaches_any_planner_field_and_names_a_wrong_one(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from weldpath.cli.main import main
+
+    args = ["path", "--demo", "paper", "--from", "3", "--to", "7", "--json"]
+    assert main([*args, "--set", "weight=1.0", "--set", "local.tighten_rounds=0"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["params"]["weight"] == 1.0 and out["params"]["tighten_rounds"] == 0
+    assert main([*args, "--set", "ants=5"]) == 2  # not a lazy-theta field
+    assert "ants" in capsys.readouterr().err
+    assert main([*args, "--set", "weight=\"heavy\""]) == 2  # ill-typed
+    assert "weight" in capsys.readouterr().err

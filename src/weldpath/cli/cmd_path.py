@@ -54,11 +54,37 @@ def register(sub: argparse._SubParsersAction) -> None:
         parse = (int_type(0, 10**7, f"--{name}") if kind is int
                  else number_type(0, 1e6, f"--{name}", strict_low=False))
         a.add_argument(f"--{name}", type=parse, metavar="N" if kind is int else "X", help=text)
+    a.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                   help="any field of the planner's parameters, e.g. --set weight=1.3 or "
+                   "--set local.max_expansions=50000 (repeatable; values are TOML)")
     add_grid_args(p)
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     o.add_argument("--png", metavar="FILE", help="draw the path over the part (Fig. 6/9)")
     p.set_defaults(run=run)
+
+
+def planner_params(args: argparse.Namespace) -> object:
+    """The planner's parameters from the flags above (where the planner has such a field)
+    and ``--set`` (any field; an unknown or ill-typed one is an error naming it), built and
+    checked by the one parameter builder of :class:`weldpath.config.PlanParams`."""
+    from dataclasses import fields
+
+    from weldpath.cli.cmd_plan import parse_setting
+    from weldpath.config import PlanParams
+    from weldpath.errors import InputError
+
+    names = {f.name for f in fields(PLANNERS[args.planner].params_type)}
+    values = {name: getattr(args, name) for name, _, _ in PLANNER_OPTIONS
+              if getattr(args, name) is not None and name in names}
+    for text in args.settings:
+        key, value = parse_setting(text)
+        key = key.removeprefix("local.")
+        if key not in names:
+            raise InputError(f"--set {key}: not a parameter of planner {args.planner!r} "
+                             f"(its parameters: {', '.join(sorted(names))})")
+        values[key] = value
+    return PlanParams.from_options(None, local=args.planner, local_params=values).local_params
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,9 +94,8 @@ def run(args: argparse.Namespace) -> int:
     inputs = load_inputs(args)
     env = build_env(args, inputs)
     va, vb = env.virtual_of(args.from_id), env.virtual_of(args.to_id)  # unknown id: exit 2
-    spec = PLANNERS[args.planner]
-    params = spec.make_params(**{name: getattr(args, name) for name, _, _ in PLANNER_OPTIONS})
-    result = spec.function(env, va.position, vb.position, params,
+    params = planner_params(args)
+    result = PLANNERS[args.planner].function(env, va.position, vb.position, params,
                            np.random.default_rng(args.seed))
     if not result.found:
         raise NoPathError(f"no collision-free path from joint {args.from_id} to joint "
