@@ -94,15 +94,6 @@ class PlannerSpec:
     def default_params(self) -> Any:
         return self.params_type()
 
-    def make_params(self, **overrides: Any) -> Any:
-        """Parameters with the given fields changed (unknown names are ignored by callers that
-        pass generic CLI options; use :func:`dataclasses.fields` to know which apply)."""
-        from dataclasses import fields, replace
-
-        names = {f.name for f in fields(self.params_type)}
-        return replace(self.params_type(), **{k: v for k, v in overrides.items() if k in names
-                                              and v is not None})
-
 
 def endpoint_status(env: Environment, start: np.ndarray, goal: np.ndarray) -> PathStatus | None:
     """INVALID_START / INVALID_GOAL when the cell holding ``start`` / ``goal`` is outside the grid
