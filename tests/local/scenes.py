@@ -177,3 +177,14 @@ def hull_shortest(poly: np.ndarray, r: float, s: np.ndarray, g: np.ndarray,
         return total
 
     return min(chain(i, j), chain(j, i))
+
+
+def params_with(name: str, **options: object) -> object:
+    """Planner ``name``'s defaults with those of ``options`` it has (``make_params`` refuses
+    the others): one set of quick options for a loop over every planner."""
+    from dataclasses import fields
+
+    from weldpath.local import PLANNERS
+
+    names = {f.name for f in fields(PLANNERS[name].params_type)}
+    return PLANNERS[name].make_params(**{k: v for k, v in options.items() if k in names})

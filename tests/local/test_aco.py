@@ -168,8 +168,10 @@ def test_registered_with_cli_names() -> None:
     for name in ("aco", "so-aco"):
         spec = PLANNERS[name]
         assert spec.stochastic and not spec.any_angle
-        p = spec.make_params(ants=7, iterations=3, alpha=2.0, beta=5.0, rho=0.5, q=1.0, seed=4)
+        p = spec.make_params(ants=7, iterations=3, alpha=2.0, beta=5.0, rho=0.5, q=1.0)
         assert (p.ants, p.iterations, p.alpha, p.beta, p.rho, p.q) == (7, 3, 2.0, 5.0, 0.5, 1.0)
+        with pytest.raises(ParameterError, match="seed"):
+            spec.make_params(seed=4)  # not a field: refused, not dropped
 
 
 def test_so_aco_shortcuts_the_aco_route(wall_env: Environment) -> None:

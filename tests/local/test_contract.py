@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from tests.local.scenes import UP, assert_path_keeps_rule, boxes_workpiece
+from tests.local.scenes import UP, assert_path_keeps_rule, boxes_workpiece, params_with
 
 from weldpath.environment import Environment, build_environment
 from weldpath.errors import JointError
@@ -63,7 +63,7 @@ SETTINGS = settings(max_examples=15, deadline=None, derandomize=True,
 
 
 def _params(name: str) -> object:
-    return PLANNERS[name].make_params(**FAST)
+    return params_with(name, **FAST)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -13,6 +13,7 @@ import pytest
 from tests.local.scenes import (
     assert_path_keeps_rule,
     hull_shortest,
+    params_with,
     pillar_env,
     shortest_around_prism,
 )
@@ -55,6 +56,6 @@ def test_default_planner_within_one_percent_of_the_optimum(angle: float, offset:
     assert optimum - 1e-6 <= res.length <= 1.01 * optimum
     # every planner keeps the clearance, so none can beat the optimum either
     for name in PLANNERS:
-        other = plan_path(env, a, b, name, PLANNERS[name].make_params(iterations=3, ants=5))
+        other = plan_path(env, a, b, name, params_with(name, iterations=3, ants=5))
         if other.found:
             assert other.length >= optimum - 1e-6, name

@@ -94,6 +94,22 @@ class PlannerSpec:
     def default_params(self) -> Any:
         return self.params_type()
 
+    def make_params(self, **overrides: Any) -> Any:
+        """Default parameters with the given fields changed; an unknown field is a
+        :class:`~weldpath.errors.ParameterError` naming it (``None`` values keep the
+        default)."""
+        from dataclasses import fields, replace
+
+        from weldpath.errors import ParameterError
+
+        names = {f.name for f in fields(self.params_type)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ParameterError(f"unknown parameter(s) {', '.join(unknown)} for planner "
+                                 f"{self.name!r}; valid: {', '.join(sorted(names))}")
+        return replace(self.params_type(), **{k: v for k, v in overrides.items()
+                                              if v is not None})
+
 
 def endpoint_status(env: Environment, start: np.ndarray, goal: np.ndarray) -> PathStatus | None:
     """INVALID_START / INVALID_GOAL when the cell holding ``start`` / ``goal`` is outside the grid
