@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from weldpath.config import PlanParams
+from weldpath.config import PlanParams, config_layer, merge_layers
 from weldpath.errors import InputError, PlanFileError, WeldpathError
 from weldpath.inputs import Joint, Workpiece
 from weldpath.inputs.joints import UNITS
@@ -149,7 +149,7 @@ def read_jobs(path: str | Path) -> list[JobSpec]:
                              path=str(p))
         params: dict[str, Any] = {}
         for layer in (*layers, *_layers(job, base, where, p)):
-            params = merge_params(params, layer)
+            params = merge_layers(params, layer)
         out.append(JobSpec(name, tuple(base / m for m in meshes), base / joints, params,
                            f"{p}: {where}", units))
     return out
@@ -169,7 +169,7 @@ def _layers(table: dict[str, Any], base: Path, where: str, path: Path) -> list[d
     if config is not None:
         if not isinstance(config, str):
             raise InputError(f"{where}: config must be a file name", path=str(path))
-        layers.append(_config_layer(base / config))
+        layers.append(config_layer(base / config, explicit=True))
     params = table.get("params", {})
     if not isinstance(params, dict):
         raise InputError(f"{where}: params must be a table", path=str(path))
@@ -178,39 +178,9 @@ def _layers(table: dict[str, Any], base: Path, where: str, path: Path) -> list[d
     return layers
 
 
-def _config_layer(path: Path) -> dict[str, Any]:
-    """The parameters a configuration file sets (a plan.json: those it recorded)."""
-    if path.suffix.lower() == ".json":
-        from weldpath.outputs.plan_file import read_plan
-
-        config = read_plan(path).parameters.get("config")
-        if not isinstance(config, dict):
-            raise InputError("plan file records no parameters.config to repeat", path=str(path))
-        return config
-    PlanParams.from_toml(path)  # check it, with errors naming the file
-    return tomllib.loads(path.read_text(encoding="utf-8"))
-
-
-def merge_params(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    """Nested parameters ``over`` on top of ``base`` (section by section). A layer that picks
-    another planner or sequencer drops the fields set for the previous one."""
-    out = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
-    for section, values in over.items():
-        if not isinstance(values, dict):
-            out[section] = values
-            continue
-        cur = out.setdefault(section, {})
-        for key in ("planner", "sequencer"):
-            if key in values and cur.get(key) not in (None, values[key]):
-                cur = {k: v for k, v in cur.items() if isinstance(v, dict)}
-                out[section] = cur
-        cur.update(values)
-    return out
-
-
 def job_params(spec: JobSpec, overrides: dict[str, Any] | None = None) -> PlanParams:
     """The job's parameters with ``overrides`` (nested layout) on top."""
-    return PlanParams.from_dict(merge_params(spec.params, overrides or {}), source=spec.source)
+    return PlanParams.from_dict(merge_layers(spec.params, overrides or {}), source=spec.source)
 
 
 # -- hashes: is a job's plan up to date? -----------------------------------------------------

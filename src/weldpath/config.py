@@ -24,6 +24,7 @@ TOML layout (every key optional; see docs/configuration.md)::
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -268,6 +269,44 @@ class PlanParams:
             for section in where:  # (a shared name means the same in every section)
                 data.setdefault(section, {})[key] = value
         return cls.from_dict(data, source="<options>")
+
+
+# -- layers: files and flags on top of each other ------------------------------------------
+
+def config_layer(path: str | os.PathLike[str], explicit: bool = False) -> dict[str, Any]:
+    """The nested parameters of a TOML file, or those a plan.json recorded (to repeat a run).
+
+    ``explicit``: for a TOML file only the keys it sets (checked first, with errors naming the
+    file), so that it can be layered over another file's; else every parameter with its
+    default filled in."""
+    p = Path(path)
+    if p.suffix.lower() == ".json":
+        from weldpath.outputs.plan_file import read_plan
+
+        config = read_plan(p).parameters.get("config")
+        if not isinstance(config, dict):
+            raise InputError("plan file records no parameters.config to repeat", path=str(p))
+        return config
+    full = PlanParams.from_toml(p)
+    return tomllib.loads(p.read_text(encoding="utf-8")) if explicit else full.to_dict()
+
+
+def merge_layers(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Nested parameters ``over`` on top of ``base``, section by section; a layer that picks
+    another planner or sequencer drops the fields set for the previous one (they belonged to
+    the other algorithm)."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
+    for section, values in over.items():
+        if not isinstance(values, dict):
+            out[section] = values
+            continue
+        cur = out.setdefault(section, {})
+        for key in ("planner", "sequencer"):
+            if key in values and cur.get(key) not in (None, values[key]):
+                cur = {k: v for k, v in cur.items() if isinstance(v, dict)}
+                out[section] = cur
+        cur.update(values)
+    return out
 
 
 # -- helpers -------------------------------------------------------------------------------

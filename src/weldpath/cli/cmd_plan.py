@@ -18,7 +18,7 @@ from typing import Any
 
 from weldpath.cli.common import add_grid_args, add_input_args, load_inputs, parse_point, print_json
 from weldpath.cli.executors import add_executor_args, leg_executor_from_args
-from weldpath.config import PlanParams
+from weldpath.config import PlanParams, config_layer, merge_layers
 from weldpath.errors import InputError
 from weldpath.inputs import Workpiece
 from weldpath.local import PLANNERS
@@ -102,7 +102,7 @@ def params_from_args(args: argparse.Namespace) -> PlanParams:
     """Defaults < --config < flags."""
     base: dict[str, Any] = {}
     if args.config is not None:
-        base = load_config_dict(args.config)
+        base = config_layer(args.config)
     over: dict[str, dict[str, Any]] = {s: {} for s in ("grid", "local", "sequence", "legs",
                                                        "plan")}
     for flag, key in (("cell", "cell"), ("clearance", "clearance"), ("rule", "rule"),
@@ -140,29 +140,9 @@ def params_from_args(args: argparse.Namespace) -> PlanParams:
     return PlanParams.from_dict(data, source=str(args.config) if args.config else "<flags>")
 
 
-def load_config_dict(path: Path) -> dict[str, Any]:
-    """The nested parameter dict of a TOML file or of a plan.json's recorded parameters."""
-    if path.suffix.lower() == ".json":
-        from weldpath.outputs.plan_file import read_plan
-
-        config = read_plan(path).parameters.get("config")
-        if not isinstance(config, dict):
-            raise InputError("plan file records no parameters.config to repeat", path=str(path))
-        return config
-    return PlanParams.from_toml(path).to_dict()
-
-
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    """Nested dict ``base`` with ``over`` on top; an algorithm change drops the old one's
-    flat fields (they belonged to the other algorithm)."""
-    out = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
-    for section, values in over.items():
-        cur = out.setdefault(section, {})
-        for key in ("planner", "sequencer"):
-            if key in values and cur.get(key) not in (None, values[key]):
-                cur = {k: v for k, v in cur.items() if isinstance(v, dict)}
-                out[section] = cur
-        cur.update(values)
+    """:func:`weldpath.config.merge_layers`, with unset (``None``) values left out."""
+    out = merge_layers(base, over)
     return {k: {kk: vv for kk, vv in v.items() if vv is not None} if isinstance(v, dict) else v
             for k, v in out.items()}
 
