@@ -64,8 +64,13 @@ def jit_times() -> tuple[dict, dict]:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         runs = []
         for _ in range(2):
-            proc = subprocess.run([sys.executable, __file__, "--first-call"], env=env, check=True,
-                                  capture_output=True, text=True)
+            proc = subprocess.run(
+                [sys.executable, __file__, "--first-call"],
+                env=env,
+                check=True,
+                capture_output=True,
+                text=True,
+            )
             runs.append(json.loads(proc.stdout))
     return runs[0], runs[1]
 
@@ -88,10 +93,19 @@ def measure(repeat: int) -> list[dict]:
             cpu.append(time.process_time() - c0)
             lengths.append(r.length)
             raw.append(r.stats.get("aco_length", r.length))
-        rows.append({"planner": name, "median_s": statistics.median(times),
-                     "cpu_s": statistics.median(cpu), "min_s": min(times),
-                     "max_s": max(times), "lengths": lengths, "aco_lengths": raw,
-                     "cells": env.grid.n_cells, "shape": "x".join(map(str, env.grid.shape))})
+        rows.append(
+            {
+                "planner": name,
+                "median_s": statistics.median(times),
+                "cpu_s": statistics.median(cpu),
+                "min_s": min(times),
+                "max_s": max(times),
+                "lengths": lengths,
+                "aco_lengths": raw,
+                "cells": env.grid.n_cells,
+                "shape": "x".join(map(str, env.grid.shape)),
+            }
+        )
     return rows
 
 
@@ -111,11 +125,21 @@ def main() -> None:
         compile_s = cold[name]["first"] - cold[name]["second"]
         load_s = warm[name]["first"] - warm[name]["second"]
         lengths = sorted({round(x, 3) for x in r["lengths"]})
-        table.append([f"`{name}`", f"{r['median_s'] * 1000:.1f}", f"{r['cpu_s'] * 1000:.1f}",
-                      f"{r['min_s'] * 1000:.1f}-{r['max_s'] * 1000:.1f}",
-                      ", ".join(f"{x:g}" for x in lengths), f"{compile_s:.1f}", f"{load_s:.2f}"])
-        print(f"{name}: median {r['median_s'] * 1000:.1f} ms, lengths {lengths}, "
-              f"compile {compile_s:.1f} s, cache load {load_s:.2f} s")
+        table.append(
+            [
+                f"`{name}`",
+                f"{r['median_s'] * 1000:.1f}",
+                f"{r['cpu_s'] * 1000:.1f}",
+                f"{r['min_s'] * 1000:.1f}-{r['max_s'] * 1000:.1f}",
+                ", ".join(f"{x:g}" for x in lengths),
+                f"{compile_s:.1f}",
+                f"{load_s:.2f}",
+            ]
+        )
+        print(
+            f"{name}: median {r['median_s'] * 1000:.1f} ms, lengths {lengths}, "
+            f"compile {compile_s:.1f} s, cache load {load_s:.2f} s"
+        )
     body = (
         f"Paper scene, joints {START} -> {GOAL}, Table 2 parameters (N = M = 50), grid "
         f"{rows[0]['shape']} ({rows[0]['cells']:,} cells). Time: median wall and CPU time of "
@@ -125,8 +149,18 @@ def main() -> None:
         "(SO-ACO: the shortcut kernels, the colony being compiled already); cache load: the "
         "same in a second fresh process reusing that cache. The paper reports 56.2 s mean for "
         "ACO at N = M = 50 (Table 3).\n\n"
-        + markdown_table(["planner", "median (ms)", "CPU median (ms)", "range (ms)",
-                          "lengths found (mm)", "JIT compile (s)", "cache load (s)"], table)
+        + markdown_table(
+            [
+                "planner",
+                "median (ms)",
+                "CPU median (ms)",
+                "range (ms)",
+                "lengths found (mm)",
+                "JIT compile (s)",
+                "cache load (s)",
+            ],
+            table,
+        )
         + "\n"
     )
     update_section("aco", "ACO and SO-ACO (paper section 4, 3 -> 7)", body)

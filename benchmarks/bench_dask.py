@@ -106,10 +106,20 @@ def bench_legs(client: Any, welds: int) -> dict[str, Any]:
     dask_wall = time.perf_counter() - t0
     same = strip(plan_to_dict(pool_plan)) == strip(plan_to_dict(dask_plan))
     legs = dask_plan.statistics["legs"]
-    return {"welds": welds, "pool": pool_plan, "dask": dask_plan, "pool_wall": pool_wall,
-            "dask_wall": dask_wall, "same": same, "tasks": ex.stats["tasks"],
-            "scatters": ex.stats["scatters"], "bytes": dict(ex.bytes), "scatter_s": ex.scatter_s,
-            "legs": int(legs["legs"]), "rounds": int(legs.get("lazy_rounds", 1))}
+    return {
+        "welds": welds,
+        "pool": pool_plan,
+        "dask": dask_plan,
+        "pool_wall": pool_wall,
+        "dask_wall": dask_wall,
+        "same": same,
+        "tasks": ex.stats["tasks"],
+        "scatters": ex.stats["scatters"],
+        "bytes": dict(ex.bytes),
+        "scatter_s": ex.scatter_s,
+        "legs": int(legs["legs"]),
+        "rounds": int(legs.get("lazy_rounds", 1)),
+    }
 
 
 def bench_overhead(client: Any, tasks: int = 400) -> dict[str, Any]:
@@ -131,10 +141,10 @@ def bench_overhead(client: Any, tasks: int = 400) -> dict[str, Any]:
     env_bytes = len(pickle.dumps(env, protocol=5))
     inputs_bytes = len(pickle.dumps((work, joints, params), protocol=5))
     task = (params.local, params.local_params, 0, True)
-    out: dict[str, Any] = {"build_s": build_s, "env_bytes": env_bytes,
-                           "inputs_bytes": inputs_bytes}
-    with ProcessPoolExecutor(WORKERS, mp_context=_pool_context(), initializer=_init_worker,
-                             initargs=(env,)) as pool:
+    out: dict[str, Any] = {"build_s": build_s, "env_bytes": env_bytes, "inputs_bytes": inputs_bytes}
+    with ProcessPoolExecutor(
+        WORKERS, mp_context=_pool_context(), initializer=_init_worker, initargs=(env,)
+    ) as pool:
         for f in [pool.submit(_plan_batch, [], task) for _ in range(20)]:
             f.result()
         t0 = time.perf_counter()
@@ -179,12 +189,20 @@ def bench_batch(client: Any, jobs: int, welds: int, tmp: Path) -> dict[str, Any]
     sent = 0
     for k in range(jobs):
         s = get_scene("biw", welds=welds, seed=k)
-        lines += ["[[job]]", f'name = "station-{k + 1}"',
-                  "meshes = [" + ", ".join(f'"{m}"' for m in s.meshes) + "]",
-                  f'joints = "{s.joints}"', ""]
+        lines += [
+            "[[job]]",
+            f'name = "station-{k + 1}"',
+            "meshes = [" + ", ".join(f'"{m}"' for m in s.meshes) + "]",
+            f'joints = "{s.joints}"',
+            "",
+        ]
         if k == 0:
-            sent = len(pickle.dumps((load_workpiece(list(s.meshes)), read_joints(s.joints),
-                                     PlanParams()), protocol=5))
+            sent = len(
+                pickle.dumps(
+                    (load_workpiece(list(s.meshes)), read_joints(s.joints), PlanParams()),
+                    protocol=5,
+                )
+            )
     (tmp / "jobs.toml").write_text("\n".join(lines), encoding="utf-8")
     spec = read_jobs(tmp / "jobs.toml")
     over = {"legs": {"cache": False, "workers": WORKERS}}
@@ -196,15 +214,29 @@ def bench_batch(client: Any, jobs: int, welds: int, tmp: Path) -> dict[str, Any]
     dask_wall = time.perf_counter() - t0
     from weldpath.outputs.plan_file import plan_to_dict
 
-    same = all(a.plan is not None and b.plan is not None
-               and strip(plan_to_dict(a.plan)) == strip(plan_to_dict(b.plan))
-               for a, b in zip(here, there))
-    returned = statistics.mean(len(pickle.dumps(dataclasses.replace(b.plan, parameters={}),
-                                                protocol=5)) for b in there if b.plan)
+    same = all(
+        a.plan is not None
+        and b.plan is not None
+        and strip(plan_to_dict(a.plan)) == strip(plan_to_dict(b.plan))
+        for a, b in zip(here, there)
+    )
+    returned = statistics.mean(
+        len(pickle.dumps(dataclasses.replace(b.plan, parameters={}), protocol=5))
+        for b in there
+        if b.plan
+    )
     failed = sum(r.status == "failed" for r in (*here, *there))
-    return {"jobs": jobs, "welds": welds, "pool_wall": pool_wall, "dask_wall": dask_wall,
-            "same": same, "sent": sent, "returned": returned, "failed": failed,
-            "job_times": [r.time_s for r in here]}
+    return {
+        "jobs": jobs,
+        "welds": welds,
+        "pool_wall": pool_wall,
+        "dask_wall": dask_wall,
+        "same": same,
+        "sent": sent,
+        "returned": returned,
+        "failed": failed,
+        "job_times": [r.time_s for r in here],
+    }
 
 
 def warm_up(client: Any) -> None:
@@ -227,8 +259,10 @@ def main() -> None:
     args = ap.parse_args()
     from weldpath.distributed.cluster import dask_client
 
-    with dask_client(n_workers=WORKERS, threads_per_worker=1) as client, \
-            tempfile.TemporaryDirectory(prefix="bench-dask-") as tmp:
+    with (
+        dask_client(n_workers=WORKERS, threads_per_worker=1) as client,
+        tempfile.TemporaryDirectory(prefix="bench-dask-") as tmp,
+    ):
         t0 = time.perf_counter()
         warm_up(client)
         print(f"warm-up (paper scene, both executors): {time.perf_counter() - t0:.1f} s")
@@ -236,9 +270,12 @@ def main() -> None:
         for n in args.welds:
             r = bench_legs(client, n)
             legs.append(r)
-            print(f"biw {n}: pool {r['pool_wall']:.1f} s, dask {r['dask_wall']:.1f} s, "
-                  f"same={r['same']}, tasks {r['tasks']}, scatters {r['scatters']}, "
-                  f"bytes {r['bytes']}", flush=True)
+            print(
+                f"biw {n}: pool {r['pool_wall']:.1f} s, dask {r['dask_wall']:.1f} s, "
+                f"same={r['same']}, tasks {r['tasks']}, scatters {r['scatters']}, "
+                f"bytes {r['bytes']}",
+                flush=True,
+            )
         over = bench_overhead(client)
         print(over, flush=True)
         batch = bench_batch(client, args.jobs, args.job_welds, Path(tmp))
@@ -256,34 +293,87 @@ def report(legs: list[dict[str, Any]], over: dict[str, Any], batch: dict[str, An
             p = r[kind]
             t = p.times
             b = r["bytes"]
-            sent = ("0 (fork)" if kind == "pool" else
-                    f"{mb(b['environment'])} env + {mb(b['tasks'])} tasks")
-            rows.append([f"biw {r['welds']}", kind, f"{r[kind + '_wall']:.1f}",
-                         f"{t['environment']:.1f}", f"{t['legs']:.1f}", f"{t['sequence']:.1f}",
-                         f"{r['legs']} / {r['rounds']}",
-                         r["tasks"] if kind == "dask" else "-", sent,
-                         mb(b["results"]) if kind == "dask" else "-",
-                         "yes" if r["same"] else "**no**"])
-    t1 = markdown_table(["scene", "executor", "wall s", "environment s", "legs s", "sequence s",
-                         "legs / rounds", "tasks", "sent", "returned", "same plan"], rows)
+            sent = (
+                "0 (fork)"
+                if kind == "pool"
+                else f"{mb(b['environment'])} env + {mb(b['tasks'])} tasks"
+            )
+            rows.append(
+                [
+                    f"biw {r['welds']}",
+                    kind,
+                    f"{r[kind + '_wall']:.1f}",
+                    f"{t['environment']:.1f}",
+                    f"{t['legs']:.1f}",
+                    f"{t['sequence']:.1f}",
+                    f"{r['legs']} / {r['rounds']}",
+                    r["tasks"] if kind == "dask" else "-",
+                    sent,
+                    mb(b["results"]) if kind == "dask" else "-",
+                    "yes" if r["same"] else "**no**",
+                ]
+            )
+    t1 = markdown_table(
+        [
+            "scene",
+            "executor",
+            "wall s",
+            "environment s",
+            "legs s",
+            "sequence s",
+            "legs / rounds",
+            "tasks",
+            "sent",
+            "returned",
+            "same plan",
+        ],
+        rows,
+    )
     t2 = markdown_table(
         ["", "process pool (fork)", "Dask LocalCluster"],
-        [["overhead per task (empty batch)", f"{1e3 * over['pool_task_s']:.2f} ms",
-          f"{1e3 * over['dask_task_s']:.2f} ms"],
-         ["environment to the workers (biw 300)", "0 s: inherited by fork",
-          f"{over['scatter_s']:.2f} s broadcast of {mb(over['env_bytes'])} to each of "
-          f"{WORKERS}"],
-         ["alternative: rebuild on a worker", "-",
-          f"{over['rebuild_s']:.1f} s per worker ({over['rebuild_wall_s']:.1f} s with the "
-          f"transfer of {mb(over['inputs_bytes'])} of inputs); here {over['build_s']:.1f} s"]])
+        [
+            [
+                "overhead per task (empty batch)",
+                f"{1e3 * over['pool_task_s']:.2f} ms",
+                f"{1e3 * over['dask_task_s']:.2f} ms",
+            ],
+            [
+                "environment to the workers (biw 300)",
+                "0 s: inherited by fork",
+                f"{over['scatter_s']:.2f} s broadcast of {mb(over['env_bytes'])} to each of "
+                f"{WORKERS}",
+            ],
+            [
+                "alternative: rebuild on a worker",
+                "-",
+                f"{over['rebuild_s']:.1f} s per worker ({over['rebuild_wall_s']:.1f} s with the "
+                f"transfer of {mb(over['inputs_bytes'])} of inputs); here {over['build_s']:.1f} s",
+            ],
+        ],
+    )
     jt = [t for t in batch["job_times"] if t is not None]
     t3 = markdown_table(
-        ["batch", "process pool, jobs one after another", "Dask, one task per job",
-         "speed-up", "sent per job", "returned per job", "same plans"],
-        [[f"{batch['jobs']} x biw {batch['welds']} welds", f"{batch['pool_wall']:.1f} s",
-          f"{batch['dask_wall']:.1f} s", f"{batch['pool_wall'] / batch['dask_wall']:.2f}x",
-          mb(batch["sent"]), mb(batch["returned"]),
-          "yes" if batch["same"] and not batch["failed"] else "**no**"]])
+        [
+            "batch",
+            "process pool, jobs one after another",
+            "Dask, one task per job",
+            "speed-up",
+            "sent per job",
+            "returned per job",
+            "same plans",
+        ],
+        [
+            [
+                f"{batch['jobs']} x biw {batch['welds']} welds",
+                f"{batch['pool_wall']:.1f} s",
+                f"{batch['dask_wall']:.1f} s",
+                f"{batch['pool_wall'] / batch['dask_wall']:.2f}x",
+                mb(batch["sent"]),
+                mb(batch["returned"]),
+                "yes" if batch["same"] and not batch["failed"] else "**no**",
+            ]
+        ],
+    )
     cells = math.fsum(jt) / max(len(jt), 1)
     return (
         f"2 workers each: the fork pool of `weldpath plan` (`--workers 2`) and a loopback "

@@ -29,12 +29,14 @@ def sheet_triangles(nu: int = 320, nv: int = 320) -> tuple:
 
     u, v = np.meshgrid(np.linspace(0, 2000, nu + 1), np.linspace(0, 1200, nv + 1), indexing="ij")
     z = 1000 * np.sin(np.pi * u / 2000) * np.sin(np.pi * v / 1200) + 25 * np.sin(u / 40) * np.cos(
-        v / 55)
+        v / 55
+    )
     pts = np.stack([u, v, z], axis=-1)
     a, b = pts[:-1, :-1], pts[1:, :-1]
     c, d = pts[1:, 1:], pts[:-1, 1:]
-    tri = np.concatenate([np.stack([a, b, c], -2).reshape(-1, 3, 3),
-                          np.stack([a, c, d], -2).reshape(-1, 3, 3)])
+    tri = np.concatenate(
+        [np.stack([a, b, c], -2).reshape(-1, 3, 3), np.stack([a, c, d], -2).reshape(-1, 3, 3)]
+    )
     joints = pts[nu // 4 :: nu // 4, nv // 4 :: nv // 4].reshape(-1, 3)[:2]
     return tri, joints
 
@@ -77,9 +79,14 @@ def run_case(name: str, repeat: int) -> dict:
         grid_times.append(env.grid.build_time_s)
     g = env.grid
     return {
-        "case": name, "triangles": work.n_triangles, "shape": "x".join(map(str, g.shape)),
-        "cells": g.n_cells, "obstacle": g.obstacle_cells, "sealed": g.sealed_cells,
-        "first_s": first, "grid_s": float(np.median(grid_times)),
+        "case": name,
+        "triangles": work.n_triangles,
+        "shape": "x".join(map(str, g.shape)),
+        "cells": g.n_cells,
+        "obstacle": g.obstacle_cells,
+        "sealed": g.sealed_cells,
+        "first_s": first,
+        "grid_s": float(np.median(grid_times)),
         "env_s": float(np.median(env_times)),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
@@ -98,19 +105,47 @@ def main() -> None:
     rows = []
     for case in cases:
         rep = args.repeat if case in ("paper", "fixture") else 2
-        out = subprocess.run([sys.executable, __file__, "--case", case, "--repeat", str(rep)],
-                             capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            [sys.executable, __file__, "--case", case, "--repeat", str(rep)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         r = json.loads(out.stdout.strip().splitlines()[-1])
         rows.append(r)
-        print(f"{case:8s} {r['triangles']:>8,} tris {r['cells']:>12,} cells  grid "
-              f"{r['grid_s']:.3f} s  env {r['env_s']:.3f} s  peak {r['peak_rss_mb']:.0f} MB")
+        print(
+            f"{case:8s} {r['triangles']:>8,} tris {r['cells']:>12,} cells  grid "
+            f"{r['grid_s']:.3f} s  env {r['env_s']:.3f} s  peak {r['peak_rss_mb']:.0f} MB"
+        )
     table = markdown_table(
-        ["case", "triangles", "grid shape", "cells", "obstacle cells", "sealed cells",
-         "grid build (median, warm)", "environment (grid + checker + virtual joints)",
-         "first call (incl. cache load)", "peak RSS of the process"],
-        [[r["case"], f"{r['triangles']:,}", r["shape"], f"{r['cells']:,}",
-          f"{r['obstacle']:,}", f"{r['sealed']:,}", f"{r['grid_s']:.3f} s", f"{r['env_s']:.3f} s",
-          f"{r['first_s']:.2f} s", f"{r['peak_rss_mb']:.0f} MB"] for r in rows])
+        [
+            "case",
+            "triangles",
+            "grid shape",
+            "cells",
+            "obstacle cells",
+            "sealed cells",
+            "grid build (median, warm)",
+            "environment (grid + checker + virtual joints)",
+            "first call (incl. cache load)",
+            "peak RSS of the process",
+        ],
+        [
+            [
+                r["case"],
+                f"{r['triangles']:,}",
+                r["shape"],
+                f"{r['cells']:,}",
+                f"{r['obstacle']:,}",
+                f"{r['sealed']:,}",
+                f"{r['grid_s']:.3f} s",
+                f"{r['env_s']:.3f} s",
+                f"{r['first_s']:.2f} s",
+                f"{r['peak_rss_mb']:.0f} MB",
+            ]
+            for r in rows
+        ],
+    )
     body = (
         "Goals (issue 2): paper scene < 0.1 s warm; >= 200k triangles over >= 20 M cells in "
         "< 30 s and < 2 GB peak on 2 cores. `sheet` is a 204,800-triangle wavy 2 m x 1.2 m "

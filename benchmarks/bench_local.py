@@ -44,8 +44,9 @@ def scene_env() -> tuple[Any, str]:
         from weldpath.scenes import get_scene
 
         scene = get_scene("paper")
-        return build_environment(load_workpiece(list(scene.meshes)),
-                                 read_joints(scene.joints)), "paper"
+        return build_environment(
+            load_workpiece(list(scene.meshes)), read_joints(scene.joints)
+        ), "paper"
     except Exception as exc:  # scenes missing: fall back, and say so in the report
         logging.warning("paper scene unavailable (%s): using a synthetic scene", exc)
         import trimesh
@@ -54,8 +55,10 @@ def scene_env() -> tuple[Any, str]:
 
         box = trimesh.creation.box(extents=(40.0, 40.0, 200.0))
         work = Workpiece.from_triangles(box.triangles, "pillar")
-        joints = [Joint(str(i + 1), np.array([60.0 * np.cos(t), 60.0 * np.sin(t), 0.0]))
-                  for i, t in enumerate(np.linspace(0, 2 * np.pi, 15, endpoint=False))]
+        joints = [
+            Joint(str(i + 1), np.array([60.0 * np.cos(t), 60.0 * np.sin(t), 0.0]))
+            for i, t in enumerate(np.linspace(0, 2 * np.pi, 15, endpoint=False))
+        ]
         return build_environment(work, joints), "synthetic pillar"
 
 
@@ -88,8 +91,12 @@ def run_planners(env: Any, legs: list[tuple[int, int]], repeat: int) -> dict[str
             found += res.found
             lengths.append(res.length)
             times.append(statistics.median(x.time_s for x in runs))
-        out[name] = {"lengths": np.array(lengths), "times": np.array(times), "found": found,
-                     "stochastic": spec.stochastic}
+        out[name] = {
+            "lengths": np.array(lengths),
+            "times": np.array(times),
+            "found": found,
+            "stochastic": spec.stochastic,
+        }
         logging.info("%s done", name)
     return out
 
@@ -135,8 +142,9 @@ class _Ompl:
 
         class Validity(ob.StateValidityChecker):
             def isValid(self, s: Any) -> bool:
-                return point_min_dist2(point(s), tris, start, items, bmin, bsize, dims,
-                                    cap2) >= lim2
+                return (
+                    point_min_dist2(point(s), tris, start, items, bmin, bsize, dims, cap2) >= lim2
+                )
 
         class Motion(ob.MotionValidator):
             def checkMotion(self, s1: Any, s2: Any) -> bool:
@@ -148,8 +156,9 @@ class _Ompl:
         si.setup()
         self.si, self.space = si, space
 
-    def solve(self, a: np.ndarray, b: np.ndarray, planner: str, budget: float
-              ) -> tuple[float, float, np.ndarray]:
+    def solve(
+        self, a: np.ndarray, b: np.ndarray, planner: str, budget: float
+    ) -> tuple[float, float, np.ndarray]:
         from ompl import geometric as og
 
         ob, si = self.ob, self.si
@@ -187,8 +196,10 @@ def run_ompl(env: Any, legs: list[tuple[int, int]], rrtstar_legs: int) -> dict[s
     om = _Ompl(env)
     out: dict[str, dict] = {}
     star_step = max(1, len(legs) // max(rrtstar_legs, 1))
-    for name, budget, subset in (("rrtconnect", 5.0, legs),
-                                 ("rrtstar", 1.0, legs[::star_step][:rrtstar_legs])):
+    for name, budget, subset in (
+        ("rrtconnect", 5.0, legs),
+        ("rrtstar", 1.0, legs[::star_step][:rrtstar_legs]),
+    ):
         lengths, times, bad = [], [], 0
         for i, j in subset:
             a, b = env.virtual[i].position, env.virtual[j].position
@@ -197,43 +208,76 @@ def run_ompl(env: Any, legs: list[tuple[int, int]], rrtstar_legs: int) -> dict[s
                 bad += 1
             lengths.append(length)
             times.append(elapsed)
-        out[name] = {"legs": subset, "lengths": np.array(lengths), "times": np.array(times),
-                     "bad": bad}
+        out[name] = {
+            "legs": subset,
+            "lengths": np.array(lengths),
+            "times": np.array(times),
+            "bad": bad,
+        }
         logging.info("OMPL %s done", name)
     return out
 
 
-def report(scene: str, legs: list[tuple[int, int]], res: dict[str, dict], cold: float,
-           ompl: dict[str, dict] | str, env: Any) -> str:
+def report(
+    scene: str,
+    legs: list[tuple[int, int]],
+    res: dict[str, dict],
+    cold: float,
+    ompl: dict[str, dict] | str,
+    env: Any,
+) -> str:
     from weldpath.local import DEFAULT_PLANNER
 
     ref = res[DEFAULT_PLANNER]
-    straight = np.array([np.linalg.norm(env.virtual[i].position - env.virtual[j].position)
-                         for i, j in legs])
+    straight = np.array(
+        [np.linalg.norm(env.virtual[i].position - env.virtual[j].position) for i, j in legs]
+    )
     rows = []
     for name, r in res.items():
         ok = np.isfinite(r["lengths"]) & np.isfinite(ref["lengths"])
         ratio = r["lengths"][ok] / ref["lengths"][ok]
         tag = " (default)" if name == DEFAULT_PLANNER else ""
-        rows.append([f"{name}{tag}", f"{r['lengths'][0]:.2f}", f"{r['found']}/{len(legs)}",
-                     f"{1e3 * np.median(r['times']):.2f}", f"{1e3 * np.mean(r['times']):.2f}",
-                     f"{1e3 * np.max(r['times']):.1f}",
-                     f"{np.mean(ratio):.4f}" if ratio.size else "-",
-                     f"{np.mean(r['lengths'][ok] / straight[ok]):.4f}" if ok.any() else "-"])
+        rows.append(
+            [
+                f"{name}{tag}",
+                f"{r['lengths'][0]:.2f}",
+                f"{r['found']}/{len(legs)}",
+                f"{1e3 * np.median(r['times']):.2f}",
+                f"{1e3 * np.mean(r['times']):.2f}",
+                f"{1e3 * np.max(r['times']):.1f}",
+                f"{np.mean(ratio):.4f}" if ratio.size else "-",
+                f"{np.mean(r['lengths'][ok] / straight[ok]):.4f}" if ok.any() else "-",
+            ]
+        )
     i, j = legs[0]
-    body = [f"Scene: {scene}, grid {env.grid.shape[0]} x {env.grid.shape[1]} x "
-            f"{env.grid.shape[2]} cells of {env.grid.cell:g} mm, clearance {env.clearance:g} mm, "
-            f"{env.workpiece.n_triangles if env.workpiece else 0} triangles; {len(legs)} legs "
-            f"(joint pairs between virtual joints, first {env.ids[i]} -> {env.ids[j]}); "
-            "time = planning time per leg (deterministic planners: median of repeats after "
-            "a warm-up query; stochastic ones: one seeded run per leg with the default "
-            "parameters, Table 2 for ACO).", "",
-            markdown_table(["planner", f"{START}->{GOAL} length mm", "found",
-                            "median ms/leg", "mean ms/leg", "max ms/leg",
-                            "mean length / default", "mean length / straight line"], rows), "",
-            f"Default planner ({DEFAULT_PLANNER}) first query on a fresh environment (motion "
-            f"index, move memo and work arrays built in that query; JIT warm): "
-            f"{1e3 * cold:.1f} ms.", ""]
+    body = [
+        f"Scene: {scene}, grid {env.grid.shape[0]} x {env.grid.shape[1]} x "
+        f"{env.grid.shape[2]} cells of {env.grid.cell:g} mm, clearance {env.clearance:g} mm, "
+        f"{env.workpiece.n_triangles if env.workpiece else 0} triangles; {len(legs)} legs "
+        f"(joint pairs between virtual joints, first {env.ids[i]} -> {env.ids[j]}); "
+        "time = planning time per leg (deterministic planners: median of repeats after "
+        "a warm-up query; stochastic ones: one seeded run per leg with the default "
+        "parameters, Table 2 for ACO).",
+        "",
+        markdown_table(
+            [
+                "planner",
+                f"{START}->{GOAL} length mm",
+                "found",
+                "median ms/leg",
+                "mean ms/leg",
+                "max ms/leg",
+                "mean length / default",
+                "mean length / straight line",
+            ],
+            rows,
+        ),
+        "",
+        f"Default planner ({DEFAULT_PLANNER}) first query on a fresh environment (motion "
+        f"index, move memo and work arrays built in that query; JIT warm): "
+        f"{1e3 * cold:.1f} ms.",
+        "",
+    ]
     if isinstance(ompl, str):
         body.append(f"OMPL skipped: {ompl}.")
     else:
@@ -244,19 +288,41 @@ def report(scene: str, legs: list[tuple[int, int]], res: dict[str, dict], cold: 
             ok = np.isfinite(r["lengths"]) & np.isfinite(ref["lengths"][sel])
             lr = r["lengths"][ok] / ref["lengths"][sel][ok]
             tr = r["times"][ok] / ref["times"][sel][ok]
-            label = ("RRTConnect + simplifyMax" if name == "rrtconnect" else "RRT* (1 s)")
+            label = "RRTConnect + simplifyMax" if name == "rrtconnect" else "RRT* (1 s)"
             first = f"{r['lengths'][0]:.2f}" if r["legs"][0] == legs[0] else "-"
-            orow.append([label, f"{int(ok.sum())}/{len(sel)}", first,
-                         f"{np.median(lr):.4f}", f"{np.mean(lr):.4f}", f"{np.max(lr):.4f}",
-                         f"{1e3 * np.median(r['times']):.1f}", f"{np.median(tr):.1f}",
-                         str(r["bad"])])
-        body += ["OMPL 2.x in the same process, same legs, same exact motion rule (Python "
-                 "callbacks: state = exact point distance >= clearance, motion = our segment "
-                 "rule). Ratios are per leg against the default planner, then summarised.", "",
-                 markdown_table(["OMPL planner", "solved", f"{START}->{GOAL} length mm",
-                                 "median length ratio", "mean length ratio", "worst length ratio",
-                                 "median ms/leg", "median time ratio",
-                                 "paths failing our rule"], orow)]
+            orow.append(
+                [
+                    label,
+                    f"{int(ok.sum())}/{len(sel)}",
+                    first,
+                    f"{np.median(lr):.4f}",
+                    f"{np.mean(lr):.4f}",
+                    f"{np.max(lr):.4f}",
+                    f"{1e3 * np.median(r['times']):.1f}",
+                    f"{np.median(tr):.1f}",
+                    str(r["bad"]),
+                ]
+            )
+        body += [
+            "OMPL 2.x in the same process, same legs, same exact motion rule (Python "
+            "callbacks: state = exact point distance >= clearance, motion = our segment "
+            "rule). Ratios are per leg against the default planner, then summarised.",
+            "",
+            markdown_table(
+                [
+                    "OMPL planner",
+                    "solved",
+                    f"{START}->{GOAL} length mm",
+                    "median length ratio",
+                    "mean length ratio",
+                    "worst length ratio",
+                    "median ms/leg",
+                    "median time ratio",
+                    "paths failing our rule",
+                ],
+                orow,
+            ),
+        ]
     return "\n".join(body)
 
 

@@ -35,17 +35,29 @@ def run(scene: str, objective: str, approach: float | None, blend: float) -> dic
     from weldpath.scenes import get_scene
 
     s = get_scene(scene)
-    params = PlanParams(legs=LegParams(cache=False), objective=objective, approach=approach,
-                        robot=RobotParams(blend=blend))
+    params = PlanParams(
+        legs=LegParams(cache=False),
+        objective=objective,
+        approach=approach,
+        robot=RobotParams(blend=blend),
+    )
     work = load_workpiece(list(s.meshes))
     t0 = time.perf_counter()
     p = plan(work, read_joints(s.joints), params)
     wall = time.perf_counter() - t0
     o = p.objective
-    return {"length": p.total_length, "legs_s": p.cycle_time.legs, "cycle_s": p.cycle_time.total,
-            "bound": o.lower_bound, "gap": o.gap, "optimal": o.optimal, "unit": o.unit,
-            "planned": p.statistics["legs"].get("planned", 0), "wall": wall,
-            "sequence": "-".join(p.sequence)}
+    return {
+        "length": p.total_length,
+        "legs_s": p.cycle_time.legs,
+        "cycle_s": p.cycle_time.total,
+        "bound": o.lower_bound,
+        "gap": o.gap,
+        "optimal": o.optimal,
+        "unit": o.unit,
+        "planned": p.statistics["legs"].get("planned", 0),
+        "wall": wall,
+        "sequence": "-".join(p.sequence),
+    }
 
 
 def main() -> None:
@@ -59,36 +71,70 @@ def main() -> None:
         for objective in OBJECTIVES:
             r = run(scene, objective, args.approach, args.blend)
             results[scene, objective] = r
-            bound = "optimal" if r["optimal"] else (
-                f"{r['bound']:.3f} {r['unit']} (gap {100 * r['gap']:.2f} %)"
-                if r["gap"] is not None else "–")
-            rows.append([scene, objective, f"{r['length']:.2f}", f"{r['legs_s']:.3f}",
-                         f"{r['cycle_s']:.3f}", bound, int(r["planned"]), f"{r['wall']:.1f}"])
-    table = markdown_table(["scene", "objective", "length (mm)", "leg motion (s)",
-                            "cycle time (s)", "bound on the objective", "legs planned",
-                            "plan time (s)"], rows)
+            bound = (
+                "optimal"
+                if r["optimal"]
+                else (
+                    f"{r['bound']:.3f} {r['unit']} (gap {100 * r['gap']:.2f} %)"
+                    if r["gap"] is not None
+                    else "–"
+                )
+            )
+            rows.append(
+                [
+                    scene,
+                    objective,
+                    f"{r['length']:.2f}",
+                    f"{r['legs_s']:.3f}",
+                    f"{r['cycle_s']:.3f}",
+                    bound,
+                    int(r["planned"]),
+                    f"{r['wall']:.1f}",
+                ]
+            )
+    table = markdown_table(
+        [
+            "scene",
+            "objective",
+            "length (mm)",
+            "leg motion (s)",
+            "cycle time (s)",
+            "bound on the objective",
+            "legs planned",
+            "plan time (s)",
+        ],
+        rows,
+    )
     print(table)
     notes = []
     for scene in SCENES:
         a, b = results[scene, "length"], results[scene, "time"]
-        notes.append(f"* **{scene}**: the time objective saves "
-                     f"{a['cycle_s'] - b['cycle_s']:.3f} s of cycle time "
-                     f"({100 * (a['legs_s'] - b['legs_s']) / a['legs_s']:.1f} % of the leg "
-                     f"motion) for {b['length'] - a['length']:+.1f} mm of route; sequence "
-                     f"`{b['sequence']}` (length order `{a['sequence']}`).")
+        notes.append(
+            f"* **{scene}**: the time objective saves "
+            f"{a['cycle_s'] - b['cycle_s']:.3f} s of cycle time "
+            f"({100 * (a['legs_s'] - b['legs_s']) / a['legs_s']:.1f} % of the leg "
+            f"motion) for {b['length'] - a['length']:+.1f} mm of route; sequence "
+            f"`{b['sequence']}` (length order `{a['sequence']}`)."
+        )
     print("\n".join(notes))
     if args.no_write:
         return
-    setting = (f"approach {args.approach:g} mm" if args.approach else "legs between virtual "
-               "joints") + f", blend {args.blend:g} mm, default `[robot]` limits (1000 mm/s, "
+    setting = (
+        f"approach {args.approach:g} mm" if args.approach else "legs between virtual joints"
+    ) + f", blend {args.blend:g} mm, default `[robot]` limits (1000 mm/s, "
     setting += "5000 mm/s²), seed 0, leg cache off"
-    body = (f"`python benchmarks/bench_objective.py`: `weldpath plan` on the demo scenes by "
-            f"each objective ({setting}). Cycle time = leg motion + approach and retract + "
-            "weld and gun times; only the leg motion depends on the order. Under the time "
-            "objective the bound is on leg motion time (seconds).\n\n" + table + "\n\n"
-            + "\n".join(notes) + "\n\nWith stops at every corner (blend 0) a short hop costs "
-            "far more time per millimetre than a long one (acceleration-bound), so the time "
-            "order prefers few, straight legs over the shortest sum of lengths.\n")
+    body = (
+        f"`python benchmarks/bench_objective.py`: `weldpath plan` on the demo scenes by "
+        f"each objective ({setting}). Cycle time = leg motion + approach and retract + "
+        "weld and gun times; only the leg motion depends on the order. Under the time "
+        "objective the bound is on leg motion time (seconds).\n\n"
+        + table
+        + "\n\n"
+        + "\n".join(notes)
+        + "\n\nWith stops at every corner (blend 0) a short hop costs "
+        "far more time per millimetre than a long one (acceleration-bound), so the time "
+        "order prefers few, straight legs over the shortest sum of lengths.\n"
+    )
     update_section("objective", "Route objective: length vs time", body)
 
 

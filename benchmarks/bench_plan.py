@@ -34,8 +34,18 @@ SCENES = ("paper", "fixture")
 
 def demo(scene: str, out: Path, env: dict[str, str], local: str | None) -> tuple[float, dict]:
     """Wall time of one ``weldpath demo`` process and its plan file."""
-    cmd = [sys.executable, "-m", "weldpath.cli.main", "demo", "--scene", scene, "--out",
-           str(out), "--json", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "weldpath.cli.main",
+        "demo",
+        "--scene",
+        scene,
+        "--out",
+        str(out),
+        "--json",
+        "--no-progress",
+    ]
     if local:
         cmd += ["--local", local]
     t0 = time.perf_counter()
@@ -51,8 +61,11 @@ def demo(scene: str, out: Path, env: dict[str, str], local: str | None) -> tuple
 def bench_scene(scene: str, repeat: int, local: str | None, tmp: Path) -> dict:
     base = dict(os.environ)
     legs_cache = tmp / f"legs-{scene}"
-    first_env = {**base, "NUMBA_CACHE_DIR": str(tmp / f"numba-{scene}"),
-                 "WELDPATH_CACHE": str(tmp / f"legs-first-{scene}")}
+    first_env = {
+        **base,
+        "NUMBA_CACHE_DIR": str(tmp / f"numba-{scene}"),
+        "WELDPATH_CACHE": str(tmp / f"legs-first-{scene}"),
+    }
     first, _ = demo(scene, tmp / f"first-{scene}", first_env, local)
     cold_env = {**base, "WELDPATH_CACHE": str(legs_cache)}
     cold, cold_run = demo(scene, tmp / f"cold-{scene}", cold_env, local)
@@ -62,11 +75,18 @@ def bench_scene(scene: str, repeat: int, local: str | None, tmp: Path) -> dict:
     rows = {r["what"]: r for r in cold_run["report"]["rows"]}
     pso = next(r for w, r in rows.items() if "PSO (seed" in w)
     return {
-        "scene": scene, "first": first, "cold": cold, "warm": warm,
-        "cold_times": plan["times"], "warm_times": warm_runs[-1][1]["plan"]["times"],
-        "legs": plan["statistics"]["legs"], "length": plan["total_length"],
-        "optimal": plan["optimal"], "sequence": "-".join(plan["sequence"]),
-        "pso": pso["length"], "planner": plan["parameters"]["local"],
+        "scene": scene,
+        "first": first,
+        "cold": cold,
+        "warm": warm,
+        "cold_times": plan["times"],
+        "warm_times": warm_runs[-1][1]["plan"]["times"],
+        "legs": plan["statistics"]["legs"],
+        "length": plan["total_length"],
+        "optimal": plan["optimal"],
+        "sequence": "-".join(plan["sequence"]),
+        "pso": pso["length"],
+        "planner": plan["parameters"]["local"],
     }
 
 
@@ -82,15 +102,37 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="weldpath-bench-plan-") as d:
         results = [bench_scene(s, args.repeat, args.local, Path(d)) for s in SCENES]
-    rows = [[r["scene"], r["planner"], f"{r['first']:.2f}", f"{r['cold']:.2f}",
-             f"{r['warm']:.2f}", stage_text(r["cold_times"]), stage_text(r["warm_times"]),
-             f"{int(r['legs']['legs'])} ({int(r['legs']['planned'])} planned, "
-             f"{int(r['legs']['straight'])} straight)", f"{r['length']:.2f}",
-             f"{r['pso']:.2f}"] for r in results]
+    rows = [
+        [
+            r["scene"],
+            r["planner"],
+            f"{r['first']:.2f}",
+            f"{r['cold']:.2f}",
+            f"{r['warm']:.2f}",
+            stage_text(r["cold_times"]),
+            stage_text(r["warm_times"]),
+            f"{int(r['legs']['legs'])} ({int(r['legs']['planned'])} planned, "
+            f"{int(r['legs']['straight'])} straight)",
+            f"{r['length']:.2f}",
+            f"{r['pso']:.2f}",
+        ]
+        for r in results
+    ]
     table = markdown_table(
-        ["scene", "local planner", "first run s", "cold legs s", "warm s",
-         "stages, cold legs (s)", "stages, warm (s)", "legs of the plan", "optimum mm",
-         "PSO mm"], rows)
+        [
+            "scene",
+            "local planner",
+            "first run s",
+            "cold legs s",
+            "warm s",
+            "stages, cold legs (s)",
+            "stages, warm (s)",
+            "legs of the plan",
+            "optimum mm",
+            "PSO mm",
+        ],
+        rows,
+    )
     body = (
         "`weldpath demo` end to end in a fresh process (imports, grid, legs, sequencing, "
         "plan.png, plan.html, convergence.png). *First run*: empty Numba and leg caches "
@@ -99,7 +141,9 @@ def main() -> None:
         "(the main plan; the demo's PSO comparison also plans the rest of the leg matrix, "
         "which is in the wall time only). The plan's legs are planned lazily (the exact "
         "sequencer proves the optimum); the PSO runs on the full matrix as in the paper.\n\n"
-        + table + "\n")
+        + table
+        + "\n"
+    )
     print(body)
     if not args.no_write:
         update_section("plan", "End to end: weldpath demo", body)

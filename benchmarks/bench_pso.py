@@ -55,10 +55,8 @@ READINGS: list[tuple[str, dict[str, Any], bool]] = [
     ("(d) velocity cap 7", {"max_velocity": 7}, False),
     ("(e) difference in random index order", {"difference": "random"}, False),
     ("(e) node swaps instead of position swaps", {"swap": "nodes"}, False),
-    ("(f) sequential: each difference from the reached position", {"order": "sequential"},
-     False),
-    ("(f) sequential, simplified (v = x''' - x)", {"order": "sequential", "simplify": True},
-     False),
+    ("(f) sequential: each difference from the reached position", {"order": "sequential"}, False),
+    ("(f) sequential, simplified (v = x''' - x)", {"order": "sequential", "simplify": True}, False),
     ("(g) closed-tour fitness, longest leg cut", {}, True),
 ]
 
@@ -112,9 +110,16 @@ def runs(problem: SequenceProblem, params: PSOParams, seeds: range, closed: bool
 def summary(res: dict, optimum: float) -> dict:
     ls = np.array(res["length"])
     rate = float((ls <= optimum + 1e-3).mean())
-    return {"hits": int((ls <= optimum + 1e-3).sum()), "n": len(ls), "rate": rate,
-            "mean": float(ls.mean()), "median": float(np.median(ls)), "min": float(ls.min()),
-            "best10": 1 - (1 - rate) ** 10, "time": statistics.median(res["time"])}
+    return {
+        "hits": int((ls <= optimum + 1e-3).sum()),
+        "n": len(ls),
+        "rate": rate,
+        "mean": float(ls.mean()),
+        "median": float(np.median(ls)),
+        "min": float(ls.min()),
+        "best10": 1 - (1 - rate) ** 10,
+        "time": statistics.median(res["time"]),
+    }
 
 
 def random_instances(count: int = 20) -> list[tuple[SequenceProblem, float]]:
@@ -150,22 +155,51 @@ def main() -> None:
             ls = np.array(runs(prob, p, range(RANDOM_SEEDS), closed)["length"])
             hit_r.append((ls <= opt * (1 + 1e-9)).mean())
             gaps.append((ls / opt - 1).mean())
-        rows.append([label, f"{a['hits']}/{a['n']}", f"{a['mean']:.1f}", f"{a['median']:.1f}",
-                     f"{100 * a['best10']:.0f} %", f"{b['hits']}/{b['n']}", f"{b['mean']:.1f}",
-                     f"{100 * np.mean(hit_r):.1f} %", f"+{100 * np.mean(gaps):.1f} %",
-                     " / ".join(f"{h[:, i - 1].mean():.0f}" for i in (25, 50, 100))
-                     + (" (tour)" if closed else ""),
-                     f"{np.median(rs['last']):.0f}", f"{1e3 * a['time']:.1f}"])
+        rows.append(
+            [
+                label,
+                f"{a['hits']}/{a['n']}",
+                f"{a['mean']:.1f}",
+                f"{a['median']:.1f}",
+                f"{100 * a['best10']:.0f} %",
+                f"{b['hits']}/{b['n']}",
+                f"{b['mean']:.1f}",
+                f"{100 * np.mean(hit_r):.1f} %",
+                f"+{100 * np.mean(gaps):.1f} %",
+                " / ".join(f"{h[:, i - 1].mean():.0f}" for i in (25, 50, 100))
+                + (" (tour)" if closed else ""),
+                f"{np.median(rs['last']):.0f}",
+                f"{1e3 * a['time']:.1f}",
+            ]
+        )
         print(" | ".join(rows[-1]), flush=True)
-    head = ["reading (Table 4 parameters)", "Table 1 hits", "mean", "median", "best of 10",
-            "CF legs hits", "CF mean", "random hits", "random gap", "gBest @25/50/100",
-            "last impr. (it)", "ms/run"]
+    head = [
+        "reading (Table 4 parameters)",
+        "Table 1 hits",
+        "mean",
+        "median",
+        "best of 10",
+        "CF legs hits",
+        "CF mean",
+        "random hits",
+        "random gap",
+        "gBest @25/50/100",
+        "last impr. (it)",
+        "ms/run",
+    ]
     budget_rows = []
     for label, over in BUDGETS:
         n = max(30, args.seeds // 10)
         a = summary(runs(straight, PSOParams(**over), range(n), False), opt_s)
-        budget_rows.append([label, f"{a['hits']}/{a['n']}", f"{a['mean']:.1f}",
-                            f"{a['median']:.1f}", f"{1e3 * a['time']:.1f}"])
+        budget_rows.append(
+            [
+                label,
+                f"{a['hits']}/{a['n']}",
+                f"{a['mean']:.1f}",
+                f"{a['median']:.1f}",
+                f"{1e3 * a['time']:.1f}",
+            ]
+        )
         print(" | ".join(budget_rows[-1]), flush=True)
     budget_head = ["beyond Table 4", "Table 1 hits", "mean", "median", "ms/run"]
     body = (

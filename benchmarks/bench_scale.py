@@ -53,8 +53,7 @@ def tree_pss(pid: int) -> int:
 def run_plan(cmd: list[str], env: dict[str, str]) -> tuple[float, int, subprocess.CompletedProcess]:
     """Wall time, peak tree memory and the finished process of ``cmd``."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     peak = [0]
     stop = threading.Event()
 
@@ -74,14 +73,38 @@ def run_plan(cmd: list[str], env: dict[str, str]) -> tuple[float, int, subproces
 
 def bench_size(n: int, tmp: Path, workers: int | None) -> dict:
     scene_dir = tmp / f"scene-{n}"
-    subprocess.run([sys.executable, "-m", "weldpath.cli.main", "scene", "biw", "--welds",
-                    str(n), "--out", str(scene_dir)], check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "weldpath.cli.main",
+            "scene",
+            "biw",
+            "--welds",
+            str(n),
+            "--out",
+            str(scene_dir),
+        ],
+        check=True,
+        capture_output=True,
+    )
     meshes = sorted(scene_dir.glob("*.stl"))
     out = tmp / f"plan-{n}"
     mesh_args = [a for m in meshes for a in ("--mesh", str(m))]
-    cmd = [sys.executable, "-m", "weldpath.cli.main", "plan", *mesh_args, "--joints",
-           str(scene_dir / "joints.csv"), "--out", str(out), "--skip-unreachable", "--json",
-           "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "weldpath.cli.main",
+        "plan",
+        *mesh_args,
+        "--joints",
+        str(scene_dir / "joints.csv"),
+        "--out",
+        str(out),
+        "--skip-unreachable",
+        "--json",
+        "--no-progress",
+    ]
     if workers:
         cmd += ["--set", f"legs.workers={workers}"]
     env = {**os.environ, "WELDPATH_CACHE": str(tmp / f"cache-{n}")}
@@ -89,16 +112,29 @@ def bench_size(n: int, tmp: Path, workers: int | None) -> dict:
     if r.returncode != 0:
         raise SystemExit(f"weldpath plan ({n} welds) failed:\n{r.stderr[-3000:]}")
     plan = json.loads((out / "plan.json").read_text())
-    chk = subprocess.run([sys.executable, "-m", "weldpath.cli.main", "check",
-                          str(out / "plan.json")], capture_output=True, text=True, check=False)
+    chk = subprocess.run(
+        [sys.executable, "-m", "weldpath.cli.main", "check", str(out / "plan.json")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     st = plan["statistics"]
     rounds = st.get("leg_rounds", [])
-    return {"n": n, "wall": wall, "peak": peak, "times": plan["times"],
-            "rounds": rounds, "legs": st["legs"], "gap": plan.get("gap"),
-            "length": plan["total_length"], "bound": plan.get("lower_bound"),
-            "check": chk.returncode == 0, "unreachable": len(plan.get("unreachable", [])),
-            "grid": st.get("environment", {}).get("cells"),
-            "coarse": (st.get("coarse") or {}).get("time_s", 0.0)}
+    return {
+        "n": n,
+        "wall": wall,
+        "peak": peak,
+        "times": plan["times"],
+        "rounds": rounds,
+        "legs": st["legs"],
+        "gap": plan.get("gap"),
+        "length": plan["total_length"],
+        "bound": plan.get("lower_bound"),
+        "check": chk.returncode == 0,
+        "unreachable": len(plan.get("unreachable", [])),
+        "grid": st.get("environment", {}).get("cells"),
+        "coarse": (st.get("coarse") or {}).get("time_s", 0.0),
+    }
 
 
 def plot(results: list[dict], path: Path) -> None:
@@ -110,8 +146,13 @@ def plot(results: list[dict], path: Path) -> None:
     ns = [r["n"] for r in results]
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
     ax.loglog(ns, [r["wall"] for r in results], "o-", label="wall time, whole run")
-    for key, style in (("environment", "s--"), ("legs", "^--"), ("sequence", "v--"),
-                       ("estimates", "d:"), ("bound", "x:")):
+    for key, style in (
+        ("environment", "s--"),
+        ("legs", "^--"),
+        ("sequence", "v--"),
+        ("estimates", "d:"),
+        ("bound", "x:"),
+    ):
         vals = [max(r["times"].get(key, 0.0), 1e-3) for r in results]
         ax.loglog(ns, vals, style, label=key)
     for n, t in TARGETS.items():
@@ -140,9 +181,11 @@ def main() -> None:
         results = []
         for n in sizes:
             res = bench_size(n, Path(d), args.workers)
-            print(f"{n} welds: {res['wall']:.1f} s, peak {res['peak'] / 2**30:.2f} GiB, "
-                  f"gap {100 * (res['gap'] or 0):.1f} %, check {'ok' if res['check'] else 'FAIL'}",
-                  flush=True)
+            print(
+                f"{n} welds: {res['wall']:.1f} s, peak {res['peak'] / 2**30:.2f} GiB, "
+                f"gap {100 * (res['gap'] or 0):.1f} %, check {'ok' if res['check'] else 'FAIL'}",
+                flush=True,
+            )
             results.append(res)
     rows = []
     for r in results:
@@ -150,20 +193,45 @@ def main() -> None:
         per_round = ", ".join(f"{int(x['legs'])}/{x['time_s']:.1f}" for x in r["rounds"][:6])
         if len(r["rounds"]) > 6:
             rest = r["rounds"][6:]
-            per_round += (f", +{len(rest)} rounds: {sum(int(x['legs']) for x in rest)}/"
-                          f"{sum(x['time_s'] for x in rest):.1f}")
-        rows.append([r["n"], r["unreachable"], f"{r['wall']:.1f}",
-                     f"{t.get('environment', 0):.1f} ({r['coarse']:.1f})",
-                     f"{t.get('estimates', 0):.1f}", f"{t.get('legs', 0):.1f}", per_round,
-                     f"{t.get('sequence', 0):.1f}", f"{t.get('bound', 0):.1f}",
-                     f"{int(r['legs'].get('legs', 0))} ({int(r['legs'].get('planned', 0))} "
-                     "searched)",
-                     f"{r['peak'] / 2**30:.2f}", f"{100 * (r['gap'] or 0):.1f}",
-                     "pass" if r["check"] else "FAIL"])
+            per_round += (
+                f", +{len(rest)} rounds: {sum(int(x['legs']) for x in rest)}/"
+                f"{sum(x['time_s'] for x in rest):.1f}"
+            )
+        rows.append(
+            [
+                r["n"],
+                r["unreachable"],
+                f"{r['wall']:.1f}",
+                f"{t.get('environment', 0):.1f} ({r['coarse']:.1f})",
+                f"{t.get('estimates', 0):.1f}",
+                f"{t.get('legs', 0):.1f}",
+                per_round,
+                f"{t.get('sequence', 0):.1f}",
+                f"{t.get('bound', 0):.1f}",
+                f"{int(r['legs'].get('legs', 0))} ({int(r['legs'].get('planned', 0))} searched)",
+                f"{r['peak'] / 2**30:.2f}",
+                f"{100 * (r['gap'] or 0):.1f}",
+                "pass" if r["check"] else "FAIL",
+            ]
+        )
     table = markdown_table(
-        ["welds", "skipped (sealed)", "wall s", "grid + coarse (coarse) s", "estimates s",
-         "legs s", "legs/s per lazy round", "sequence s", "bound s", "legs planned",
-         "peak memory GiB", "gap %", "check"], rows)
+        [
+            "welds",
+            "skipped (sealed)",
+            "wall s",
+            "grid + coarse (coarse) s",
+            "estimates s",
+            "legs s",
+            "legs/s per lazy round",
+            "sequence s",
+            "bound s",
+            "legs planned",
+            "peak memory GiB",
+            "gap %",
+            "check",
+        ],
+        rows,
+    )
     img = ROOT / "docs" / "img" / "scale.png"
     plot(results, img)
     targets = "; ".join(f"{n} welds in at most {t / 60:.0f} min" for n, t in TARGETS.items())
@@ -176,7 +244,8 @@ def main() -> None:
         "which counts every unplanned pair at its straight-line length (a valid but loose bound "
         "on a car body, where welds on the two sides of a sheet are close as the crow flies). "
         "*Peak memory*: the whole process tree (PSS).\n\n" + table + "\n\n"
-        "![scale](docs/img/scale.png)\n")
+        "![scale](docs/img/scale.png)\n"
+    )
     print(body)
     if not args.no_write:
         update_section("scale", "Scale: whole car bodies (biw scene)", body)

@@ -89,20 +89,41 @@ def tsplib_section(seeds: int, peer_s: float) -> str:
             "ils (default)": lambda s, p=p: (solve_sequence(p, "ils", rng=s).length, 0.0),
             "pso (Table 4)": lambda s, p=p: (solve_sequence(p, "pso", rng=s).length, 0.0),
             f"fast-tsp {peer_s:g} s": lambda s, p=p: (
-                solve_sequence(p, "fast-tsp", FastTSPParams(duration_s=peer_s)).length, 0.0),
+                solve_sequence(p, "fast-tsp", FastTSPParams(duration_s=peer_s)).length,
+                0.0,
+            ),
         }
         if ortools_tour(d[:3, :3], 0.1) is not None:
             solvers[f"OR-Tools GLS {peer_s:g} s"] = lambda s, d=d: (
-                path_length(d, ortools_tour(d, peer_s) or [], True), 0.0)
+                path_length(d, ortools_tour(d, peer_s) or [], True),
+                0.0,
+            )
         for label, fn in solvers.items():
             lengths, t = runs(fn, seeds)
-            rows.append([name, label, f"{statistics.mean(lengths):.1f}", f"{min(lengths):.0f}",
-                         fmt_gap(statistics.mean(lengths) / opt - 1), f"{t:.3f}"])
+            rows.append(
+                [
+                    name,
+                    label,
+                    f"{statistics.mean(lengths):.1f}",
+                    f"{min(lengths):.0f}",
+                    fmt_gap(statistics.mean(lengths) / opt - 1),
+                    f"{t:.3f}",
+                ]
+            )
         print(f"  {name} done", flush=True)
-    head = ["instance", "sequencer", f"mean length ({seeds} runs)", "best", "mean gap to optimum",
-            "median time s"]
-    note = "" if any("OR-Tools" in str(r[1]) for r in rows) else (
-        "\n\nOR-Tools is not installed (`pip install -e .[bench]`): its rows are skipped.")
+    head = [
+        "instance",
+        "sequencer",
+        f"mean length ({seeds} runs)",
+        "best",
+        "mean gap to optimum",
+        "median time s",
+    ]
+    note = (
+        ""
+        if any("OR-Tools" in str(r[1]) for r in rows)
+        else ("\n\nOR-Tools is not installed (`pip install -e .[bench]`): its rows are skipped.")
+    )
     return markdown_table(head, rows) + note
 
 
@@ -118,16 +139,40 @@ def scaling_section(sizes: list[int]) -> str:
         res = solve_sequence(p, "ils", rng=0)
         budget = max(1.0, round(res.time_s))
         ft = solve_sequence(p, "fast-tsp", FastTSPParams(duration_s=budget))
-        rows.append([n, "ils (default)", f"{res.length:.0f}", fmt_gap(gap(res.length, lb)),
-                     f"{res.time_s:.2f}", f"{res.stats['kicks']}"])
-        rows.append([n, f"fast-tsp {budget:g} s", f"{ft.length:.0f}", fmt_gap(gap(ft.length, lb)),
-                     f"{ft.time_s:.2f}", "-"])
+        rows.append(
+            [
+                n,
+                "ils (default)",
+                f"{res.length:.0f}",
+                fmt_gap(gap(res.length, lb)),
+                f"{res.time_s:.2f}",
+                f"{res.stats['kicks']}",
+            ]
+        )
+        rows.append(
+            [
+                n,
+                f"fast-tsp {budget:g} s",
+                f"{ft.length:.0f}",
+                fmt_gap(gap(ft.length, lb)),
+                f"{ft.time_s:.2f}",
+                "-",
+            ]
+        )
         if n <= 1000:
             tour = ortools_tour(p.dist, budget)
             if tour is not None:
                 lo = path_length(p.dist, tour, True)
-                rows.append([n, f"OR-Tools GLS {budget:g} s", f"{lo:.0f}", fmt_gap(gap(lo, lb)),
-                             f"{budget:.2f}", "-"])
+                rows.append(
+                    [
+                        n,
+                        f"OR-Tools GLS {budget:g} s",
+                        f"{lo:.0f}",
+                        fmt_gap(gap(lo, lb)),
+                        f"{budget:.2f}",
+                        "-",
+                    ]
+                )
         rows.append([n, "1-tree bound", f"{lb.value:.0f}", "-", f"{tb:.2f}", f"{lb.iterations} it"])
         print(f"  n={n} done", flush=True)
     head = ["n", "sequencer", "length", "gap to 1-tree bound", "time s", "kicks / iterations"]
@@ -148,14 +193,27 @@ def paper_section(seeds: int) -> str:
         ["paper, PSO with collision-free legs", "599.72", "-", "-", "-"],
         ["paper sequence with straight legs", "595.10", "-", "-", "-"],
         ["exact (Held-Karp)", f"{exact.length:.2f}", "-", "proven", f"{t_exact:.4f}"],
-        [f"pso Table 4 ({seeds} seeds)", f"mean {statistics.mean(lengths):.2f}",
-         f"{min(lengths):.2f}", f"{hits}/{seeds}",
-         f"{statistics.median(r.time_s for r in pso):.4f}"],
-        [f"pso 500 particles ({seeds} seeds)", f"mean {statistics.mean(r.length for r in big):.2f}",
-         f"{min(r.length for r in big):.2f}", f"{big_hits}/{seeds}",
-         f"{statistics.median(r.time_s for r in big):.4f}"],
-        ["ils (kernel, no exact shortcut)", f"{ils.length:.2f}", "-",
-         "yes" if ils.length < exact.length + 1e-6 else "no", f"{ils.time_s:.4f}"],
+        [
+            f"pso Table 4 ({seeds} seeds)",
+            f"mean {statistics.mean(lengths):.2f}",
+            f"{min(lengths):.2f}",
+            f"{hits}/{seeds}",
+            f"{statistics.median(r.time_s for r in pso):.4f}",
+        ],
+        [
+            f"pso 500 particles ({seeds} seeds)",
+            f"mean {statistics.mean(r.length for r in big):.2f}",
+            f"{min(r.length for r in big):.2f}",
+            f"{big_hits}/{seeds}",
+            f"{statistics.median(r.time_s for r in big):.4f}",
+        ],
+        [
+            "ils (kernel, no exact shortcut)",
+            f"{ils.length:.2f}",
+            "-",
+            "yes" if ils.length < exact.length + 1e-6 else "no",
+            f"{ils.time_s:.4f}",
+        ],
     ]
     seq = "-".join(exact.order_ids(p)[::-1])
     head = ["method", "length mm", "best", "optimum found", "time s"]
@@ -178,10 +236,13 @@ def main() -> None:
     paper = paper_section(10 if args.quick else 30)
     print(paper)
     body = (
-        "### TSPLIB (closed tours, nint edges, proven optima 426 / 7542 / 675)\n\n" + tsp
+        "### TSPLIB (closed tours, nint edges, proven optima 426 / 7542 / 675)\n\n"
+        + tsp
         + "\n\n### Scaling: random uniform points in a 1000 x 1000 square, closed tours\n\n"
-        + "fast-tsp and OR-Tools get the wall time ILS used (rounded, at least 1 s).\n\n" + scale
-        + "\n\n### The paper's 15 joints (Table 1, straight legs, open path)\n\n" + paper
+        + "fast-tsp and OR-Tools get the wall time ILS used (rounded, at least 1 s).\n\n"
+        + scale
+        + "\n\n### The paper's 15 joints (Table 1, straight legs, open path)\n\n"
+        + paper
     )
     update_section("sequencing", "Weld sequencing", body)
 

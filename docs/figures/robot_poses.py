@@ -28,8 +28,9 @@ def main() -> None:
     ax = fig.add_subplot(projection="3d")
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    ax.add_collection3d(Poly3DCollection(tris, facecolor="0.85", edgecolor="0.6",
-                                         linewidth=0.2, alpha=0.3))
+    ax.add_collection3d(
+        Poly3DCollection(tris, facecolor="0.85", edgecolor="0.6", linewidth=0.2, alpha=0.3)
+    )
     path = plan.path_points()
     ax.plot(*path.T, color="0.3", lw=1.0, label="torch path (legs)")
     length = 20.0
@@ -38,8 +39,7 @@ def main() -> None:
         r = quaternion_to_matrix(pose.quaternion)
         p = pose.position
         for axis, colour in zip(range(3), ("tab:red", "tab:green", "tab:blue")):
-            ax.quiver(*p, *(r[:, axis] * length), color=colour, lw=1.4,
-                      arrow_length_ratio=0.25)
+            ax.quiver(*p, *(r[:, axis] * length), color=colour, lw=1.4, arrow_length_ratio=0.25)
         ax.text(*(p + pose.normal * 6), str(jid), fontsize=7)
     ax.plot([], [], color="tab:red", label="tool x")
     ax.plot([], [], color="tab:green", label="tool y")

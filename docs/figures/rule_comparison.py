@@ -36,8 +36,10 @@ def flange() -> np.ndarray:
 def main() -> None:
     tri = flange()
     bounds = np.array([[-20.0, -40, -20], [80, 40, 80]])
-    grids = {r: build_grid(tri, bounds, GridParams(cell=2.5, clearance=5.0, rule=r))
-             for r in ("paper", "distance")}
+    grids = {
+        r: build_grid(tri, bounds, GridParams(cell=2.5, clearance=5.0, rule=r))
+        for r in ("paper", "distance")
+    }
     checker = ClearanceChecker.build(tri, 10.0)
     g_d, g_p = grids["distance"], grids["paper"]
     j = g_d.world_to_index(np.array([0.0, 0.0, 0.0]))[1]
@@ -53,22 +55,40 @@ def main() -> None:
     z = g_d.origin[2] + np.arange(g_d.shape[2]) * g_d.cell
     fig, ax = plt.subplots(figsize=(7.2, 6.2), dpi=120)
     cmap = ListedColormap(["#f7f7f7", "#4a78b5", "#e4572e"])
-    ax.pcolormesh(x, z, cls.T, cmap=cmap, vmin=0, vmax=2, shading="nearest", edgecolors="#dddddd",
-                  linewidth=0.2)
+    ax.pcolormesh(
+        x,
+        z,
+        cls.T,
+        cmap=cmap,
+        vmin=0,
+        vmax=2,
+        shading="nearest",
+        edgecolors="#dddddd",
+        linewidth=0.2,
+    )
     ax.plot([0, 60], [0, 0], color="k", lw=3)
     ax.plot([0, 0], [0, 60], color="k", lw=3)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("z (mm)")
     n_leak = int((cls == 2).sum())
-    ax.set_title("Slice through a bent flange, clearance 5 mm (cells shown at 2.5 mm)\n"
-                 f"blue: obstacle by both rules; red: {n_leak} cells the paper's rule leaves free\n"
-                 f"though as close as {dmin:.2f} mm to the metal", fontsize=9)
+    ax.set_title(
+        "Slice through a bent flange, clearance 5 mm (cells shown at 2.5 mm)\n"
+        f"blue: obstacle by both rules; red: {n_leak} cells the paper's rule leaves free\n"
+        f"though as close as {dmin:.2f} mm to the metal",
+        fontsize=9,
+    )
     from matplotlib.patches import Patch
 
-    ax.legend(handles=[Patch(color="#4a78b5", label="obstacle (paper and distance rule)"),
-                       Patch(color="#e4572e", label="obstacle only by the distance rule"),
-                       Patch(color="#f7f7f7", label="free")], loc="upper right", fontsize=8)
+    ax.legend(
+        handles=[
+            Patch(color="#4a78b5", label="obstacle (paper and distance rule)"),
+            Patch(color="#e4572e", label="obstacle only by the distance rule"),
+            Patch(color="#f7f7f7", label="free"),
+        ],
+        loc="upper right",
+        fontsize=8,
+    )
     fig.tight_layout()
     OUT.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(OUT)

@@ -41,8 +41,9 @@ _LAZY = {
 }
 
 
-def plan(meshes: Sequence[str | os.PathLike[str]] | None = None,
-         joints: Any = (), **options: Any) -> Plan:
+def plan(
+    meshes: Sequence[str | os.PathLike[str]] | None = None, joints: Any = (), **options: Any
+) -> Plan:
     """Plan the collision-free weld route: ``meshes`` (files, or ``None`` for straight legs),
     ``joints`` (a CSV/JSON file or a list of :class:`Joint`), then keyword options: ``local=``,
     ``sequencer=``, ``seed=``, ``config=`` (TOML), ``start=``, ``closed=``, ``home=(x, y, z)``

@@ -48,31 +48,39 @@ EXEMPT = 1.0  #: mm before the weld point where the approach move is not checked
 TOL = 1e-6  #: mm, tolerance of the clearance test (as ``weldpath check``)
 
 
-def approach_fault(checker: ClearanceChecker, position: np.ndarray, approach: np.ndarray,
-                   clearance: float) -> str | None:
+def approach_fault(
+    checker: ClearanceChecker, position: np.ndarray, approach: np.ndarray, clearance: float
+) -> str | None:
     """Why the straight move ``approach -> position`` breaks the approach rule (module
     docstring), or ``None`` when it keeps it. ``checker`` must reach beyond ``clearance``."""
     p = np.asarray(position, dtype=np.float64)
     a = np.asarray(approach, dtype=np.float64)
     dist = float(np.linalg.norm(a - p))
     if dist <= clearance + EXEMPT:
-        return (f"approach point only {dist:.3f} mm from the weld: it must be more than "
-                f"clearance + {EXEMPT:g} = {clearance + EXEMPT:g} mm away")
+        return (
+            f"approach point only {dist:.3f} mm from the weld: it must be more than "
+            f"clearance + {EXEMPT:g} = {clearance + EXEMPT:g} mm away"
+        )
     u = (a - p) / dist
     e = p + (clearance + EXEMPT) * u
     d_out = checker.segment_distance(a, e)
     if d_out < clearance - TOL:
-        return (f"the approach move comes {d_out:.3f} mm from the mesh farther than "
-                f"{clearance + EXEMPT:g} mm from the weld (needs the clearance {clearance:g} mm)")
+        return (
+            f"the approach move comes {d_out:.3f} mm from the mesh farther than "
+            f"{clearance + EXEMPT:g} mm from the weld (needs the clearance {clearance:g} mm)"
+        )
     d_in = checker.segment_distance(e, p + EXEMPT * u)
     if d_in <= 0.0:
-        return (f"the approach move touches the mesh between {clearance + EXEMPT:g} mm and "
-                f"{EXEMPT:g} mm before the weld")
+        return (
+            f"the approach move touches the mesh between {clearance + EXEMPT:g} mm and "
+            f"{EXEMPT:g} mm before the weld"
+        )
     return None
 
 
-def unit_normals(joints: Sequence[Joint], virtual: np.ndarray,
-                 triangles: np.ndarray | None) -> np.ndarray:
+def unit_normals(
+    joints: Sequence[Joint], virtual: np.ndarray, triangles: np.ndarray | None
+) -> np.ndarray:
     """(n, 3) unit normal per joint: its own, else the nearest mesh face's towards its
     virtual joint (``virtual`` (n, 3)), else +Z."""
     out = np.tile([0.0, 0.0, 1.0], (len(joints), 1))
@@ -86,26 +94,35 @@ def unit_normals(joints: Sequence[Joint], virtual: np.ndarray,
     if missing and triangles is not None and len(triangles):
         from weldpath.robot.poses import nearest_normals
 
-        found = nearest_normals(triangles, np.array([joints[k].position for k in missing]),
-                                virtual[missing])
+        found = nearest_normals(
+            triangles, np.array([joints[k].position for k in missing]), virtual[missing]
+        )
         for k, n in zip(missing, found):
             if n is not None:
                 out[k] = n
     if missing:
-        log.warning("%d joint(s) have no normal: their approach direction comes from the "
-                    "nearest mesh face (or +Z)", len(missing))
+        log.warning(
+            "%d joint(s) have no normal: their approach direction comes from the "
+            "nearest mesh face (or +Z)",
+            len(missing),
+        )
     return out
 
 
-def approach_points(joints: Sequence[Joint], virtual: np.ndarray, distance: float,
-                    triangles: np.ndarray | None = None) -> np.ndarray:
+def approach_points(
+    joints: Sequence[Joint],
+    virtual: np.ndarray,
+    distance: float,
+    triangles: np.ndarray | None = None,
+) -> np.ndarray:
     """(n, 3) approach points ``position + distance * normal`` of ``joints``."""
     pos = np.array([j.position for j in joints], dtype=np.float64).reshape(-1, 3)
     return pos + distance * unit_normals(joints, virtual, triangles)
 
 
-def apply_approach(env: Environment | None, joints: Sequence[Joint], route: Route,
-                   p: PlanParams) -> tuple[Route, tuple[Unreachable, ...]]:
+def apply_approach(
+    env: Environment | None, joints: Sequence[Joint], route: Route, p: PlanParams
+) -> tuple[Route, tuple[Unreachable, ...]]:
     """``route`` with its joints' points moved to their approach points (``p.approach``;
     unchanged when it is ``None``), and the joints whose approach move breaks the rule (left
     out with ``p.skip_unreachable``, else :class:`UnreachableJointsError`)."""
@@ -120,9 +137,11 @@ def apply_approach(env: Environment | None, joints: Sequence[Joint], route: Rout
     if env is not None:
         clearance = float(env.clearance)
         if dist <= clearance + EXEMPT:
-            raise ParameterError(f"approach {dist:g} mm must exceed clearance + {EXEMPT:g} = "
-                                 f"{clearance + EXEMPT:g} mm (the last {EXEMPT:g} mm before "
-                                 "the metal are not checked, the clearance is kept before)")
+            raise ParameterError(
+                f"approach {dist:g} mm must exceed clearance + {EXEMPT:g} = "
+                f"{clearance + EXEMPT:g} mm (the last {EXEMPT:g} mm before "
+                "the metal are not checked, the clearance is kept before)"
+            )
         from weldpath.environment.motion import join_endpoint
 
         tol = 1e-9 * max(1.0, env.grid.cell)
@@ -132,8 +151,11 @@ def apply_approach(env: Environment | None, joints: Sequence[Joint], route: Rout
                 why = "the approach point is not in a free cell the legs can reach"
             if why is not None:
                 lost.append(Unreachable(j.id, REASON_APPROACH))
-                notes.append(f"joint {j.id}: {why} (approach point "
-                             + ", ".join(f"{c:.1f}" for c in pts[k]) + ")")
+                notes.append(
+                    f"joint {j.id}: {why} (approach point "
+                    + ", ".join(f"{c:.1f}" for c in pts[k])
+                    + ")"
+                )
     full = route.points.copy()
     full[:n] = pts
     moved = dataclasses.replace(route, points=full, virtual=virtual)
@@ -143,8 +165,9 @@ def apply_approach(env: Environment | None, joints: Sequence[Joint], route: Rout
         log.warning("approach %g mm: %s", dist, line)
     if not p.skip_unreachable or len(lost) == n:
         note = "\n".join([f"approach {dist:g} mm along the normals:", *notes[:20]])
-        raise UnreachableJointsError(lost, note=note + "\nuse a shorter or longer approach, "
-                                     "or fix the normals")
+        raise UnreachableJointsError(
+            lost, note=note + "\nuse a shorter or longer approach, or fix the normals"
+        )
     from weldpath.unreachable import check_start
 
     check_start(p, lost)

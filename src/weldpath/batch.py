@@ -60,8 +60,7 @@ from weldpath.plan_data import Plan
 log = logging.getLogger(__name__)
 
 #: ``[legs]`` keys that change how legs are run, never the plan: left out of the parameter hash.
-EXECUTION_KEYS: tuple[str, ...] = ("workers", "batch_size", "serial_below", "cache",
-                                   "cache_dir")
+EXECUTION_KEYS: tuple[str, ...] = ("workers", "batch_size", "serial_below", "cache", "cache_dir")
 #: Key of :attr:`Plan.parameters` holding the input hashes of a batch job.
 INPUTS_KEY = "inputs"
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -99,6 +98,7 @@ class JobResult:
 
 # -- the jobs file ---------------------------------------------------------------------------
 
+
 def read_jobs(path: str | Path) -> list[JobSpec]:
     """Read and check a jobs file (layout in the module docstring); :class:`InputError` names
     the file, the job and the key."""
@@ -112,8 +112,9 @@ def read_jobs(path: str | Path) -> list[JobSpec]:
     base = p.parent
     for key in data:
         if key not in ("defaults", "job"):
-            raise InputError(f"unknown table [{key}]; a jobs file has [defaults] and "
-                             "[[job]] tables", path=str(p))
+            raise InputError(
+                f"unknown table [{key}]; a jobs file has [defaults] and [[job]] tables", path=str(p)
+            )
     defaults = data.get("defaults", {})
     if not isinstance(defaults, dict):
         raise InputError("[defaults] must be a table", path=str(p))
@@ -128,8 +129,10 @@ def read_jobs(path: str | Path) -> list[JobSpec]:
         where = f"[[job]] {k + 1}"
         name = job.get("name")
         if not isinstance(name, str) or not _NAME.fullmatch(name):
-            raise InputError(f"{where}: name must be a folder name (letters, digits, . _ -), "
-                             f"got {name!r}", path=str(p))
+            raise InputError(
+                f"{where}: name must be a folder name (letters, digits, . _ -), got {name!r}",
+                path=str(p),
+            )
         where = f"job {name!r}"
         if name in seen:
             raise InputError(f"{where}: duplicate job name", path=str(p))
@@ -142,24 +145,29 @@ def read_jobs(path: str | Path) -> list[JobSpec]:
             raise InputError(f"{where}: meshes must be a list of file names", path=str(p))
         joints = job.get("joints")
         if not isinstance(joints, str):
-            raise InputError(f"{where}: joints = \"FILE\" is required", path=str(p))
+            raise InputError(f'{where}: joints = "FILE" is required', path=str(p))
         units = job.get("units", "mm")
         if units not in UNITS:
-            raise InputError(f"{where}: units must be one of {', '.join(UNITS)}, got {units!r}",
-                             path=str(p))
+            raise InputError(
+                f"{where}: units must be one of {', '.join(UNITS)}, got {units!r}", path=str(p)
+            )
         params: dict[str, Any] = {}
         for layer in (*layers, *_layers(job, base, where, p)):
             params = merge_layers(params, layer)
-        out.append(JobSpec(name, tuple(base / m for m in meshes), base / joints, params,
-                           f"{p}: {where}", units))
+        out.append(
+            JobSpec(
+                name, tuple(base / m for m in meshes), base / joints, params, f"{p}: {where}", units
+            )
+        )
     return out
 
 
 def _check_keys(table: dict[str, Any], known: Sequence[str], where: str, path: Path) -> None:
     for key in table:
         if key not in known:
-            raise InputError(f"{where}: unknown key {key!r}; known: {', '.join(known)}",
-                             path=str(path))
+            raise InputError(
+                f"{where}: unknown key {key!r}; known: {', '.join(known)}", path=str(path)
+            )
 
 
 def _layers(table: dict[str, Any], base: Path, where: str, path: Path) -> list[dict[str, Any]]:
@@ -185,6 +193,7 @@ def job_params(spec: JobSpec, overrides: dict[str, Any] | None = None) -> PlanPa
 
 # -- hashes: is a job's plan up to date? -----------------------------------------------------
 
+
 def file_sha256(path: Path) -> str:
     """Hex sha256 of a file's bytes (:class:`InputError` if it cannot be read)."""
     h = hashlib.sha256()
@@ -209,10 +218,13 @@ def job_inputs(spec: JobSpec, params: PlanParams) -> dict[str, Any]:
     plan holds in ``workpiece``) and what it records in ``parameters.inputs``."""
     import weldpath
 
-    return {"meshes_sha256": [file_sha256(m) for m in spec.meshes],
-            "joints_sha256": file_sha256(spec.joints), "units": spec.units,
-            "parameters_sha256": parameters_sha256(params),
-            "weldpath": weldpath.__version__}
+    return {
+        "meshes_sha256": [file_sha256(m) for m in spec.meshes],
+        "joints_sha256": file_sha256(spec.joints),
+        "units": spec.units,
+        "parameters_sha256": parameters_sha256(params),
+        "weldpath": weldpath.__version__,
+    }
 
 
 #: The keys of :func:`job_inputs` a plan records in ``parameters.inputs``.
@@ -233,10 +245,12 @@ def up_to_date(plan_path: Path, inputs: dict[str, Any]) -> Plan | None:
     recorded = plan.parameters.get(INPUTS_KEY)
     if not isinstance(recorded, dict) or plan.joints_file is None:
         return None
-    same = ([m.sha256 for m in plan.meshes] == inputs["meshes_sha256"]
-            and plan.joints_file.sha256 == inputs["joints_sha256"]
-            and plan.input_units == inputs["units"]
-            and all(recorded.get(k) == inputs[k] for k in RECORDED))
+    same = (
+        [m.sha256 for m in plan.meshes] == inputs["meshes_sha256"]
+        and plan.joints_file.sha256 == inputs["joints_sha256"]
+        and plan.input_units == inputs["units"]
+        and all(recorded.get(k) == inputs[k] for k in RECORDED)
+    )
     return plan if same else None
 
 
@@ -248,16 +262,23 @@ def with_inputs(plan: Plan, inputs: dict[str, Any]) -> Plan:
 
 # -- running ---------------------------------------------------------------------------------
 
-def plan_one(workpiece: Workpiece | None, joints: list[Joint], params: PlanParams,
-             executor: Any = None, progress: bool = False) -> Plan:
+
+def plan_one(
+    workpiece: Workpiece | None,
+    joints: list[Joint],
+    params: PlanParams,
+    executor: Any = None,
+    progress: bool = False,
+) -> Plan:
     """Plan one job (:func:`weldpath.pipeline.plan`)."""
     from weldpath.pipeline import plan
 
     return plan(workpiece, joints, params, executor=executor, progress=progress)
 
 
-def _remote_job(workpiece: Workpiece | None, joints: list[Joint], params: PlanParams
-                ) -> Plan | WeldpathError:
+def _remote_job(
+    workpiece: Workpiece | None, joints: list[Joint], params: PlanParams
+) -> Plan | WeldpathError:
     """A whole job on a Dask worker. Legs are planned in the worker's own process (worker
     processes cannot start a pool), which changes nothing in the plan; the recorded
     ``legs.workers`` is put back. A :class:`WeldpathError` is returned, not raised: bad input
@@ -282,10 +303,17 @@ class _Prepared:
     joints: list[Joint]
 
 
-def run_batch(jobs: Sequence[JobSpec], out: str | Path, overrides: dict[str, Any] | None = None,
-              client: Any = None, writer: Writer | None = None, force: bool = False,
-              retries: int = 3, progress: bool = False,
-              on_result: Callable[[JobResult], None] | None = None) -> list[JobResult]:
+def run_batch(
+    jobs: Sequence[JobSpec],
+    out: str | Path,
+    overrides: dict[str, Any] | None = None,
+    client: Any = None,
+    writer: Writer | None = None,
+    force: bool = False,
+    retries: int = 3,
+    progress: bool = False,
+    on_result: Callable[[JobResult], None] | None = None,
+) -> list[JobResult]:
     """Plan every job into ``out/NAME/``; return one :class:`JobResult` per job, in order.
 
     Jobs whose plan is up to date are skipped unless ``force``. A failing job (bad input, no
@@ -315,13 +343,24 @@ def run_batch(jobs: Sequence[JobSpec], out: str | Path, overrides: dict[str, Any
             inputs = job_inputs(spec, params)
             old = None if force else up_to_date(folder / "plan.json", inputs)
             if old is not None:
-                done(JobResult(spec.name, "skipped", folder, old, None, old.times.get("total"),
-                               {"plan": folder / "plan.json"}))
+                done(
+                    JobResult(
+                        spec.name,
+                        "skipped",
+                        folder,
+                        old,
+                        None,
+                        old.times.get("total"),
+                        {"plan": folder / "plan.json"},
+                    )
+                )
                 continue
-            workpiece = (load_workpiece(list(spec.meshes), units=spec.units) if spec.meshes
-                         else None)
-            todo.append(_Prepared(spec, params, inputs, workpiece,
-                                  read_joints(spec.joints, units=spec.units)))
+            workpiece = load_workpiece(list(spec.meshes), units=spec.units) if spec.meshes else None
+            todo.append(
+                _Prepared(
+                    spec, params, inputs, workpiece, read_joints(spec.joints, units=spec.units)
+                )
+            )
         except WeldpathError as exc:
             done(JobResult(spec.name, "failed", folder, error=str(exc)))
 
@@ -338,14 +377,16 @@ def run_batch(jobs: Sequence[JobSpec], out: str | Path, overrides: dict[str, Any
         except (OSError, WeldpathError) as exc:
             done(JobResult(job.spec.name, "failed", folder, plan, f"writing: {exc}"))
             return
-        done(JobResult(job.spec.name, "planned", folder, plan, None, plan.times.get("total"),
-                       files))
+        done(
+            JobResult(job.spec.name, "planned", folder, plan, None, plan.times.get("total"), files)
+        )
 
     if client is None:
         for job in todo:
             try:
-                outcome: Plan | BaseException = plan_one(job.workpiece, job.joints, job.params,
-                                                         progress=progress)
+                outcome: Plan | BaseException = plan_one(
+                    job.workpiece, job.joints, job.params, progress=progress
+                )
             except Exception as exc:  # one job's failure, whatever it is, is reported
                 outcome = exc
             finish(job, outcome)
@@ -354,18 +395,27 @@ def run_batch(jobs: Sequence[JobSpec], out: str | Path, overrides: dict[str, Any
     return [results[spec.name] for spec in jobs]
 
 
-def _run_on_cluster(client: Any, todo: list[_Prepared],
-                    finish: Callable[[_Prepared, Plan | BaseException], None],
-                    retries: int) -> None:
+def _run_on_cluster(
+    client: Any,
+    todo: list[_Prepared],
+    finish: Callable[[_Prepared, Plan | BaseException], None],
+    retries: int,
+) -> None:
     """Every job one task on the cluster; results handled as they come in."""
     from weldpath.distributed import require_distributed
 
     distributed = require_distributed()
     futures = {}
     for job in todo:
-        fut = client.submit(_remote_job, job.workpiece, job.joints, job.params,
-                            retries=retries, pure=False, key=f"weldpath-job-{job.spec.name}-"
-                            f"{time.time_ns()}")
+        fut = client.submit(
+            _remote_job,
+            job.workpiece,
+            job.joints,
+            job.params,
+            retries=retries,
+            pure=False,
+            key=f"weldpath-job-{job.spec.name}-{time.time_ns()}",
+        )
         futures[fut] = job
     try:
         for fut in distributed.as_completed(list(futures)):
@@ -380,24 +430,40 @@ def _run_on_cluster(client: Any, todo: list[_Prepared],
         raise
 
 
-def write_plan_only(plan: Plan, workpiece: Workpiece | None, job: JobSpec, folder: Path
-                    ) -> tuple[Plan, dict[str, Path]]:
+def write_plan_only(
+    plan: Plan, workpiece: Workpiece | None, job: JobSpec, folder: Path
+) -> tuple[Plan, dict[str, Path]]:
     """The default writer: ``folder/plan.json``, recording the job's joint file and units."""
     from weldpath.outputs.plan_file import write_plan
     from weldpath.plan_data import MeshRef, joints_digest
 
-    plan = dataclasses.replace(plan, joints_sha256=joints_digest(plan.joints),
-                               input_units=job.units,
-                               joints_file=MeshRef(str(job.joints.resolve()),
-                                                   file_sha256(job.joints)))
+    plan = dataclasses.replace(
+        plan,
+        joints_sha256=joints_digest(plan.joints),
+        input_units=job.units,
+        joints_file=MeshRef(str(job.joints.resolve()), file_sha256(job.joints)),
+    )
     return plan, {"plan": write_plan(plan, folder / "plan.json")}
 
 
 # -- the summary -----------------------------------------------------------------------------
 
 SUMMARY_COLUMNS: tuple[str, ...] = (
-    "job", "status", "joints", "welded", "unreachable", "length_mm", "cycle_time_s",
-    "lower_bound_mm", "gap", "optimal", "time_s", "folder", "unreachable_ids", "error")
+    "job",
+    "status",
+    "joints",
+    "welded",
+    "unreachable",
+    "length_mm",
+    "cycle_time_s",
+    "lower_bound_mm",
+    "gap",
+    "optimal",
+    "time_s",
+    "folder",
+    "unreachable_ids",
+    "error",
+)
 
 
 def summary_rows(results: Sequence[JobResult], out: str | Path) -> list[dict[str, Any]]:
@@ -407,17 +473,33 @@ def summary_rows(results: Sequence[JobResult], out: str | Path) -> list[dict[str
     for r in results:
         p = r.plan if r.status != "failed" else None
         row: dict[str, Any] = dict.fromkeys(SUMMARY_COLUMNS)
-        row.update(job=r.name, status=r.status, error=r.error, time_s=r.time_s,
-                   folder=_relative(r.folder, Path(out)))
-        row["link"] = next((_relative(r.folder / f, Path(out)) for f in ("plan.html", "plan.json")
-                            if (r.folder / f).is_file()), None)
+        row.update(
+            job=r.name,
+            status=r.status,
+            error=r.error,
+            time_s=r.time_s,
+            folder=_relative(r.folder, Path(out)),
+        )
+        row["link"] = next(
+            (
+                _relative(r.folder / f, Path(out))
+                for f in ("plan.html", "plan.json")
+                if (r.folder / f).is_file()
+            ),
+            None,
+        )
         if p is not None:
-            row.update(joints=len(p.joints), welded=len(p.sequence),
-                       unreachable=len(p.unreachable),
-                       unreachable_ids=" ".join(u.id for u in p.unreachable),
-                       length_mm=p.total_length, lower_bound_mm=p.lower_bound, gap=p.gap,
-                       optimal=p.optimal,
-                       cycle_time_s=p.cycle_time.total if p.cycle_time is not None else None)
+            row.update(
+                joints=len(p.joints),
+                welded=len(p.sequence),
+                unreachable=len(p.unreachable),
+                unreachable_ids=" ".join(u.id for u in p.unreachable),
+                length_mm=p.total_length,
+                lower_bound_mm=p.lower_bound,
+                gap=p.gap,
+                optimal=p.optimal,
+                cycle_time_s=p.cycle_time.total if p.cycle_time is not None else None,
+            )
         rows.append(row)
     return rows
 
@@ -444,37 +526,69 @@ def write_summary(results: Sequence[JobResult], out: str | Path) -> dict[str, Pa
     root = Path(out)
     rows = summary_rows(results, root)
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(SUMMARY_COLUMNS), lineterminator="\n",
-                       extrasaction="ignore")
+    w = csv.DictWriter(
+        buf, fieldnames=list(SUMMARY_COLUMNS), lineterminator="\n", extrasaction="ignore"
+    )
     w.writeheader()
     for row in rows:
-        w.writerow({k: "" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)
-                    for k, v in row.items()})
+        w.writerow(
+            {
+                k: "" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)
+                for k, v in row.items()
+            }
+        )
     csv_path = atomic_write_text(root / "summary.csv", buf.getvalue())
     html_path = atomic_write_text(root / "summary.html", _summary_html(rows))
     return {"csv": csv_path, "html": html_path}
 
 
 def _summary_html(rows: list[dict[str, Any]]) -> str:
-    heads = ("job", "status", "joints", "welded", "unreachable", "length (mm)",
-             "cycle time (s)", "gap (%)", "optimal", "time (s)", "note")
+    heads = (
+        "job",
+        "status",
+        "joints",
+        "welded",
+        "unreachable",
+        "length (mm)",
+        "cycle time (s)",
+        "gap (%)",
+        "optimal",
+        "time (s)",
+        "note",
+    )
     body = []
     for r in rows:
         gap = None if r["gap"] is None else 100 * r["gap"]
-        note = r["error"] or (f"not welded: {r['unreachable_ids']}" if r["unreachable_ids"]
-                              else "")
-        link = (f'<a href="{html.escape(r["link"])}">{html.escape(r["job"])}</a>'
-                if r["status"] != "failed" and r["link"] else html.escape(r["job"]))
-        cells = [link, html.escape(r["status"]), _cell(r["joints"]), _cell(r["welded"]),
-                 _cell(r["unreachable"]), _cell(r["length_mm"]), _cell(r["cycle_time_s"]),
-                 _cell(gap), _cell(r["optimal"]), _cell(r["time_s"]), html.escape(note)]
+        note = r["error"] or (f"not welded: {r['unreachable_ids']}" if r["unreachable_ids"] else "")
+        link = (
+            f'<a href="{html.escape(r["link"])}">{html.escape(r["job"])}</a>'
+            if r["status"] != "failed" and r["link"]
+            else html.escape(r["job"])
+        )
+        cells = [
+            link,
+            html.escape(r["status"]),
+            _cell(r["joints"]),
+            _cell(r["welded"]),
+            _cell(r["unreachable"]),
+            _cell(r["length_mm"]),
+            _cell(r["cycle_time_s"]),
+            _cell(gap),
+            _cell(r["optimal"]),
+            _cell(r["time_s"]),
+            html.escape(note),
+        ]
         cls = f' class="{r["status"]}"'
         body.append(f"<tr{cls}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-    return ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>weldpath batch"
-            "</title>\n<style>body{font-family:sans-serif}table{border-collapse:collapse}"
-            "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}"
-            "td:first-child,td:nth-child(2),td:last-child{text-align:left}"
-            "tr.failed{background:#fdd}tr.skipped{color:#666}</style></head>\n<body>"
-            f"<h1>weldpath batch: {len(rows)} jobs</h1>\n<table><tr>"
-            + "".join(f"<th>{h}</th>" for h in heads) + "</tr>\n" + "\n".join(body)
-            + "\n</table></body></html>\n")
+    return (
+        '<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>weldpath batch'
+        "</title>\n<style>body{font-family:sans-serif}table{border-collapse:collapse}"
+        "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}"
+        "td:first-child,td:nth-child(2),td:last-child{text-align:left}"
+        "tr.failed{background:#fdd}tr.skipped{color:#666}</style></head>\n<body>"
+        f"<h1>weldpath batch: {len(rows)} jobs</h1>\n<table><tr>"
+        + "".join(f"<th>{h}</th>" for h in heads)
+        + "</tr>\n"
+        + "\n".join(body)
+        + "\n</table></body></html>\n"
+    )

@@ -92,11 +92,16 @@ class CheckReport:
         self.failures.append(Failure(check, message, leg, values))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"ok": self.ok, "failures": [{"check": f.check, "leg": f.leg,
-                                             "message": f.message, "values": f.values}
-                                            for f in self.failures],
-                "warnings": list(self.warnings), "checked": dict(self.checked),
-                "unreachable": [dict(u) for u in self.unreachable]}
+        return {
+            "ok": self.ok,
+            "failures": [
+                {"check": f.check, "leg": f.leg, "message": f.message, "values": f.values}
+                for f in self.failures
+            ],
+            "warnings": list(self.warnings),
+            "checked": dict(self.checked),
+            "unreachable": [dict(u) for u in self.unreachable],
+        }
 
 
 @dataclass(frozen=True)
@@ -114,9 +119,13 @@ class Geometry:
         return self.max_snap * self.cell
 
 
-def check_plan(plan: Plan, clearance: float | None = None, check_meshes: bool = True,
-               triangles: np.ndarray | None = None,
-               joints_path: str | Path | None = None) -> CheckReport:
+def check_plan(
+    plan: Plan,
+    clearance: float | None = None,
+    check_meshes: bool = True,
+    triangles: np.ndarray | None = None,
+    joints_path: str | Path | None = None,
+) -> CheckReport:
     """Run every check on ``plan``; mesh paths are taken as stored in it (absolute after
     :func:`~weldpath.outputs.plan_file.read_plan`).
 
@@ -174,8 +183,7 @@ def check_sequence(plan: Plan, report: CheckReport) -> list[str] | None:
         if j.id in visited and j.id in listed:
             report.fail("sequence", f"joint {j.id} is visited but also listed as unreachable")
         elif j.id not in visited and j.id not in listed:
-            report.fail("sequence", f"joint {j.id} is never visited (nor listed as "
-                        "unreachable)")
+            report.fail("sequence", f"joint {j.id} is never visited (nor listed as unreachable)")
         elif j.id in visited and j.virtual is None:
             report.fail("sequence", f"joint {j.id} is visited but has no virtual joint")
     if plan.home is not None and plan.closed:
@@ -188,10 +196,20 @@ def check_sequence(plan: Plan, report: CheckReport) -> list[str] | None:
     elif plan.closed:
         route.append(route[0])
     if len(plan.legs) != len(route) - 1:
-        kind = "home round trip" if plan.home is not None else "closed tour" if plan.closed \
+        kind = (
+            "home round trip"
+            if plan.home is not None
+            else "closed tour"
+            if plan.closed
             else "open path"
-        report.fail("sequence", f"{len(plan.legs)} legs for a {kind} through {len(seq)} joints "
-                    f"(expected {len(route) - 1})", legs=len(plan.legs), expected=len(route) - 1)
+        )
+        report.fail(
+            "sequence",
+            f"{len(plan.legs)} legs for a {kind} through {len(seq)} joints "
+            f"(expected {len(route) - 1})",
+            legs=len(plan.legs),
+            expected=len(route) - 1,
+        )
     return route
 
 
@@ -199,10 +217,17 @@ def check_legs(plan: Plan, route: list[str] | None, report: CheckReport) -> None
     """Legs follow the route, join up, and start/end at the virtual joints of their ids."""
     virtual = leg_ends(plan)  # approach points where the plan has them
     for k, leg in enumerate(plan.legs):
-        if route is not None and k + 1 < len(route) and (leg.from_id, leg.to_id) != (
-                route[k], route[k + 1]):
-            report.fail("legs", f"goes {leg.from_id} -> {leg.to_id}, but the sequence has "
-                        f"{route[k]} -> {route[k + 1]}", k)
+        if (
+            route is not None
+            and k + 1 < len(route)
+            and (leg.from_id, leg.to_id) != (route[k], route[k + 1])
+        ):
+            report.fail(
+                "legs",
+                f"goes {leg.from_id} -> {leg.to_id}, but the sequence has "
+                f"{route[k]} -> {route[k + 1]}",
+                k,
+            )
         wp = np.asarray(leg.waypoints, dtype=np.float64).reshape(-1, 3)
         if len(wp) == 0 or not np.isfinite(wp).all():
             report.fail("legs", "has no waypoints or non-finite coordinates", k)
@@ -210,21 +235,33 @@ def check_legs(plan: Plan, route: list[str] | None, report: CheckReport) -> None
         for end, jid, point in (("starts", leg.from_id, wp[0]), ("ends", leg.to_id, wp[-1])):
             if jid not in virtual:
                 known = any(j.id == jid for j in plan.joints)
-                report.fail("legs", f"{end} at joint {jid}, which has no virtual joint" if known
-                            else f"{end} at unknown id {jid!r}", k)
+                report.fail(
+                    "legs",
+                    f"{end} at joint {jid}, which has no virtual joint"
+                    if known
+                    else f"{end} at unknown id {jid!r}",
+                    k,
+                )
                 continue
             off = float(np.linalg.norm(point - virtual[jid]))
             if off > TOL:
                 what = "home" if jid == HOME else f"the virtual joint of {jid}"
-                report.fail("legs", f"{end} {off:.6g} mm away from {what}", k,
-                            offset=off, point=point.tolist(), expected=virtual[jid].tolist())
+                report.fail(
+                    "legs",
+                    f"{end} {off:.6g} mm away from {what}",
+                    k,
+                    offset=off,
+                    point=point.tolist(),
+                    expected=virtual[jid].tolist(),
+                )
         if k + 1 < len(plan.legs):
             nxt = np.asarray(plan.legs[k + 1].waypoints).reshape(-1, 3)
             if len(nxt):
                 gap = float(np.linalg.norm(wp[-1] - nxt[0]))
                 if gap > TOL:
-                    report.fail("legs", f"ends {gap:.6g} mm from where leg {k + 1} starts", k,
-                                gap=gap)
+                    report.fail(
+                        "legs", f"ends {gap:.6g} mm from where leg {k + 1} starts", k, gap=gap
+                    )
 
 
 def check_lengths(plan: Plan, report: CheckReport) -> None:
@@ -234,12 +271,21 @@ def check_lengths(plan: Plan, report: CheckReport) -> None:
         wp = np.asarray(leg.waypoints, dtype=np.float64).reshape(-1, 3)
         real = float(np.linalg.norm(np.diff(wp, axis=0), axis=1).sum()) if len(wp) > 1 else 0.0
         if not _close(leg.length, real):
-            report.fail("length", f"states {leg.length:.6f} mm, its waypoints measure "
-                        f"{real:.6f} mm", k, stated=leg.length, measured=real)
+            report.fail(
+                "length",
+                f"states {leg.length:.6f} mm, its waypoints measure {real:.6f} mm",
+                k,
+                stated=leg.length,
+                measured=real,
+            )
         total += leg.length
     if not _close(plan.total_length, total):
-        report.fail("length", f"total_length is {plan.total_length:.6f} mm, the legs sum to "
-                    f"{total:.6f} mm", stated=plan.total_length, measured=total)
+        report.fail(
+            "length",
+            f"total_length is {plan.total_length:.6f} mm, the legs sum to {total:.6f} mm",
+            stated=plan.total_length,
+            measured=total,
+        )
 
 
 def check_bound(plan: Plan, report: CheckReport) -> None:
@@ -255,45 +301,71 @@ def check_bound(plan: Plan, report: CheckReport) -> None:
     if lb < -slack:
         report.fail("bound", f"lower_bound {lb:.6f} mm is negative", lower_bound=lb)
     if lb > total + slack:
-        report.fail("bound", f"lower_bound {lb:.6f} mm is above total_length {total:.6f} mm",
-                    lower_bound=lb, total_length=total)
+        report.fail(
+            "bound",
+            f"lower_bound {lb:.6f} mm is above total_length {total:.6f} mm",
+            lower_bound=lb,
+            total_length=total,
+        )
     if plan.stated_gap is not None:
         real = plan.gap
         if real is None:
-            report.fail("bound", f"gap {plan.stated_gap:g} stated, but lower_bound {lb:g} "
-                        "gives none")
+            report.fail(
+                "bound", f"gap {plan.stated_gap:g} stated, but lower_bound {lb:g} gives none"
+            )
         elif plan.stated_gap < -RTOL or abs(plan.stated_gap - real) > RTOL * max(1.0, abs(real)):
-            report.fail("bound", f"gap is {plan.stated_gap:.6g}, lower_bound and total_length "
-                        f"give {real:.6g}", stated=plan.stated_gap, measured=real)
+            report.fail(
+                "bound",
+                f"gap is {plan.stated_gap:.6g}, lower_bound and total_length give {real:.6g}",
+                stated=plan.stated_gap,
+                measured=real,
+            )
     if plan.optimal and abs(total - lb) > slack:
-        report.fail("bound", f"optimal is claimed, but total_length {total:.6f} mm is above "
-                    f"the lower_bound {lb:.6f} mm", total_length=total, lower_bound=lb)
+        report.fail(
+            "bound",
+            f"optimal is claimed, but total_length {total:.6f} mm is above "
+            f"the lower_bound {lb:.6f} mm",
+            total_length=total,
+            lower_bound=lb,
+        )
 
 
 def check_joint_set(plan: Plan, report: CheckReport, joints_path: str | Path | None) -> None:
     """The joints hash to ``joints_sha256``; the joint file (given or recorded) agrees."""
     digest = joints_digest(plan.joints)
     if plan.joints_sha256 is None:
-        report.warnings.append("the plan records no joints_sha256 (written before it "
-                               "existed): the joint set is not verified")
+        report.warnings.append(
+            "the plan records no joints_sha256 (written before it "
+            "existed): the joint set is not verified"
+        )
     elif plan.joints_sha256 != digest:
-        report.fail("joints", f"the joints hash to {digest[:12]}..., the plan records "
-                    f"joints_sha256 {plan.joints_sha256[:12]}...: joints were added, removed "
-                    "or moved after planning")
-    path = Path(joints_path) if joints_path is not None else (
-        Path(plan.joints_file.path) if plan.joints_file is not None else None)
+        report.fail(
+            "joints",
+            f"the joints hash to {digest[:12]}..., the plan records "
+            f"joints_sha256 {plan.joints_sha256[:12]}...: joints were added, removed "
+            "or moved after planning",
+        )
+    path = (
+        Path(joints_path)
+        if joints_path is not None
+        else (Path(plan.joints_file.path) if plan.joints_file is not None else None)
+    )
     if path is None:
         return
     if not path.is_file():
         if joints_path is not None:
             report.fail("joints", f"joint file {path} not found")
         else:
-            report.warnings.append(f"joint file {path} recorded in the plan is not there: "
-                                   "only the plan's own joints are verified")
+            report.warnings.append(
+                f"joint file {path} recorded in the plan is not there: "
+                "only the plan's own joints are verified"
+            )
         return
     if plan.joints_file is not None and file_sha256(path) != plan.joints_file.sha256:
-        report.warnings.append(f"joint file {path} is not byte for byte the one the plan was "
-                               "made from; its joints are compared")
+        report.warnings.append(
+            f"joint file {path} is not byte for byte the one the plan was "
+            "made from; its joints are compared"
+        )
     from weldpath.inputs.joints import read_joints
 
     try:
@@ -302,13 +374,17 @@ def check_joint_set(plan: Plan, report: CheckReport, joints_path: str | Path | N
         report.fail("joints", f"cannot read the joint file: {exc}")
         return
     if joints_digest(read) != digest:
-        report.fail("joints", f"the joint file {path} holds other joints than the plan "
-                    f"({len(read)} there, {len(plan.joints)} in the plan, or moved)")
+        report.fail(
+            "joints",
+            f"the joint file {path} holds other joints than the plan "
+            f"({len(read)} there, {len(plan.joints)} in the plan, or moved)",
+        )
     report.checked["joints_file"] = str(path)
 
 
-def check_parameters(plan: Plan, report: CheckReport, override: float | None,
-                     needs_clearance: bool) -> Geometry | None:
+def check_parameters(
+    plan: Plan, report: CheckReport, override: float | None, needs_clearance: bool
+) -> Geometry | None:
     """Validate clearance, cell, max_snap and rule from the plan (``override``: --clearance).
     Returns None (with failures) when the clearance cannot be checked."""
     params = plan.parameters if isinstance(plan.parameters, dict) else {}
@@ -326,37 +402,52 @@ def check_parameters(plan: Plan, report: CheckReport, override: float | None,
     clearance = number(stated)
     if override is not None:
         if not (math.isfinite(override) and 0 < override <= MAX_CLEARANCE):
-            report.fail("parameters", f"--clearance must be a finite number in (0, "
-                        f"{MAX_CLEARANCE:g}] mm, got {override!r}")
+            report.fail(
+                "parameters",
+                f"--clearance must be a finite number in (0, "
+                f"{MAX_CLEARANCE:g}] mm, got {override!r}",
+            )
             return None
         clearance = float(override)
     elif needs_clearance:
         if clearance is None or not 0 < clearance <= MAX_CLEARANCE:
-            report.fail("parameters", "parameters.clearance must be a finite number in (0, "
-                        f"{MAX_CLEARANCE:g}] mm for a plan with meshes, got "
-                        f"{'missing' if stated is None else repr(stated)}: the clearance "
-                        "cannot be checked (or give --clearance)")
+            report.fail(
+                "parameters",
+                "parameters.clearance must be a finite number in (0, "
+                f"{MAX_CLEARANCE:g}] mm for a plan with meshes, got "
+                f"{'missing' if stated is None else repr(stated)}: the clearance "
+                "cannot be checked (or give --clearance)",
+            )
             ok = False
         cfg = number(grid.get("clearance"))
         if ok and "clearance" in grid and (cfg is None or abs(cfg - clearance) > TOL):
-            report.fail("parameters", f"parameters.clearance {clearance:g} differs from "
-                        f"parameters.config.grid.clearance {grid.get('clearance')!r}")
+            report.fail(
+                "parameters",
+                f"parameters.clearance {clearance:g} differs from "
+                f"parameters.config.grid.clearance {grid.get('clearance')!r}",
+            )
     cell = number(params.get("cell", grid.get("cell")))
     if cell is None or not 0 < cell <= MAX_CLEARANCE:
         if needs_clearance:
-            report.fail("parameters", f"parameters.cell must be a finite number in (0, "
-                        f"{MAX_CLEARANCE:g}] mm, got {params.get('cell')!r}")
+            report.fail(
+                "parameters",
+                f"parameters.cell must be a finite number in (0, "
+                f"{MAX_CLEARANCE:g}] mm, got {params.get('cell')!r}",
+            )
             ok = False
         cell = 5.0
     snap = grid.get("max_snap")
     if snap is None:
         if needs_clearance:
-            report.warnings.append("the plan records no config.grid.max_snap: assuming "
-                                   f"{DEFAULT_MAX_SNAP} for the approach zone")
+            report.warnings.append(
+                "the plan records no config.grid.max_snap: assuming "
+                f"{DEFAULT_MAX_SNAP} for the approach zone"
+            )
         snap = DEFAULT_MAX_SNAP
     if isinstance(snap, bool) or not isinstance(snap, int) or not 0 <= snap <= MAX_SNAP:
-        report.fail("parameters", f"config.grid.max_snap must be an integer in 0..{MAX_SNAP}, "
-                    f"got {snap!r}")
+        report.fail(
+            "parameters", f"config.grid.max_snap must be an integer in 0..{MAX_SNAP}, got {snap!r}"
+        )
         ok = False
         snap = DEFAULT_MAX_SNAP
     rule = params.get("rule", grid.get("rule", "distance"))
@@ -381,17 +472,25 @@ def load_meshes(plan: Plan, report: CheckReport) -> np.ndarray | None:
             continue
         digest = file_sha256(p)
         if digest != m.sha256:
-            report.fail("workpiece", f"mesh {m.path} has sha256 {digest[:12]}..., the plan was "
-                        f"made for {m.sha256[:12]}...: another mesh, the clearance would be "
-                        "checked against the wrong metal")
+            report.fail(
+                "workpiece",
+                f"mesh {m.path} has sha256 {digest[:12]}..., the plan was "
+                f"made for {m.sha256[:12]}...: another mesh, the clearance would be "
+                "checked against the wrong metal",
+            )
             continue
         paths.append(p)
     if plan.workpiece_sha256 is None:
-        report.warnings.append("the plan records no workpiece.sha256 (written before it "
-                               "existed): a mesh dropped from its list would go unnoticed")
+        report.warnings.append(
+            "the plan records no workpiece.sha256 (written before it "
+            "existed): a mesh dropped from its list would go unnoticed"
+        )
     elif plan.workpiece_sha256 != meshes_digest(plan.meshes):
-        report.fail("workpiece", "the mesh list does not hash to workpiece.sha256: a mesh was "
-                    "added to or removed from workpiece.meshes")
+        report.fail(
+            "workpiece",
+            "the mesh list does not hash to workpiece.sha256: a mesh was "
+            "added to or removed from workpiece.meshes",
+        )
     if len(paths) < len(plan.meshes):
         return None
     try:
@@ -403,8 +502,9 @@ def load_meshes(plan: Plan, report: CheckReport) -> np.ndarray | None:
     return work.triangles
 
 
-def check_virtual(plan: Plan, geo: Geometry, checker: ClearanceChecker,
-                  report: CheckReport) -> None:
+def check_virtual(
+    plan: Plan, geo: Geometry, checker: ClearanceChecker, report: CheckReport
+) -> None:
     """Virtual joints: cell centres within ``max_snap`` cells of their joints, strictly on the
     normal side, clear of the metal; home within ``max_snap`` cells of the configured one."""
     reach = geo.approach + TOL
@@ -414,31 +514,54 @@ def check_virtual(plan: Plan, geo: Geometry, checker: ClearanceChecker,
         rel = j.virtual - j.position
         off = float(np.linalg.norm(rel))
         if off > reach:
-            report.fail("virtual", f"joint {j.id}: virtual joint {off:.6g} mm from the joint, "
-                        f"more than max_snap {geo.max_snap} x cell {geo.cell:g} = "
-                        f"{geo.approach:g} mm", joint=j.id, offset=off)
+            report.fail(
+                "virtual",
+                f"joint {j.id}: virtual joint {off:.6g} mm from the joint, "
+                f"more than max_snap {geo.max_snap} x cell {geo.cell:g} = "
+                f"{geo.approach:g} mm",
+                joint=j.id,
+                offset=off,
+            )
         if j.normal is not None and float(np.dot(rel, j.normal)) <= 0.0:
-            report.fail("virtual", f"joint {j.id}: virtual joint is not on the normal side "
-                        "(behind the sheet)", joint=j.id)
+            report.fail(
+                "virtual",
+                f"joint {j.id}: virtual joint is not on the normal side (behind the sheet)",
+                joint=j.id,
+            )
         if not _on_lattice(j.virtual, geo.cell):
-            report.fail("virtual", f"joint {j.id}: virtual joint {j.virtual.tolist()} is not a "
-                        f"cell centre of the {geo.cell:g} mm grid", joint=j.id)
+            report.fail(
+                "virtual",
+                f"joint {j.id}: virtual joint {j.virtual.tolist()} is not a "
+                f"cell centre of the {geo.cell:g} mm grid",
+                joint=j.id,
+            )
         d = float(checker.point_distance(j.virtual)[0])
         if d <= 0.0 or (geo.rule == "distance" and d < geo.clearance - TOL):
-            report.fail("virtual", f"joint {j.id}: virtual joint is {d:.6f} mm from the metal "
-                        f"(needs the clearance {geo.clearance:g} mm)", joint=j.id, distance=d)
+            report.fail(
+                "virtual",
+                f"joint {j.id}: virtual joint is {d:.6f} mm from the metal "
+                f"(needs the clearance {geo.clearance:g} mm)",
+                joint=j.id,
+                distance=d,
+            )
     if plan.home is not None:
         want = _config_home(plan)
         if want is None:
-            report.fail("virtual", "the plan has home but records no parameters.config.plan."
-                        "home to compare it with")
+            report.fail(
+                "virtual",
+                "the plan has home but records no parameters.config.plan.home to compare it with",
+            )
         elif float(np.linalg.norm(plan.home - want)) > reach:
-            report.fail("virtual", f"home {plan.home.tolist()} is more than {geo.approach:g} mm "
-                        f"from the configured home {want.tolist()}")
+            report.fail(
+                "virtual",
+                f"home {plan.home.tolist()} is more than {geo.approach:g} mm "
+                f"from the configured home {want.tolist()}",
+            )
 
 
-def check_clearance(plan: Plan, geo: Geometry, checker: ClearanceChecker,
-                    report: CheckReport) -> None:
+def check_clearance(
+    plan: Plan, geo: Geometry, checker: ClearanceChecker, report: CheckReport
+) -> None:
     """The approach rule on every leg (:func:`leg_violations`) and the true closest approach."""
     positions = {j.id: j.position for j in plan.joints}
     if plan.home is not None:
@@ -456,16 +579,21 @@ def check_clearance(plan: Plan, geo: Geometry, checker: ClearanceChecker,
         for v in bad:
             report.fail("clearance", v.message(), k, **v.values())
         # (both sides measure only up to their checker's reach: compare below the smaller)
-        if leg.min_clearance is not None and \
-                min(leg.min_clearance, checker.radius) > closest + TOL:
-            report.fail("clearance", f"states min_clearance {leg.min_clearance:.6f} mm, it "
-                        f"measures {closest:.6f} mm", k, stated=leg.min_clearance,
-                        measured=closest)
+        if leg.min_clearance is not None and min(leg.min_clearance, checker.radius) > closest + TOL:
+            report.fail(
+                "clearance",
+                f"states min_clearance {leg.min_clearance:.6f} mm, it measures {closest:.6f} mm",
+                k,
+                stated=leg.min_clearance,
+                measured=closest,
+            )
     if relaxed:
-        report.warnings.append(f"rule 'paper': {relaxed} segment(s) come closer than the "
-                               "clearance next to waypoints the paper's grid rule leaves free; "
-                               "they are held to their closer end's distance (docs/"
-                               "reliability.md)")
+        report.warnings.append(
+            f"rule 'paper': {relaxed} segment(s) come closer than the "
+            "clearance next to waypoints the paper's grid rule leaves free; "
+            "they are held to their closer end's distance (docs/"
+            "reliability.md)"
+        )
     if plan.legs and worst >= checker.radius * (1 - 1e-9):
         worst = _true_closest(plan, checker.triangles)
     report.checked["clearance"] = geo.clearance
@@ -487,16 +615,24 @@ class Violation:
 
     def message(self) -> str:
         where = "in the approach zone" if self.zone else "outside the approach zones"
-        return (f"segment {self.segment} comes {self.distance:.6f} mm from the mesh {where} "
-                f"(needs {self.required:.6f} mm)")
+        return (
+            f"segment {self.segment} comes {self.distance:.6f} mm from the mesh {where} "
+            f"(needs {self.required:.6f} mm)"
+        )
 
     def values(self) -> dict[str, Any]:
-        return {"segment": self.segment, "distance": self.distance, "required": self.required,
-                "start": self.start.tolist(), "end": self.end.tolist()}
+        return {
+            "segment": self.segment,
+            "distance": self.distance,
+            "required": self.required,
+            "start": self.start.tolist(),
+            "end": self.end.tolist(),
+        }
 
 
-def leg_violations(wp: np.ndarray, ends: Sequence[np.ndarray | None], geo: Geometry,
-                   checker: ClearanceChecker) -> tuple[list[Violation], float, int]:
+def leg_violations(
+    wp: np.ndarray, ends: Sequence[np.ndarray | None], geo: Geometry, checker: ClearanceChecker
+) -> tuple[list[Violation], float, int]:
     """The approach rule on one leg ``wp`` (k, 3); ``ends``: the positions of its two stops
     (the joints on the metal, or home; None if unknown). Returns the violations, the leg's
     closest approach (capped at ``checker.radius``) and how many segments the paper-rule
@@ -517,8 +653,9 @@ def leg_violations(wp: np.ndarray, ends: Sequence[np.ndarray | None], geo: Geome
         if pos is None:
             continue
         v = wp[0] if i == 0 else wp[-1]
-        zone_need.append((np.asarray(pos, dtype=np.float64),
-                          min(c, float(checker.point_distance(v)[0]))))
+        zone_need.append(
+            (np.asarray(pos, dtype=np.float64), min(c, float(checker.point_distance(v)[0])))
+        )
     point_d = checker.point_distance(wp) if geo.rule == "paper" else None
     out: list[Violation] = []
     closest = math.inf
@@ -583,10 +720,16 @@ def _true_closest(plan: Plan, triangles: np.ndarray) -> float:
 
 def _config_home(plan: Plan) -> np.ndarray | None:
     config = plan.parameters.get("config") if isinstance(plan.parameters, dict) else None
-    home = config.get("plan", {}).get("home") if isinstance(config, dict) and isinstance(
-        config.get("plan"), dict) else None
-    if (isinstance(home, list) and len(home) == 3
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in home)):
+    home = (
+        config.get("plan", {}).get("home")
+        if isinstance(config, dict) and isinstance(config.get("plan"), dict)
+        else None
+    )
+    if (
+        isinstance(home, list)
+        and len(home) == 3
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in home)
+    ):
         arr = np.array(home, dtype=np.float64)
         return arr if np.isfinite(arr).all() else None
     return None

@@ -63,5 +63,10 @@ def check_approaches(plan: Plan, clearance: float, report: CheckReport) -> None:
     for j in joints:
         why = approach_fault(checker, j.position, j.approach, clearance)
         if why is not None:
-            report.fail("approach", f"joint {j.id}: {why}", joint=j.id,
-                        approach=j.approach.tolist(), position=j.position.tolist())
+            report.fail(
+                "approach",
+                f"joint {j.id}: {why}",
+                joint=j.id,
+                approach=j.approach.tolist(),
+                position=j.position.tolist(),
+            )

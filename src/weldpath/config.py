@@ -111,32 +111,41 @@ class PlanParams:
         if self.local_params is None:
             object.__setattr__(self, "local_params", spec.default_params())
         elif not isinstance(self.local_params, spec.params_type):
-            raise ParameterError(f"local_params must be {spec.params_type.__name__} for planner "
-                                 f"{self.local!r}, got {type(self.local_params).__name__}")
+            raise ParameterError(
+                f"local_params must be {spec.params_type.__name__} for planner "
+                f"{self.local!r}, got {type(self.local_params).__name__}"
+            )
         ptype = sequencer_params_type(self.sequencer)
         if self.sequencer_params is None:
             object.__setattr__(self, "sequencer_params", ptype())
         elif not isinstance(self.sequencer_params, ptype):
-            raise ParameterError(f"sequencer_params must be {ptype.__name__} for sequencer "
-                                 f"{self.sequencer!r}, got {type(self.sequencer_params).__name__}")
+            raise ParameterError(
+                f"sequencer_params must be {ptype.__name__} for sequencer "
+                f"{self.sequencer!r}, got {type(self.sequencer_params).__name__}"
+            )
         if self.home is not None:
             try:
                 h = tuple(float(v) for v in self.home)
             except (TypeError, ValueError):
-                raise ParameterError(f"home must be three numbers x, y, z; got {self.home!r}"
-                                     ) from None
+                raise ParameterError(
+                    f"home must be three numbers x, y, z; got {self.home!r}"
+                ) from None
             if len(h) != 3 or not all(math.isfinite(v) and abs(v) <= 1e7 for v in h):
                 raise ParameterError(f"home must be three finite numbers x, y, z; got {self.home}")
             object.__setattr__(self, "home", h)
             if self.closed:
-                raise ParameterError("a route from home already returns home: give home or "
-                                     "closed, not both")
+                raise ParameterError(
+                    "a route from home already returns home: give home or closed, not both"
+                )
         if self.start is not None:
             if isinstance(self.start, bool) or not isinstance(self.start, str | int):
                 raise ParameterError(f"start must be a joint id, got {self.start!r}")
             object.__setattr__(self, "start", str(self.start))
-        for what, obj in (("local", self.local_params), ("sequence", self.sequencer_params),
-                          ("robot", self.robot)):
+        for what, obj in (
+            ("local", self.local_params),
+            ("sequence", self.sequencer_params),
+            ("robot", self.robot),
+        ):
             check_finite(obj, what)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
@@ -151,10 +160,15 @@ class PlanParams:
             "local": {"planner": self.local, **_fields(self.local_params)},
             "sequence": {"sequencer": self.sequencer, **_fields(self.sequencer_params)},
             "legs": _fields(self.legs),
-            "plan": {"start": self.start, "closed": self.closed,
-                     "home": list(self.home) if self.home is not None else None,
-                     "seed": self.seed, "skip_unreachable": self.skip_unreachable,
-                     "approach": self.approach, "objective": self.objective},
+            "plan": {
+                "start": self.start,
+                "closed": self.closed,
+                "home": list(self.home) if self.home is not None else None,
+                "seed": self.seed,
+                "skip_unreachable": self.skip_unreachable,
+                "approach": self.approach,
+                "objective": self.objective,
+            },
             "robot": _fields(self.robot),
         }
 
@@ -178,8 +192,10 @@ class PlanParams:
             data["sequence"] = data.pop("global")
         for name in data:
             if name not in SECTIONS:
-                raise InputError(f"unknown section [{name}]; known: "
-                                 + ", ".join(f"[{s}]" for s in SECTIONS), path=source)
+                raise InputError(
+                    f"unknown section [{name}]; known: " + ", ".join(f"[{s}]" for s in SECTIONS),
+                    path=source,
+                )
             if not isinstance(data[name], dict):
                 raise InputError(f"[{name}] must be a table of key = value", path=source)
         try:
@@ -187,21 +203,31 @@ class PlanParams:
             env_d = {k: grid_d.pop(k) for k in _ENV_KEYS if k in grid_d}
             grid = _build(GridParams, grid_d, "[grid]", source)
             env = _build(EnvironmentParams, {**env_d, "grid": grid}, "[grid]", source)
-            local, local_params = _algorithm(data.get("local", {}), "local", "planner",
-                                             DEFAULT_PLANNER, source)
-            sequencer, seq_params = _algorithm(data.get("sequence", {}), "sequence",
-                                               "sequencer", DEFAULT_SEQUENCER, source)
+            local, local_params = _algorithm(
+                data.get("local", {}), "local", "planner", DEFAULT_PLANNER, source
+            )
+            sequencer, seq_params = _algorithm(
+                data.get("sequence", {}), "sequence", "sequencer", DEFAULT_SEQUENCER, source
+            )
             legs = _build(LegParams, data.get("legs", {}), "[legs]", source)
             plan_d = {k: v for k, v in data.get("plan", {}).items() if v is not None}
             _check_keys(plan_d, _PLAN_KEYS, "[plan]", source)
             for key in ("closed", "skip_unreachable"):
                 if not isinstance(plan_d.get(key, False), bool):
-                    raise InputError(f"[plan] {key} must be true or false, got "
-                                     f"{plan_d[key]!r}", path=source)
+                    raise InputError(
+                        f"[plan] {key} must be true or false, got {plan_d[key]!r}", path=source
+                    )
             robot = _build(RobotParams, data.get("robot", {}), "[robot]", source)
-            return cls(environment=env, local=local, local_params=local_params,
-                       sequencer=sequencer, sequencer_params=seq_params, legs=legs,
-                       robot=robot, **plan_d)
+            return cls(
+                environment=env,
+                local=local,
+                local_params=local_params,
+                sequencer=sequencer,
+                sequencer_params=seq_params,
+                legs=legs,
+                robot=robot,
+                **plan_d,
+            )
         except InputError:
             raise
         except (WeldpathError, TypeError, ValueError) as exc:
@@ -239,8 +265,10 @@ class PlanParams:
         data.setdefault("local", {})
         data.setdefault("sequence", {})
         # another algorithm than the base's: its fields are dropped, as on the command line
-        for option, section, key in (("local", "local", "planner"),
-                                     ("sequencer", "sequence", "sequencer")):
+        for option, section, key in (
+            ("local", "local", "planner"),
+            ("sequencer", "sequence", "sequencer"),
+        ):
             name = options.pop(option, None)
             if name is not None:
                 if data[section].get(key, name) != name:
@@ -261,17 +289,21 @@ class PlanParams:
         for key, value in options.items():
             where = [s for s, names in owners.items() if key in names]
             if not where:
-                raise ParameterError(f"unknown option {key!r} (not a plan, grid, legs, "
-                                     f"{planner} or {seq} parameter)")
+                raise ParameterError(
+                    f"unknown option {key!r} (not a plan, grid, legs, {planner} or {seq} parameter)"
+                )
             if len(where) > 1 and set(where) != set(_SHARED.get(key, ())):
-                raise ParameterError(f"option {key!r} is ambiguous ({', '.join(where)}); "
-                                     "pass it in local_params= or sequencer_params=")
+                raise ParameterError(
+                    f"option {key!r} is ambiguous ({', '.join(where)}); "
+                    "pass it in local_params= or sequencer_params="
+                )
             for section in where:  # (a shared name means the same in every section)
                 data.setdefault(section, {})[key] = value
         return cls.from_dict(data, source="<options>")
 
 
 # -- layers: files and flags on top of each other ------------------------------------------
+
 
 def config_layer(path: str | os.PathLike[str], explicit: bool = False) -> dict[str, Any]:
     """The nested parameters of a TOML file, or those a plan.json recorded (to repeat a run).
@@ -311,11 +343,16 @@ def merge_layers(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 # -- helpers -------------------------------------------------------------------------------
 
+
 def _check_plan_extras(p: PlanParams) -> None:
     """Validate and normalise ``approach`` and ``objective``."""
     if p.approach is not None:
-        if isinstance(p.approach, bool) or not isinstance(p.approach, int | float) or \
-                not math.isfinite(p.approach) or p.approach <= 0:
+        if (
+            isinstance(p.approach, bool)
+            or not isinstance(p.approach, int | float)
+            or not math.isfinite(p.approach)
+            or p.approach <= 0
+        ):
             raise ParameterError(f"approach must be a distance > 0 mm, got {p.approach!r}")
         object.__setattr__(p, "approach", float(p.approach))
     if p.objective not in ("length", "time"):
@@ -361,8 +398,9 @@ def _toml_value(v: Any) -> str:
 def _check_keys(d: dict[str, Any], known: Any, section: str, source: str) -> None:
     for k in d:
         if k not in known:
-            raise InputError(f"unknown key {k!r} in {section}; known: {', '.join(sorted(known))}",
-                             path=source)
+            raise InputError(
+                f"unknown key {k!r} in {section}; known: {', '.join(sorted(known))}", path=source
+            )
 
 
 def _build(cls: type, values: dict[str, Any], section: str, source: str) -> Any:
@@ -386,6 +424,7 @@ def _build(cls: type, values: dict[str, Any], section: str, source: str) -> Any:
 
 def _coerce(value: Any, default: Any, what: str, source: str) -> Any:
     """Check ``value`` against the type of the field's default and convert lists to tuples."""
+
     def bad(kind: str) -> InputError:
         return InputError(f"{what} must be {kind}, got {value!r}", path=source)
 
@@ -395,8 +434,11 @@ def _coerce(value: Any, default: Any, what: str, source: str) -> Any:
     elif isinstance(default, int | float):
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise bad("a number")
-        if isinstance(value, float) and not math.isfinite(value) and (
-                not isinstance(default, float) or math.isfinite(default)):
+        if (
+            isinstance(value, float)
+            and not math.isfinite(value)
+            and (not isinstance(default, float) or math.isfinite(default))
+        ):
             raise bad("a finite number")  # (NaN or infinity would reach the Numba kernels)
         if isinstance(value, int) and abs(value) > 2**62:
             raise bad("a number of sensible size")
@@ -415,8 +457,9 @@ def _coerce(value: Any, default: Any, what: str, source: str) -> Any:
     return value
 
 
-def _algorithm(section: dict[str, Any], name: str, key: str, default: str, source: str
-               ) -> tuple[str, Any]:
+def _algorithm(
+    section: dict[str, Any], name: str, key: str, default: str, source: str
+) -> tuple[str, Any]:
     """(algorithm name, its params) from a [local] / [sequence] section; sub-tables named after
     algorithms hold their fields, flat keys apply to the selected one."""
     from weldpath.sequencing.registry import SEQUENCERS
@@ -425,13 +468,19 @@ def _algorithm(section: dict[str, Any], name: str, key: str, default: str, sourc
     names = set(registry)  # (``in`` on a Registry raises for unknown names)
     chosen = section.get(key, default)
     if not isinstance(chosen, str) or chosen not in names:
-        raise InputError(f"[{name}] {key} = {chosen!r} is not one of: "
-                         + ", ".join(sorted(registry)), path=source)
+        raise InputError(
+            f"[{name}] {key} = {chosen!r} is not one of: " + ", ".join(sorted(registry)),
+            path=source,
+        )
     flat = {k: v for k, v in section.items() if k != key and not isinstance(v, dict)}
     for sub, values in section.items():
         if isinstance(values, dict) and sub not in names:
-            raise InputError(f"unknown table [{name}.{sub}]; sub-tables are named after a "
-                             f"{key}: {', '.join(sorted(registry))}", path=source)
+            raise InputError(
+                f"unknown table [{name}.{sub}]; sub-tables are named after a "
+                f"{key}: {', '.join(sorted(registry))}",
+                path=source,
+            )
     values = {**section.get(chosen, {}), **flat}
-    return chosen, _build(registry[chosen].params_type, values, f"[{name}] ({key} {chosen})",
-                          source)
+    return chosen, _build(
+        registry[chosen].params_type, values, f"[{name}] ({key} {chosen})", source
+    )

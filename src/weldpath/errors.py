@@ -36,8 +36,13 @@ class InputError(WeldpathError):
 class JointError(InputError):
     """A weld joint is unusable: duplicate id, bad coordinate, no free cell near it, ..."""
 
-    def __init__(self, message: str, joint_id: str | None = None, path: str | None = None,
-                 line: int | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        joint_id: str | None = None,
+        path: str | None = None,
+        line: int | None = None,
+    ) -> None:
         self.joint_id = joint_id
         super().__init__(message, path=path, line=line)
 
@@ -63,11 +68,14 @@ class UnreachableJointsError(JointError):
             lines.append(f"  ... and {n - self.SHOWN} more")
         if note:
             lines.append(note)
-        lines.append("plan the other joints with --skip-unreachable (skip_unreachable = true; "
-                     "the plan lists the skipped ones), or fix these joints (position, normal), "
-                     "lower the clearance or raise max_snap")
-        super().__init__("\n".join(lines),
-                         joint_id=self.unreachable[0].id if self.unreachable else None)
+        lines.append(
+            "plan the other joints with --skip-unreachable (skip_unreachable = true; "
+            "the plan lists the skipped ones), or fix these joints (position, normal), "
+            "lower the clearance or raise max_snap"
+        )
+        super().__init__(
+            "\n".join(lines), joint_id=self.unreachable[0].id if self.unreachable else None
+        )
 
 
 class GridTooLargeError(WeldpathError):

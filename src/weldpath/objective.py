@@ -40,8 +40,9 @@ OBJECTIVES = ("length", "time")  #: names of ``[plan] objective``
 UNITS = {"length": "mm", "time": "s"}
 
 
-def time_matrix(legs: LegMatrix, robot: RobotParams,
-                memo: dict[Pair, tuple[np.ndarray, float]] | None = None) -> LegMatrix:
+def time_matrix(
+    legs: LegMatrix, robot: RobotParams, memo: dict[Pair, tuple[np.ndarray, float]] | None = None
+) -> LegMatrix:
     """``legs`` with every length replaced by a time, seconds: planned legs by the motion time
     along their waypoints, straight and unplanned pairs by the straight rest-to-rest time (a
     lower bound, see the module docstring), estimates likewise; ``inf`` stays ``inf``.
@@ -94,7 +95,9 @@ def record_objective(plan: Plan, objective: str, bound: float, optimal: bool) ->
     if objective == "time":
         total = float(sum(leg.time_s or 0.0 for leg in plan.legs))
         obj = Objective("time", "s", total, bound, optimal)
-        return dataclasses.replace(plan, objective=obj, lower_bound=None, optimal=None,
-                                   stated_gap=None)
-    return dataclasses.replace(plan, objective=Objective("length", "mm", plan.total_length,
-                                                         plan.lower_bound, plan.optimal))
+        return dataclasses.replace(
+            plan, objective=obj, lower_bound=None, optimal=None, stated_gap=None
+        )
+    return dataclasses.replace(
+        plan, objective=Objective("length", "mm", plan.total_length, plan.lower_bound, plan.optimal)
+    )

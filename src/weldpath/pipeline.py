@@ -58,9 +58,14 @@ log = logging.getLogger(__name__)
 HOME = "home"  #: id of the home position in legs and the leg matrix
 
 
-def plan(workpiece: Workpiece | None, joints: Sequence[Joint], params: PlanParams | None = None,
-         seed: int | None = None, executor: Executor | None = None, progress: bool = False
-         ) -> Plan:
+def plan(
+    workpiece: Workpiece | None,
+    joints: Sequence[Joint],
+    params: PlanParams | None = None,
+    seed: int | None = None,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> Plan:
     """Plan the collision-free weld route through ``joints`` around ``workpiece``.
 
     ``seed`` overrides ``params.seed``; ``executor`` runs the leg batches (default: a fork
@@ -86,9 +91,14 @@ class Stages:
     solver: Solver
 
 
-def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
-               params: PlanParams | None = None, seed: int | None = None,
-               executor: Executor | None = None, progress: bool = False) -> Stages:
+def run_stages(
+    workpiece: Workpiece | None,
+    joints: Sequence[Joint],
+    params: PlanParams | None = None,
+    seed: int | None = None,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> Stages:
     """:func:`plan`, keeping the environment, leg matrix and sequencing problem."""
     from weldpath import progress as bars
 
@@ -96,14 +106,22 @@ def run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
         return _run_stages(workpiece, joints, params, seed, executor, progress)
 
 
-def _run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
-                params: PlanParams | None, seed: int | None, executor: Executor | None,
-                progress: bool) -> Stages:
+def _run_stages(
+    workpiece: Workpiece | None,
+    joints: Sequence[Joint],
+    params: PlanParams | None,
+    seed: int | None,
+    executor: Executor | None,
+    progress: bool,
+) -> Stages:
     p = params or PlanParams()
     seed = p.seed if seed is None else int(seed)
     t0 = time.perf_counter()
-    env = (build_environment(workpiece, joints, p.environment, p.skip_unreachable, home=p.home)
-           if workpiece is not None else None)
+    env = (
+        build_environment(workpiece, joints, p.environment, p.skip_unreachable, home=p.home)
+        if workpiece is not None
+        else None
+    )
     t_env = time.perf_counter() - t0
     unreachable = env.unreachable if env is not None else ()
     check_start(p, unreachable)
@@ -116,18 +134,37 @@ def _run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
         t_est = time.perf_counter()
         legs.estimate = coarse_estimates(env, route.points)
         legs.stats["estimate_time_s"] = time.perf_counter() - t_est
-    legs = plan_legs(env, route.points, route.ids, p.local, p.local_params, seed, p.legs,
-                     pairs=route.initial_pairs(p, legs) if lazy else None, base=legs,
-                     executor=executor, progress=progress,
-                     label="legs, round 1" if lazy else "legs")
+    legs = plan_legs(
+        env,
+        route.points,
+        route.ids,
+        p.local,
+        p.local_params,
+        seed,
+        p.legs,
+        pairs=route.initial_pairs(p, legs) if lazy else None,
+        base=legs,
+        executor=executor,
+        progress=progress,
+        label="legs, round 1" if lazy else "legs",
+    )
     route, legs, isolated = drop_isolated(env, route, legs, p, seed, executor, progress)
     unreachable = in_joint_order(joints, (*unreachable, *no_approach, *isolated))
     from weldpath.objective import make_solver, record_objective
 
     solve = make_solver(route, p, seed, lower_bounds=exact or legs.estimate is None)
     if lazy:
-        legs = refine_legs(env, legs, solve.used_pairs, p.local, p.local_params, seed, p.legs,
-                           executor=executor, progress=progress)
+        legs = refine_legs(
+            env,
+            legs,
+            solve.used_pairs,
+            p.local,
+            p.local_params,
+            seed,
+            p.legs,
+            executor=executor,
+            progress=progress,
+        )
     # refine_legs stops after a round that planned nothing: its last solve is on these legs
     problem, result = solve.last if lazy and solve.last else solve(legs)
     check_reachable(problem, result, legs)
@@ -136,23 +173,51 @@ def _run_stages(workpiece: Workpiece | None, joints: Sequence[Joint],
     if lazy and not result.optimal:
         legs = tighten_bound(env, legs, solve, p, seed, executor, progress)
     bound, optimal = solve.bound(legs, result)
-    times = {"environment": t_env, "estimates": float(legs.stats.get("estimate_time_s", 0.0)),
-             "legs": float(legs.stats["time_s"]),
-             "sequence": solve.time_s, "bound": time.perf_counter() - t_bound}
+    times = {
+        "environment": t_env,
+        "estimates": float(legs.stats.get("estimate_time_s", 0.0)),
+        "legs": float(legs.stats["time_s"]),
+        "sequence": solve.time_s,
+        "bound": time.perf_counter() - t_bound,
+    }
     times["total"] = time.perf_counter() - t0
-    plan_ = assemble(env, joints, route, legs, order, result, bound, optimal, p, seed, times,
-                     workpiece, unreachable)
-    plan_ = robot.annotate(plan_, p.robot, {j.id: j.reference for j in joints},
-                           workpiece.triangles if workpiece is not None else None)
+    plan_ = assemble(
+        env,
+        joints,
+        route,
+        legs,
+        order,
+        result,
+        bound,
+        optimal,
+        p,
+        seed,
+        times,
+        workpiece,
+        unreachable,
+    )
+    plan_ = robot.annotate(
+        plan_,
+        p.robot,
+        {j.id: j.reference for j in joints},
+        workpiece.triangles if workpiece is not None else None,
+    )
     plan_ = record_objective(plan_, p.objective, bound, optimal)
     return Stages(plan_, env, route, legs, problem, result, solve)
 
 
-def plan_job(meshes: Sequence[str | os.PathLike[str]] | None = None,
-             joints: str | os.PathLike[str] | Sequence[Joint] = (), *,
-             local: str | None = None, sequencer: str | None = None, seed: int = 0,
-             config: str | os.PathLike[str] | None = None, executor: Executor | None = None,
-             progress: bool = False, **options: Any) -> Plan:
+def plan_job(
+    meshes: Sequence[str | os.PathLike[str]] | None = None,
+    joints: str | os.PathLike[str] | Sequence[Joint] = (),
+    *,
+    local: str | None = None,
+    sequencer: str | None = None,
+    seed: int = 0,
+    config: str | os.PathLike[str] | None = None,
+    executor: Executor | None = None,
+    progress: bool = False,
+    **options: Any,
+) -> Plan:
     """Convenience entry point (exported as ``weldpath.plan``): files in, plan out.
 
     ``meshes``: mesh files or ``None`` for straight legs; ``joints``: a joint file or a list of
@@ -162,8 +227,7 @@ def plan_job(meshes: Sequence[str | os.PathLike[str]] | None = None,
     :meth:`~weldpath.config.PlanParams.from_options`.
     """
     base = PlanParams.from_toml(config).to_dict() if config is not None else None
-    params = PlanParams.from_options(base, local=local, sequencer=sequencer, seed=seed,
-                                     **options)
+    params = PlanParams.from_options(base, local=local, sequencer=sequencer, seed=seed, **options)
     work = load_workpiece(list(meshes)) if meshes else None
     js = read_joints(joints) if isinstance(joints, str | os.PathLike) else list(joints)
     return plan(work, js, params, executor=executor, progress=progress)
@@ -184,13 +248,17 @@ class Route:
     @classmethod
     def of(cls, env: Environment | None, joints: Sequence[Joint], p: PlanParams) -> Route:
         ids = tuple(j.id for j in joints)
-        pts = (env.virtual_positions() if env is not None
-               else np.array([j.position for j in joints], dtype=np.float64).reshape(-1, 3))
+        pts = (
+            env.virtual_positions()
+            if env is not None
+            else np.array([j.position for j in joints], dtype=np.float64).reshape(-1, 3)
+        )
         start = None
         if p.start is not None:
             if p.start not in ids:
-                raise JointError(f"start joint {p.start!r} is not among the joints",
-                                 joint_id=p.start)
+                raise JointError(
+                    f"start joint {p.start!r} is not among the joints", joint_id=p.start
+                )
             start = ids.index(p.start)
         if p.home is not None:
             home = np.asarray(p.home, dtype=np.float64)
@@ -219,8 +287,10 @@ class Route:
                 k = order.index(self.start)
                 order = order[k:] + order[:k]
             else:  # a heuristic left home for another joint: still honour the start
-                log.warning("sequencer did not leave home for joint %s; moving it first",
-                            self.ids[self.start])
+                log.warning(
+                    "sequencer did not leave home for joint %s; moving it first",
+                    self.ids[self.start],
+                )
                 order.remove(self.start)
                 order.insert(0, self.start)
         return tuple(order)
@@ -229,9 +299,14 @@ class Route:
         """The route through the points ``keep`` (increasing indices; home, if any, last)."""
         joints = [i for i in keep if i < self.n]
         start = joints.index(self.start) if self.start is not None else None
-        return Route(tuple(self.ids[i] for i in keep), self.points[list(keep)].copy(),
-                     len(joints), start, self.has_home,
-                     None if self.virtual is None else self.virtual[joints].copy())
+        return Route(
+            tuple(self.ids[i] for i in keep),
+            self.points[list(keep)].copy(),
+            len(joints),
+            start,
+            self.has_home,
+            None if self.virtual is None else self.virtual[joints].copy(),
+        )
 
     def nodes(self, order: Sequence[int], closed: bool) -> list[int]:
         """Point indices the route passes, with home at both ends or the first joint again."""
@@ -257,8 +332,7 @@ class Solver:
     any route), so the optimum leaves home for the start joint; ``C`` is taken off the bound.
     """
 
-    def __init__(self, route: Route, p: PlanParams, seed: int, lower_bounds: bool = True
-                 ) -> None:
+    def __init__(self, route: Route, p: PlanParams, seed: int, lower_bounds: bool = True) -> None:
         self.route, self.p, self.seed = route, p, seed
         self.lower_bounds = lower_bounds  #: sequence unplanned pairs on their lower bounds
         self.time_s = 0.0
@@ -266,8 +340,9 @@ class Solver:
         self.offset = 0.0
         self.last: tuple[SequenceProblem, SequenceResult] | None = None
 
-    def problem(self, legs: LegMatrix, bounds: bool = False, settle: bool = False
-                ) -> SequenceProblem:
+    def problem(
+        self, legs: LegMatrix, bounds: bool = False, settle: bool = False
+    ) -> SequenceProblem:
         """The sequencing problem on ``legs``; ``bounds``: on the matrix of lower bounds
         (planned lengths, straight lines elsewhere) that plan bounds are computed on;
         ``settle``: on planned legs only (see ``LegParams.explore_rounds``)."""
@@ -291,12 +366,17 @@ class Solver:
 
         settle = not self.lower_bounds and self.rounds >= self.p.legs.explore_rounds
         t0 = time.perf_counter()
-        for planned_only in ((True, False) if settle else (False,)):
+        for planned_only in (True, False) if settle else (False,):
             problem = self.problem(legs, settle=planned_only)
             if self.last is not None and self.last[0].n == problem.n:
                 problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
-            result = solve_sequence(problem, self.p.sequencer, self.p.sequencer_params,
-                                    np.random.default_rng(self.seed), allow_missing=True)
+            result = solve_sequence(
+                problem,
+                self.p.sequencer,
+                self.p.sequencer_params,
+                np.random.default_rng(self.seed),
+                allow_missing=True,
+            )
             if not result.stats.get("missing_legs"):  # (settling failed: explore once more)
                 break
         self.time_s += time.perf_counter() - t0
@@ -346,13 +426,21 @@ class Solver:
             n = self.route.n
             h = problem.dist[n, :n] - self.offset
             h[self.route.start] += self.offset
-            problem = with_home(SequenceProblem(problem.dist[:n, :n], problem.ids[:n]), h,
-                                home_id=HOME)
+            problem = with_home(
+                SequenceProblem(problem.dist[:n, :n], problem.ids[:n]), h, home_id=HOME
+            )
         return problem
 
 
-def tighten_bound(env: Environment | None, legs: LegMatrix, solve: Solver, p: PlanParams,
-                  seed: int, executor: Executor | None, progress: bool) -> LegMatrix:
+def tighten_bound(
+    env: Environment | None,
+    legs: LegMatrix,
+    solve: Solver,
+    p: PlanParams,
+    seed: int,
+    executor: Executor | None,
+    progress: bool,
+) -> LegMatrix:
     """Plan the unplanned legs the 1-tree bound rests on, ``p.legs.bound_rounds`` times.
 
     In lazy mode an unplanned pair counts at its straight-line length; on a car body the
@@ -365,9 +453,20 @@ def tighten_bound(env: Environment | None, legs: LegMatrix, solve: Solver, p: Pl
         if not pairs:
             break
         log.info("bound round %d: the bound rests on %d unplanned legs", k + 1, len(pairs))
-        legs = plan_legs(env, legs.points, legs.ids, p.local, p.local_params, seed, p.legs,
-                         pairs=pairs, base=legs, executor=executor, progress=progress,
-                         label=f"legs for the bound, round {k + 1}")
+        legs = plan_legs(
+            env,
+            legs.points,
+            legs.ids,
+            p.local,
+            p.local_params,
+            seed,
+            p.legs,
+            pairs=pairs,
+            base=legs,
+            executor=executor,
+            progress=progress,
+            label=f"legs for the bound, round {k + 1}",
+        )
     return legs
 
 
@@ -378,19 +477,36 @@ def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegM
         return
     pairs = legs.missing_pairs()
     listed = ", ".join(f"{a}-{b}" for a, b in pairs[:20]) + (" ..." if len(pairs) > 20 else "")
-    capped = (f" ({len(legs.capped)} of them because the planner's search budget ran out: "
-              "raise its max_expansions)" if legs.capped else "")
+    capped = (
+        f" ({len(legs.capped)} of them because the planner's search budget ran out: "
+        "raise its max_expansions)"
+        if legs.capped
+        else ""
+    )
     raise NoPathError(
         f"no collision-free path for {len(pairs)} joint pair(s) ({listed}){capped} and no weld "
         f"order avoids them (the best order still needs "
         f"{', '.join(f'{a}-{b}' for a, b in used)}); "
-        "check those joints, lower the clearance or use a finer cell", pairs=pairs)
+        "check those joints, lower the clearance or use a finer cell",
+        pairs=pairs,
+    )
 
 
-def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, legs: LegMatrix,
-             order: Sequence[int], result: SequenceResult, bound: float, optimal: bool,
-             p: PlanParams, seed: int, times: dict[str, float],
-             workpiece: Workpiece | None, unreachable: Sequence[Unreachable] = ()) -> Plan:
+def assemble(
+    env: Environment | None,
+    joints: Sequence[Joint],
+    route: Route,
+    legs: LegMatrix,
+    order: Sequence[int],
+    result: SequenceResult,
+    bound: float,
+    optimal: bool,
+    p: PlanParams,
+    seed: int,
+    times: dict[str, float],
+    workpiece: Workpiece | None,
+    unreachable: Sequence[Unreachable] = (),
+) -> Plan:
     """The :class:`Plan`: legs along the route, totals, provenance and statistics.
 
     ``joints`` are all the job's joints; those in ``unreachable`` get no virtual joint."""
@@ -400,17 +516,26 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
         wp = legs.path(a, b)
         source = "straight" if legs.source(a, b) == "straight" else p.local
         clear = env.checker.polyline_clearance(wp) if env is not None else None
-        plan_legs_.append(Leg(route.ids[a], route.ids[b], float(legs.dist[a, b]), wp, source,
-                              clear))
+        plan_legs_.append(
+            Leg(route.ids[a], route.ids[b], float(legs.dist[a, b]), wp, source, clear)
+        )
     at = {jid: i for i, jid in enumerate(route.ids[: route.n])}
     virtual = route.points if route.virtual is None else route.virtual
-    pj = tuple(PlanJoint(j.id, np.asarray(j.position, dtype=np.float64),
-                         virtual[at[j.id]].copy() if j.id in at else None, j.normal,
-                         route.points[at[j.id]].copy()
-                         if j.id in at and route.virtual is not None else None)
-               for j in joints)
-    meshes = tuple(MeshRef(_mesh_path(s.path), s.sha256) for s in workpiece.sources
-                   ) if workpiece is not None else ()
+    pj = tuple(
+        PlanJoint(
+            j.id,
+            np.asarray(j.position, dtype=np.float64),
+            virtual[at[j.id]].copy() if j.id in at else None,
+            j.normal,
+            route.points[at[j.id]].copy() if j.id in at and route.virtual is not None else None,
+        )
+        for j in joints
+    )
+    meshes = (
+        tuple(MeshRef(_mesh_path(s.path), s.sha256) for s in workpiece.sources)
+        if workpiece is not None
+        else ()
+    )
     total = float(sum(leg.length for leg in plan_legs_))
     gap = (total - bound) / bound if bound is not None and bound > 0 else None
     return Plan(
@@ -433,39 +558,65 @@ def assemble(env: Environment | None, joints: Sequence[Joint], route: Route, leg
     )
 
 
-def plan_parameters(p: PlanParams, seed: int, env: Environment | None, legs: Sequence[Leg]
-                    ) -> dict[str, Any]:
+def plan_parameters(
+    p: PlanParams, seed: int, env: Environment | None, legs: Sequence[Leg]
+) -> dict[str, Any]:
     """The plan file's ``parameters``: the headline values plus the full config to repeat it."""
     config = p.to_dict()
     config["plan"]["seed"] = seed
     g = p.environment.grid
-    return {"cell": g.cell, "clearance": g.clearance if env is not None else 0.0,
-            "rule": g.rule, "local": p.local, "planners": sorted({leg.planner for leg in legs}),
-            "sequencer": p.sequencer, "seed": seed, "straight_first": p.legs.straight_first,
-            "approach": p.approach, "objective": p.objective, "config": config}
+    return {
+        "cell": g.cell,
+        "clearance": g.clearance if env is not None else 0.0,
+        "rule": g.rule,
+        "local": p.local,
+        "planners": sorted({leg.planner for leg in legs}),
+        "sequencer": p.sequencer,
+        "seed": seed,
+        "straight_first": p.legs.straight_first,
+        "approach": p.approach,
+        "objective": p.objective,
+        "config": config,
+    }
 
 
-def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult
-               ) -> dict[str, Any]:
+def statistics(env: Environment | None, legs: LegMatrix, result: SequenceResult) -> dict[str, Any]:
     """Solver statistics for the plan file: legs, sequencer (with its history), grid."""
     out: dict[str, Any] = {
         "legs": dict(legs.stats),
         "leg_rounds": list(legs.rounds),
-        "sequencer": {"name": result.sequencer, "iterations": result.iterations,
-                      "time_s": result.time_s, "optimal": result.optimal,
-                      "length": result.length, "history": list(result.history),
-                      "stats": dict(result.stats)},
+        "sequencer": {
+            "name": result.sequencer,
+            "iterations": result.iterations,
+            "time_s": result.time_s,
+            "optimal": result.optimal,
+            "length": result.length,
+            "history": list(result.history),
+            "stats": dict(result.stats),
+        },
     }
     if env is not None:
         g = env.grid
         coarse = env.coarse
-        out["coarse"] = ({"block": coarse.block, "regions": coarse.n_regions,
-                          "edges": len(coarse.indices) // 2, "time_s": coarse.time_s,
-                          "bytes": coarse.nbytes} if coarse is not None else None)
-        out["environment"] = {"shape": list(g.shape), "cells": g.n_cells,
-                              "obstacle_cells": g.obstacle_cells, "time_s": env.time_s,
-                              "warnings": list(env.warnings),
-                              "virtual_offsets": {v.id: v.offset for v in env.virtual}}
+        out["coarse"] = (
+            {
+                "block": coarse.block,
+                "regions": coarse.n_regions,
+                "edges": len(coarse.indices) // 2,
+                "time_s": coarse.time_s,
+                "bytes": coarse.nbytes,
+            }
+            if coarse is not None
+            else None
+        )
+        out["environment"] = {
+            "shape": list(g.shape),
+            "cells": g.n_cells,
+            "obstacle_cells": g.obstacle_cells,
+            "time_s": env.time_s,
+            "warnings": list(env.warnings),
+            "virtual_offsets": {v.id: v.offset for v in env.virtual},
+        }
     return out
 
 

@@ -45,8 +45,14 @@ REASON_OUTSIDE = "outside the grid"
 REASON_NORMAL_SIDE = "no free cell on its normal side within max_snap"
 REASON_NO_LEG = "no collision-free leg to any other joint"
 REASON_APPROACH = "approach move not clear"  #: weldpath.approach: the approach rule fails
-REASONS = (REASON_SEALED, REASON_SHELL, REASON_OUTSIDE, REASON_NORMAL_SIDE, REASON_NO_LEG,
-           REASON_APPROACH)
+REASONS = (
+    REASON_SEALED,
+    REASON_SHELL,
+    REASON_OUTSIDE,
+    REASON_NORMAL_SIDE,
+    REASON_NO_LEG,
+    REASON_APPROACH,
+)
 
 
 @dataclass(frozen=True)
@@ -203,9 +209,14 @@ def joints_digest(joints: Any) -> str:
     import hashlib
     import json
 
-    rows = [[str(j.id), [float(v) for v in np.asarray(j.position).reshape(-1)],
-             None if j.normal is None else [float(v) for v in np.asarray(j.normal).reshape(-1)]]
-            for j in joints]
+    rows = [
+        [
+            str(j.id),
+            [float(v) for v in np.asarray(j.position).reshape(-1)],
+            None if j.normal is None else [float(v) for v in np.asarray(j.normal).reshape(-1)],
+        ]
+        for j in joints
+    ]
     text = json.dumps(rows, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode()).hexdigest()
 

@@ -31,5 +31,6 @@ def bar(total: float | None, desc: str, unit: str = "it") -> Any:
     """A tqdm bar (disabled unless :func:`shown` is on); use as a context manager."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False,
-                disable=not _SHOWN.get())
+    return tqdm(
+        total=total, desc=desc, unit=unit, file=sys.stderr, leave=False, disable=not _SHOWN.get()
+    )

@@ -33,8 +33,7 @@ def check_start(p: PlanParams, unreachable: Sequence[Unreachable]) -> None:
     """A start joint that cannot be reached is an error even with ``skip_unreachable``."""
     for u in unreachable:
         if u.id == p.start:
-            raise JointError(f"start joint {u.id!r} cannot be reached: {u.reason}",
-                             joint_id=u.id)
+            raise JointError(f"start joint {u.id!r} cannot be reached: {u.reason}", joint_id=u.id)
 
 
 def isolated_joints(legs: LegMatrix, n: int) -> list[int]:
@@ -52,9 +51,15 @@ def isolated_joints(legs: LegMatrix, n: int) -> list[int]:
     return np.flatnonzero(suspect & ~reach).tolist()
 
 
-def drop_isolated(env: Environment | None, route: Route, legs: LegMatrix, p: PlanParams,
-                  seed: int, executor: Executor | None = None, progress: bool = False
-                  ) -> tuple[Route, LegMatrix, tuple[Unreachable, ...]]:
+def drop_isolated(
+    env: Environment | None,
+    route: Route,
+    legs: LegMatrix,
+    p: PlanParams,
+    seed: int,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> tuple[Route, LegMatrix, tuple[Unreachable, ...]]:
     """Find the joints with no collision-free leg to any other joint and, with
     ``p.skip_unreachable``, take them out of the route and leg matrix (else raise
     :class:`UnreachableJointsError` naming all of them).
@@ -65,11 +70,23 @@ def drop_isolated(env: Environment | None, route: Route, legs: LegMatrix, p: Pla
     """
     n = route.n
     found = isolated_joints(legs, n) if env is not None and n > 1 else []
-    todo = sorted({(min(i, j), max(i, j)) for i in found for j in range(n)
-                   if j != i and not legs.exact[i, j]})
+    todo = sorted(
+        {(min(i, j), max(i, j)) for i in found for j in range(n) if j != i and not legs.exact[i, j]}
+    )
     if todo:
-        legs = plan_legs(env, legs.points, legs.ids, p.local, p.local_params, seed, p.legs,
-                         pairs=todo, base=legs, executor=executor, progress=progress)
+        legs = plan_legs(
+            env,
+            legs.points,
+            legs.ids,
+            p.local,
+            p.local_params,
+            seed,
+            p.legs,
+            pairs=todo,
+            base=legs,
+            executor=executor,
+            progress=progress,
+        )
         found = isolated_joints(legs, n)
     if not found:
         return route, legs, ()
@@ -79,15 +96,16 @@ def drop_isolated(env: Environment | None, route: Route, legs: LegMatrix, p: Pla
     check_start(p, lost)
     if len(found) == n:
         raise UnreachableJointsError(lost, note="no joint is left to plan")
-    log.warning("%d joint(s) without a collision-free leg to any other joint are skipped: %s",
-                len(lost), ", ".join(u.id for u in lost[:20]) + (" ..." if len(lost) > 20
-                                                                 else ""))
+    log.warning(
+        "%d joint(s) without a collision-free leg to any other joint are skipped: %s",
+        len(lost),
+        ", ".join(u.id for u in lost[:20]) + (" ..." if len(lost) > 20 else ""),
+    )
     keep = [i for i in range(len(route.ids)) if i not in set(found)]
     return route.subset(keep), legs.subset(keep), lost
 
 
-def in_joint_order(joints: Sequence[Joint], lost: Sequence[Unreachable]
-                    ) -> tuple[Unreachable, ...]:
+def in_joint_order(joints: Sequence[Joint], lost: Sequence[Unreachable]) -> tuple[Unreachable, ...]:
     """``lost`` sorted like ``joints`` (by id)."""
     at = {j.id: k for k, j in enumerate(joints)}
     return tuple(sorted(lost, key=lambda u: at.get(u.id, len(at))))

@@ -24,17 +24,22 @@ def test_jobs_file_paths_are_relative_to_it_and_layers_merge(jobs_file: Path) ->
     assert jobs[1].params == {"legs": {"mode": "all"}, "plan": {"seed": 2, "closed": True}}
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    ("[[job]]\nname = 'a'\njoints = 'j.csv'\n[[job]]\nname = 'a'\njoints = 'j.csv'\n",
-     "duplicate job name"),
-    ("[[job]]\nname = 'a/b'\njoints = 'j.csv'\n", "folder name"),
-    ("[[job]]\nname = 'a'\n", "joints"),
-    ("[[job]]\nname = 'a'\njoints = 'j.csv'\nmesh = 'x.stl'\n", "unknown key 'mesh'"),
-    ("[defaults]\nseed = 1\n", "unknown key 'seed'"),
-    ("title = 'x'\n", "unknown table"),
-    ("[defaults]\n", "no jobs"),
-    ("[[job]]\nname = 'a'\njoints = 'j.csv'\nunits = 'ft'\n", "units"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "[[job]]\nname = 'a'\njoints = 'j.csv'\n[[job]]\nname = 'a'\njoints = 'j.csv'\n",
+            "duplicate job name",
+        ),
+        ("[[job]]\nname = 'a/b'\njoints = 'j.csv'\n", "folder name"),
+        ("[[job]]\nname = 'a'\n", "joints"),
+        ("[[job]]\nname = 'a'\njoints = 'j.csv'\nmesh = 'x.stl'\n", "unknown key 'mesh'"),
+        ("[defaults]\nseed = 1\n", "unknown key 'seed'"),
+        ("title = 'x'\n", "unknown table"),
+        ("[defaults]\n", "no jobs"),
+        ("[[job]]\nname = 'a'\njoints = 'j.csv'\nunits = 'ft'\n", "units"),
+    ],
+)
 def test_bad_jobs_files_name_the_problem(tmp_path: Path, text: str, message: str) -> None:
     path = tmp_path / "jobs.toml"
     path.write_text(text, encoding="utf-8")
@@ -44,7 +49,8 @@ def test_bad_jobs_files_name_the_problem(tmp_path: Path, text: str, message: str
 
 
 def test_every_job_planned_a_failing_one_reported_and_unchanged_ones_skipped(
-        jobs_file: Path, tmp_path: Path) -> None:
+    jobs_file: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "out"
     jobs = read_jobs(jobs_file)
     first = run_batch(jobs, out, NO_CACHE)
@@ -65,8 +71,9 @@ def test_every_job_planned_a_failing_one_reported_and_unchanged_ones_skipped(
     assert again[0].plan is not None and again[0].plan.total_length == plan.total_length
     # execution knobs do not make a job stale; the parameters and the joint file do
     assert run_batch(jobs, out, {"legs": {"cache": False, "workers": 1}})[0].status == "skipped"
-    assert run_batch(jobs, out, {"legs": {"cache": False}, "plan": {"seed": 5}}
-                     )[0].status == "planned"
+    assert (
+        run_batch(jobs, out, {"legs": {"cache": False}, "plan": {"seed": 5}})[0].status == "planned"
+    )
     joints = jobs_file.parent / "paper" / "joints.csv"
     joints.write_text(joints.read_text(encoding="utf-8") + "\n", encoding="utf-8")
     assert [r.status for r in run_batch(jobs, out, NO_CACHE)][:2] == ["planned", "planned"]

@@ -131,7 +131,10 @@ def test_unreadable_plan_exits_2(tmp_path: Path) -> None:
 
 def test_home_plan_passes(tmp_path: Path) -> None:
     s = write_clamp_scene(tmp_path)
-    p = plan(s.workpiece, s.joints, PlanParams(local=detour_planner(), legs=quick_legs(),
-                                               home=(0.0, -45.0, 30.0)))
+    p = plan(
+        s.workpiece,
+        s.joints,
+        PlanParams(local=detour_planner(), legs=quick_legs(), home=(0.0, -45.0, 30.0)),
+    )
     r = run_cli("check", write_plan(p, tmp_path / "plan.json"))
     assert r.returncode == 0, r.stdout

@@ -10,21 +10,33 @@ from tests.cli.helpers import run_cli
 
 
 @pytest.mark.parametrize("scene", ["paper", "fixture"])
-def test_demo_writes_a_self_contained_plan_that_passes_check(tmp_path: Path, scene: str,
-                                                              monkeypatch: pytest.MonkeyPatch
-                                                              ) -> None:
+def test_demo_writes_a_self_contained_plan_that_passes_check(
+    tmp_path: Path, scene: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setenv("WELDPATH_CACHE", str(tmp_path / "cache"))  # not the user's cache
     out = tmp_path / "demo"
     # astar26 keeps the test quick (the default any-angle planner costs ~15 s of CPU here)
     r = run_cli("demo", "--scene", scene, "--out", out, "--json", "--local", "astar26")
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout)
-    for name in ("plan.json", "plan.png", "plan.html", "convergence.png", "joints.csv",
-                 "part.stl", "weldpath.mod", "weldpath.src", "weldpath.dat", "WELDPATH.ls"):
+    for name in (
+        "plan.json",
+        "plan.png",
+        "plan.html",
+        "convergence.png",
+        "joints.csv",
+        "part.stl",
+        "weldpath.mod",
+        "weldpath.src",
+        "weldpath.dat",
+        "WELDPATH.ls",
+    ):
         assert (out / name).stat().st_size > 0, name
     data = json.loads((out / "plan.json").read_text())
-    assert all(not Path(m["path"]).is_absolute() and (out / m["path"]).is_file()
-               for m in data["workpiece"]["meshes"])
+    assert all(
+        not Path(m["path"]).is_absolute() and (out / m["path"]).is_file()
+        for m in data["workpiece"]["meshes"]
+    )
     assert sorted(data["sequence"], key=int) == [str(i) for i in range(1, 16)]
     assert len(data["poses"]) == 15 and data["cycle_time"]["total"] > 0
     rows = {row["what"]: row for row in report["rows"]}
@@ -42,26 +54,36 @@ def test_demo_writes_a_self_contained_plan_that_passes_check(tmp_path: Path, sce
     assert c.stdout.startswith("OK")
 
 
-def test_demo_welds_only_for_the_generated_body(tmp_path: Path,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_demo_welds_only_for_the_generated_body(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from weldpath.cli.main import main
 
-    assert main(["demo", "--scene", "paper", "--welds", "40", "--out",
-                 str(tmp_path / "d")]) == 2
+    assert main(["demo", "--scene", "paper", "--welds", "40", "--out", str(tmp_path / "d")]) == 2
     assert "welds" in capsys.readouterr().err
     assert not (tmp_path / "d" / "plan.json").exists()
 
 
-def test_plan_states_the_grid_before_building_it(tmp_path: Path,
-                                                 capsys: pytest.CaptureFixture[str]) -> None:
+def test_plan_states_the_grid_before_building_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """A grid over --max-memory is refused with its size named, before any planning."""
     from weldpath.cli.main import main
     from weldpath.scenes import get_scene
 
     scene = get_scene("fixture")
-    args = ["plan", *[a for m in scene.meshes for a in ("--mesh", str(m))], "--joints",
-            str(scene.joints), "--out", str(tmp_path / "p"), "--cell", "0.5",
-            "--max-memory", "0.01"]
+    args = [
+        "plan",
+        *[a for m in scene.meshes for a in ("--mesh", str(m))],
+        "--joints",
+        str(scene.joints),
+        "--out",
+        str(tmp_path / "p"),
+        "--cell",
+        "0.5",
+        "--max-memory",
+        "0.01",
+    ]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "weldpath: grid " in err and " M cells of 0.5 mm, about " in err

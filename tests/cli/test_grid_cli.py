@@ -24,8 +24,17 @@ def test_grid_json(job: tuple[Path, Path]) -> None:
     r = run_cli("grid", "--mesh", mesh, "--joints", joints, "--json")
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
-    for key in ("cell", "clearance", "rule", "shape", "origin", "obstacle_cells", "free_cells",
-                "time_s", "virtual_joints"):
+    for key in (
+        "cell",
+        "clearance",
+        "rule",
+        "shape",
+        "origin",
+        "obstacle_cells",
+        "free_cells",
+        "time_s",
+        "virtual_joints",
+    ):
         assert key in info
     assert info["cell"] == 5.0 and info["rule"] == "distance"
     assert info["obstacle_cells"] + info["free_cells"] == info["cells"]
@@ -36,8 +45,23 @@ def test_grid_json(job: tuple[Path, Path]) -> None:
 def test_grid_options_and_png(job: tuple[Path, Path], tmp_path: Path) -> None:
     mesh, joints = job
     png = tmp_path / "grid.png"
-    r = run_cli("grid", "--mesh", mesh, "--joints", joints, "--cell", "4", "--clearance", "3",
-                "--rule", "paper", "--bounds=-60,-60,-20,60,60,20", "--png", png, "--json")
+    r = run_cli(
+        "grid",
+        "--mesh",
+        mesh,
+        "--joints",
+        joints,
+        "--cell",
+        "4",
+        "--clearance",
+        "3",
+        "--rule",
+        "paper",
+        "--bounds=-60,-60,-20,60,60,20",
+        "--png",
+        png,
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     assert info["cell"] == 4.0 and info["clearance"] == 3.0 and info["rule"] == "paper"
@@ -75,8 +99,11 @@ def test_bad_meshes(job: tuple[Path, Path], tmp_path: Path) -> None:
     empty = tmp_path / "empty.stl"
     empty.write_bytes(b"")
     _expect_input_error(run_cli("grid", "--mesh", empty, "--joints", joints), "empty.stl")
-    _expect_input_error(run_cli("grid", "--mesh", tmp_path / "nope.stl", "--joints", joints),
-                        "nope.stl", "not found")
+    _expect_input_error(
+        run_cli("grid", "--mesh", tmp_path / "nope.stl", "--joints", joints),
+        "nope.stl",
+        "not found",
+    )
     bad = tmp_path / "bad.ply"
     bad.write_text("ply\nformat nonsense\n")
     _expect_input_error(run_cli("grid", "--mesh", bad, "--joints", joints), "bad.ply")
@@ -85,8 +112,9 @@ def test_bad_meshes(job: tuple[Path, Path], tmp_path: Path) -> None:
 def test_joint_that_cannot_be_snapped_is_named(job: tuple[Path, Path]) -> None:
     mesh, joints = job
     joints.write_text("id,x,y,z,nx,ny,nz\nA,-30,0,2,0,0,1\nW7,0,0,0,1,0,0\n")  # along plate
-    _expect_input_error(run_cli("grid", "--mesh", mesh, "--joints", joints, "--max-snap", "2"),
-                        "joint W7")
+    _expect_input_error(
+        run_cli("grid", "--mesh", mesh, "--joints", joints, "--max-snap", "2"), "joint W7"
+    )
 
 
 def test_warnings_far_joint_and_metres(job: tuple[Path, Path], tmp_path: Path) -> None:
@@ -103,10 +131,14 @@ def test_warnings_far_joint_and_metres(job: tuple[Path, Path], tmp_path: Path) -
 
 def test_bad_parameters_exit_2(job: tuple[Path, Path]) -> None:
     mesh, joints = job
-    _expect_input_error(run_cli("grid", "--mesh", mesh, "--joints", joints, "--cell", "-1"),
-                        "cell")
-    _expect_input_error(run_cli("grid", "--mesh", mesh, "--joints", joints, "--bounds", "1,2,3"),
-                        "bounds")
-    _expect_input_error(run_cli("grid", "--mesh", mesh, "--joints", joints, "--cell", "0.05",
-                                "--max-memory", "0.01"), "GiB")
+    _expect_input_error(run_cli("grid", "--mesh", mesh, "--joints", joints, "--cell", "-1"), "cell")
+    _expect_input_error(
+        run_cli("grid", "--mesh", mesh, "--joints", joints, "--bounds", "1,2,3"), "bounds"
+    )
+    _expect_input_error(
+        run_cli(
+            "grid", "--mesh", mesh, "--joints", joints, "--cell", "0.05", "--max-memory", "0.01"
+        ),
+        "GiB",
+    )
     _expect_input_error(run_cli("grid", "--joints", joints), "--mesh")

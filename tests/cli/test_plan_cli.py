@@ -17,8 +17,19 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> ClampScene:
 
 def _plan(scene: ClampScene, out: Path, *extra: str) -> dict:
     meshes = [a for m in scene.meshes for a in ("--mesh", m)]
-    args = ["plan", *meshes, "--joints", scene.joints_file, "--out", out, "--workers", "1",
-            "--no-cache", "--json", *extra]
+    args = [
+        "plan",
+        *meshes,
+        "--joints",
+        scene.joints_file,
+        "--out",
+        out,
+        "--workers",
+        "1",
+        "--no-cache",
+        "--json",
+        *extra,
+    ]
     r = run_cli(*args)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
@@ -43,8 +54,21 @@ def test_plan_writes_files_and_check_passes(scene: ClampScene, tmp_path: Path) -
 
 
 def test_text_summary(scene: ClampScene, tmp_path: Path) -> None:
-    args = ["plan", "--mesh", scene.meshes[0], "--mesh", scene.meshes[1], "--joints",
-            scene.joints_file, "--out", tmp_path, "--workers", "1", "--no-cache", "--no-figures"]
+    args = [
+        "plan",
+        "--mesh",
+        scene.meshes[0],
+        "--mesh",
+        scene.meshes[1],
+        "--joints",
+        scene.joints_file,
+        "--out",
+        tmp_path,
+        "--workers",
+        "1",
+        "--no-cache",
+        "--no-figures",
+    ]
     r = run_cli(*args)
     assert r.returncode == 0, r.stderr
     for word in ("sequence", "total", "optimal", "times", "plan.json"):
@@ -53,8 +77,16 @@ def test_text_summary(scene: ClampScene, tmp_path: Path) -> None:
 
 
 def test_no_mesh_plan_is_pure_sequencing(scene: ClampScene, tmp_path: Path) -> None:
-    r = run_cli("plan", "--joints", scene.joints_file, "--out", tmp_path, "--json",
-                "--no-figures", "--closed")
+    r = run_cli(
+        "plan",
+        "--joints",
+        scene.joints_file,
+        "--out",
+        tmp_path,
+        "--json",
+        "--no-figures",
+        "--closed",
+    )
     assert r.returncode == 0, r.stderr
     data = json.loads((tmp_path / "plan.json").read_text())
     assert data["workpiece"]["meshes"] == [] and data["closed"]
@@ -64,8 +96,10 @@ def test_no_mesh_plan_is_pure_sequencing(scene: ClampScene, tmp_path: Path) -> N
 
 def test_config_file_and_flag_precedence(scene: ClampScene, tmp_path: Path) -> None:
     cfg = tmp_path / "job.toml"
-    cfg.write_text('[sequence]\nsequencer = "pso"\niterations = 7\n[plan]\nstart = "2"\n'
-                   'seed = 5\n[legs]\ncache = false\nworkers = 1\n')
+    cfg.write_text(
+        '[sequence]\nsequencer = "pso"\niterations = 7\n[plan]\nstart = "2"\n'
+        "seed = 5\n[legs]\ncache = false\nworkers = 1\n"
+    )
     summary = _plan(scene, tmp_path / "a", "--config", cfg, "--start", "3", "--no-figures")
     data = json.loads((tmp_path / "a" / "plan.json").read_text())
     config = data["parameters"]["config"]
@@ -77,15 +111,23 @@ def test_config_file_and_flag_precedence(scene: ClampScene, tmp_path: Path) -> N
     assert data["parameters"]["seed"] == 5
     assert len(data["statistics"]["sequencer"]["history"]) == 7
     # a plan file repeats its own run
-    again = _plan(scene, tmp_path / "b", "--config", tmp_path / "a" / "plan.json",
-                  "--no-figures")
+    again = _plan(scene, tmp_path / "b", "--config", tmp_path / "a" / "plan.json", "--no-figures")
     assert again["sequence"] == summary["sequence"]
     assert again["total_length"] == summary["total_length"]
 
 
 def test_set_overrides_algorithm_parameters(scene: ClampScene, tmp_path: Path) -> None:
-    _plan(scene, tmp_path, "--global", "pso", "--set", "sequence.particles=3",
-          "--set", "iterations=4", "--no-figures")
+    _plan(
+        scene,
+        tmp_path,
+        "--global",
+        "pso",
+        "--set",
+        "sequence.particles=3",
+        "--set",
+        "iterations=4",
+        "--no-figures",
+    )
     cfg = json.loads((tmp_path / "plan.json").read_text())["parameters"]["config"]
     assert cfg["sequence"]["particles"] == 3 and cfg["sequence"]["iterations"] == 4
 
@@ -100,8 +142,20 @@ def test_bad_config_key_exits_2_naming_it(scene: ClampScene, tmp_path: Path) -> 
 
 def test_no_path_exits_3_naming_the_pairs(tmp_path: Path) -> None:
     s = write_clamp_scene(tmp_path / "s", ((-30, 0), (-30, 10), (30, 5), (30, -5)))
-    r = run_cli("plan", "--mesh", s.meshes[0], "--mesh", s.meshes[1], "--joints",
-                s.joints_file, "--local", "straight", "--out", tmp_path / "o", "--no-cache")
+    r = run_cli(
+        "plan",
+        "--mesh",
+        s.meshes[0],
+        "--mesh",
+        s.meshes[1],
+        "--joints",
+        s.joints_file,
+        "--local",
+        "straight",
+        "--out",
+        tmp_path / "o",
+        "--no-cache",
+    )
     assert r.returncode == 3, r.stderr
     assert "1-3" in r.stderr and "2-3" in r.stderr
     assert not (tmp_path / "o" / "plan.json").exists()

@@ -22,8 +22,16 @@ def test_scene_command_writes_a_job_grid_can_read(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == ["clamps.stl", "joints.csv", "part.stl"]
-    r = run_cli("grid", "--mesh", out / "part.stl", "--mesh", out / "clamps.stl", "--joints",
-                out / "joints.csv", "--json")
+    r = run_cli(
+        "grid",
+        "--mesh",
+        out / "part.stl",
+        "--mesh",
+        out / "clamps.stl",
+        "--joints",
+        out / "joints.csv",
+        "--json",
+    )
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     demo = json.loads(run_cli("grid", "--demo", "fixture", "--json").stdout)
@@ -45,15 +53,19 @@ def test_scene_biw_in_process(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert (again / "joints.csv").read_bytes() == (out / "joints.csv").read_bytes()
 
 
-@pytest.mark.parametrize("argv", [
-    ["scene", "paper", "--welds", "5"],
-    ["scene", "fixture", "--seed", "1"],
-    ["scene", "biw", "--welds", "0"],
-    ["scene", "biw", "--welds", "100000"],
-    ["scene", "biw", "--welds", "many"],
-])
-def test_scene_bad_arguments_exit_2(argv: list[str], tmp_path: Path,
-                                    capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["scene", "paper", "--welds", "5"],
+        ["scene", "fixture", "--seed", "1"],
+        ["scene", "biw", "--welds", "0"],
+        ["scene", "biw", "--welds", "100000"],
+        ["scene", "biw", "--welds", "many"],
+    ],
+)
+def test_scene_bad_arguments_exit_2(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from weldpath.cli.main import main
 
     with contextlib.suppress(SystemExit):  # argparse's own errors exit 2 by SystemExit
@@ -63,8 +75,9 @@ def test_scene_bad_arguments_exit_2(argv: list[str], tmp_path: Path,
     assert not (tmp_path / "x").exists()
 
 
-def test_scene_out_is_an_existing_file_exit_2(tmp_path: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_scene_out_is_an_existing_file_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from weldpath.cli.main import main
 
     target = tmp_path / "file.txt"

@@ -28,8 +28,9 @@ def strip_timings(obj: Any) -> Any:
     run, and without the execution knobs of ``parameters.config.legs``; everything else must be
     identical."""
     if isinstance(obj, dict):
-        out = {k: strip_timings(v) for k, v in obj.items()
-               if k != "times" and not k.endswith("time_s")}
+        out = {
+            k: strip_timings(v) for k, v in obj.items() if k != "times" and not k.endswith("time_s")
+        }
         legs = out.get("config", {}).get("legs") if isinstance(out.get("config"), dict) else None
         if isinstance(legs, dict):
             for key in EXECUTION_KEYS:

@@ -25,12 +25,19 @@ def test_jobs_on_the_cluster_match_jobs_here(dask_client: Any, tmp_path: Path) -
         "[[job]]\nname = 'part'\nmeshes = ['part.stl']\njoints = 'joints.csv'\n"
         "[job.params]\nplan = { start = '7' }\n"
         "[[job]]\nname = 'no-start'\nmeshes = ['part.stl']\njoints = 'joints.csv'\n"
-        "[job.params]\nplan = { start = 'nope' }\n", encoding="utf-8")
+        "[job.params]\nplan = { start = 'nope' }\n",
+        encoding="utf-8",
+    )
     jobs = read_jobs(tmp_path / "jobs.toml")
     here = run_batch(jobs, tmp_path / "here", NO_CACHE)
     seen: list[str] = []
-    there = run_batch(jobs, tmp_path / "there", NO_CACHE, client=dask_client,
-                      on_result=lambda r: seen.append(r.name))
+    there = run_batch(
+        jobs,
+        tmp_path / "there",
+        NO_CACHE,
+        client=dask_client,
+        on_result=lambda r: seen.append(r.name),
+    )
     assert [r.status for r in there] == ["planned", "planned", "failed"]
     assert "nope" in (there[2].error or "")  # a bad job fails alone, without retries
     assert sorted(seen) == sorted(j.name for j in jobs)

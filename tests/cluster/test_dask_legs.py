@@ -81,8 +81,10 @@ def test_a_failing_task_is_retried(dask_client: Any, tmp_path: Path) -> None:
     assert ex.submit(_NS["fail_once"], str(tmp_path / "m")).result(timeout=60) == "ok"
 
 
-def test_a_lost_worker_does_not_lose_the_job(dask_client: Any, tmp_path: Path,
-                                             ) -> None:
+def test_a_lost_worker_does_not_lose_the_job(
+    dask_client: Any,
+    tmp_path: Path,
+) -> None:
     ex = DaskLegExecutor(dask_client)
     assert ex.submit(_NS["die_once"], str(tmp_path / "m")).result(timeout=120) == "ok"
     dask_client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests

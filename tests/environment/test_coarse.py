@@ -77,10 +77,15 @@ def test_a_wall_across_the_grid_splits_it_and_the_leg_is_no_path_without_search(
 
     wall = trimesh.creation.box(extents=(4, 200, 200))
     work = Workpiece.from_triangles(wall.triangles, name="wall")
-    joints = [Joint("a", np.array([-2.0, 0.0, 0.0]), np.array([-1.0, 0, 0])),
-              Joint("b", np.array([2.0, 0.0, 0.0]), np.array([1.0, 0, 0]))]
-    env = build_environment(work, joints, EnvironmentParams(
-        grid=GridParams(bounds=(-60, -60, -60, 60, 60, 60)), coarse_block=4))
+    joints = [
+        Joint("a", np.array([-2.0, 0.0, 0.0]), np.array([-1.0, 0, 0])),
+        Joint("b", np.array([2.0, 0.0, 0.0]), np.array([1.0, 0, 0])),
+    ]
+    env = build_environment(
+        work,
+        joints,
+        EnvironmentParams(grid=GridParams(bounds=(-60, -60, -60, 60, 60, 60)), coarse_block=4),
+    )
     a, b = env.virtual_positions()
     spec = PLANNERS["lazy-theta"]
     res = spec.function(env, a, b, spec.default_params(), np.random.default_rng(0))

@@ -58,8 +58,10 @@ def test_memory_estimate_refuses_huge_grid(plate: Workpiece) -> None:
     assert err.value.estimate_bytes > err.value.limit_bytes
 
 
-@pytest.mark.parametrize("kw", [{"cell": 0}, {"cell": -1}, {"clearance": -1}, {"rule": "x"},
-                                {"bounds": (0, 0, 0, -1, 1, 1)}])
+@pytest.mark.parametrize(
+    "kw",
+    [{"cell": 0}, {"cell": -1}, {"clearance": -1}, {"rule": "x"}, {"bounds": (0, 0, 0, -1, 1, 1)}],
+)
 def test_bad_parameters(kw: dict) -> None:
     with pytest.raises(ParameterError):
         GridParams(**kw)
@@ -73,8 +75,15 @@ def test_grid_edges_between_far_cells_keep_clearance(plate: Workpiece) -> None:
     rng = np.random.default_rng(1)
     far = np.argwhere((g.flags & (BLOCKED | NEAR)) == 0)
     near_top = far[np.abs(g.index_to_world(far)[:, 2]) < 15]
-    moves = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                      if (i, j, k) != (0, 0, 0)])
+    moves = np.array(
+        [
+            (i, j, k)
+            for i in (-1, 0, 1)
+            for j in (-1, 0, 1)
+            for k in (-1, 0, 1)
+            if (i, j, k) != (0, 0, 0)
+        ]
+    )
     checked = 0
     for idx in near_top[rng.choice(len(near_top), 300)]:
         for m in moves:

@@ -89,8 +89,9 @@ def test_segment_distance_is_min_over_samples(t: np.ndarray, p: np.ndarray, q: n
     assert exact >= sampled - step - 1e-9  # ... and sampling can only miss by the sample step
 
 
-def brute_force_obstacles(tris: np.ndarray, centres: np.ndarray, clearance: float,
-                          rule: str) -> np.ndarray:
+def brute_force_obstacles(
+    tris: np.ndarray, centres: np.ndarray, clearance: float, rule: str
+) -> np.ndarray:
     out = np.zeros(len(centres), dtype=bool)
     for t in tris:
         for i, c in enumerate(centres):
@@ -102,10 +103,13 @@ def brute_force_obstacles(tris: np.ndarray, centres: np.ndarray, clearance: floa
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.integers(0, 10_000), st.sampled_from(["distance", "paper"]),
-       st.floats(2.0, 8.0), st.floats(3.0, 6.0))
-def test_grid_labels_match_brute_force(seed: int, rule: str, clearance: float, cell: float
-                                       ) -> None:
+@given(
+    st.integers(0, 10_000),
+    st.sampled_from(["distance", "paper"]),
+    st.floats(2.0, 8.0),
+    st.floats(3.0, 6.0),
+)
+def test_grid_labels_match_brute_force(seed: int, rule: str, clearance: float, cell: float) -> None:
     rng = np.random.default_rng(seed)
     tris = rng.uniform(-15, 15, size=(4, 3, 3))
     tris = tris[[_nondegenerate(t) for t in tris]]

@@ -82,8 +82,7 @@ def test_joint_inside_a_closed_box_section_is_sealed() -> None:
     assert g.flags[tuple(k)] & SEALED and not g.flags[tuple(k)] & OBSTACLE
 
 
-def test_joint_deep_inside_a_thick_solid_is_in_the_obstacle_shell(
-        thick_block: Workpiece) -> None:
+def test_joint_deep_inside_a_thick_solid_is_in_the_obstacle_shell(thick_block: Workpiece) -> None:
     """With a 35 mm clearance every cell of the 60 mm cube is an obstacle."""
     deep = Joint("deep", np.zeros(3))
     params = env_params(clearance=35.0)
@@ -96,8 +95,11 @@ def test_joint_inside_a_thin_solid_is_in_the_obstacle_shell() -> None:
     """A joint in the middle of an 8 mm plate, max_snap 1: every near cell is within 4 mm."""
     plate = Workpiece.from_triangles(trimesh.creation.box(extents=(100.0, 100.0, 8.0)).triangles)
     with pytest.raises(UnreachableJointsError) as err:
-        build_environment(plate, [Joint("top", np.array([20.0, 0, 6.0]), UP),
-                                  Joint("mid", np.zeros(3))], env_params(max_snap=1))
+        build_environment(
+            plate,
+            [Joint("top", np.array([20.0, 0, 6.0]), UP), Joint("mid", np.zeros(3))],
+            env_params(max_snap=1),
+        )
     assert err.value.unreachable == (Unreachable("mid", REASON_SHELL),)
 
 
@@ -127,11 +129,14 @@ def test_normal_into_the_sheet_with_free_cells_only_behind(plate: Workpiece) -> 
 
 def test_every_unreachable_joint_in_one_error_capped_at_20() -> None:
     work = box_section()
-    sealed = [Joint(f"s{k:02d}", np.array([x, y, 0.0]))
-              for k, (x, y) in enumerate((x, y) for x in (-10, -5, 0, 5, 10)
-                                         for y in (-10, -5, 0, 5, 10))]
-    ok = [Joint("ok1", np.array([100.0, 0.0, 2.0]), UP),
-          Joint("ok2", np.array([140.0, 0.0, 2.0]), UP)]
+    sealed = [
+        Joint(f"s{k:02d}", np.array([x, y, 0.0]))
+        for k, (x, y) in enumerate((x, y) for x in (-10, -5, 0, 5, 10) for y in (-10, -5, 0, 5, 10))
+    ]
+    ok = [
+        Joint("ok1", np.array([100.0, 0.0, 2.0]), UP),
+        Joint("ok2", np.array([140.0, 0.0, 2.0]), UP),
+    ]
     behind = Joint("down", np.array([120.0, 0.0, 2.0]), np.array([0.0, 0.0, -1.0]))
     joints = [ok[0], *sealed[:12], behind, *sealed[12:], ok[1]]
     with pytest.raises(UnreachableJointsError) as err:
@@ -142,15 +147,15 @@ def test_every_unreachable_joint_in_one_error_capped_at_20() -> None:
     msg = str(e)
     assert msg.startswith("26 joints cannot be reached")
     assert "inside a sealed space: 25" in msg
-    named = [line.split(":")[0].strip() for line in msg.splitlines() if line.startswith(
-        "  joint ")]
+    named = [line.split(":")[0].strip() for line in msg.splitlines() if line.startswith("  joint ")]
     assert named == [f"joint {u.id}" for u in e.unreachable[:20]]
     assert "... and 6 more" in msg and "--skip-unreachable" in msg
     assert "s24" not in msg
 
 
 def test_classification_matches_the_reference_search_and_is_deterministic(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     """Random joints round the box section and plate: same virtual joints as the one-joint
     search, and the same answer whatever the batch size."""
     work = box_section()
@@ -187,7 +192,8 @@ def test_snap_joint_still_raises_naming_the_joint_and_reason(thick_block: Workpi
         snap_joint(env.grid, Joint("deep", np.zeros(3)))
     assert err.value.joint_id == "deep"
     with pytest.raises(JointError, match="joint deep"):
-        snap_joints(env.grid, [Joint("top", np.array([0.0, 0.0, 30.0]), UP),
-                               Joint("deep", np.zeros(3))])
+        snap_joints(
+            env.grid, [Joint("top", np.array([0.0, 0.0, 30.0]), UP), Joint("deep", np.zeros(3))]
+        )
     v = snap_joint(env.grid, Joint("top", np.array([0.0, 0.0, 30.0]), UP))
     assert v.position[2] > 30.0

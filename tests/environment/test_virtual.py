@@ -11,8 +11,9 @@ from weldpath.errors import JointError
 from weldpath.inputs import Joint, Workpiece
 
 
-def test_virtual_joints_free_and_on_normal_side(plate: Workpiece, plate_joints: list[Joint]
-                                                ) -> None:
+def test_virtual_joints_free_and_on_normal_side(
+    plate: Workpiece, plate_joints: list[Joint]
+) -> None:
     env = build_environment(plate, plate_joints)
     for j, v in zip(env.joints, env.virtual):
         assert env.grid.flags[tuple(v.index)] & BLOCKED == 0
@@ -46,8 +47,9 @@ def test_joint_without_free_cell_on_its_side_names_the_joint(plate: Workpiece) -
         build_environment(plate, [ok, bad], params)
 
 
-def test_far_joint_warns(plate: Workpiece, plate_joints: list[Joint],
-                         caplog: pytest.LogCaptureFixture) -> None:
+def test_far_joint_warns(
+    plate: Workpiece, plate_joints: list[Joint], caplog: pytest.LogCaptureFixture
+) -> None:
     far = Joint("far", np.array([0.0, 0.0, 40.0]))
     env = build_environment(plate, [*plate_joints, far])
     assert any("far" in w for w in env.warnings)

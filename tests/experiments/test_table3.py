@@ -43,8 +43,12 @@ def test_run_table3_rows_and_reproducibility(wall_env: Environment, tmp_path: Pa
     cfg = Table3Config(sizes=(4, 8), runs=3, seed=11)
     res = run_table3(wall_env, cfg)
     assert len(res.records) == 6
-    assert [(r["N"], r["method"]) for r in res.rows] == [(4, "ACO"), (4, "SO-ACO"), (8, "ACO"),
-                                                          (8, "SO-ACO")]
+    assert [(r["N"], r["method"]) for r in res.rows] == [
+        (4, "ACO"),
+        (4, "SO-ACO"),
+        (8, "ACO"),
+        (8, "SO-ACO"),
+    ]
     for aco, so in zip(res.rows[::2], res.rows[1::2]):
         assert so["time_min"] >= aco["time_min"]  # SO time = ACO time + shortcut time
         if aco["found"]:
@@ -84,12 +88,31 @@ def test_cli_table3_end_to_end(tmp_path: Path) -> None:
     joints = tmp_path / "joints.csv"
     joints.write_text("id,x,y,z,nx,ny,nz\n3,-30,0,2,0,0,1\n7,30,0,2,0,0,1\n")
     out = tmp_path / "t3"
-    proc = run_cli("experiment", "table3", "--mesh", mesh, "--joints", joints, "--sizes", "5,10",
-                   "--runs", "3", "--seed", "2", "--out", out, "--json")
+    proc = run_cli(
+        "experiment",
+        "table3",
+        "--mesh",
+        mesh,
+        "--joints",
+        joints,
+        "--sizes",
+        "5,10",
+        "--runs",
+        "3",
+        "--seed",
+        "2",
+        "--out",
+        out,
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(proc.stdout)
     assert [(r["N"], r["M"], r["method"]) for r in rows] == [
-        (5, 5, "ACO"), (5, 5, "SO-ACO"), (10, 10, "ACO"), (10, 10, "SO-ACO")]
+        (5, 5, "ACO"),
+        (5, 5, "SO-ACO"),
+        (10, 10, "ACO"),
+        (10, 10, "SO-ACO"),
+    ]
     assert all(r["runs"] == 3 for r in rows)
     for name in ("table3.csv", "table3.md", "convergence.png", "paths.png"):
         assert (out / name).stat().st_size > 0
@@ -98,6 +121,7 @@ def test_cli_table3_end_to_end(tmp_path: Path) -> None:
         assert tuple(next(csv.reader(fh))) == COLUMNS
     md = (out / "table3.md").read_text()
     assert "| N | M | Method |" in md and "SO-ACO" in md
-    bad = run_cli("experiment", "table3", "--mesh", mesh, "--joints", joints, "--to", "99",
-                  "--out", out)
+    bad = run_cli(
+        "experiment", "table3", "--mesh", mesh, "--joints", joints, "--to", "99", "--out", out
+    )
     assert bad.returncode == 2 and "99" in bad.stderr and "Traceback" not in bad.stderr

@@ -33,8 +33,10 @@ def test_csv_without_normals_and_column_order(tmp_path: Path) -> None:
 
 
 def test_json_list_and_object(tmp_path: Path) -> None:
-    data = [{"id": "1", "position": [0, 0, 0], "normal": [0, 1, 0]}, {"id": 2, "x": 1, "y": 2,
-                                                                     "z": 3}]
+    data = [
+        {"id": "1", "position": [0, 0, 0], "normal": [0, 1, 0]},
+        {"id": 2, "x": 1, "y": 2, "z": 3},
+    ]
     p = _write(tmp_path, json.dumps({"joints": data}), "j.json")
     joints = read_joints(p)
     assert [j.id for j in joints] == ["1", "2"]
@@ -54,8 +56,7 @@ def test_json_list_and_object(tmp_path: Path) -> None:
         ("name,x,y,z\n1,0,0,0\n", 1, "missing id"),
     ],
 )
-def test_bad_rows_name_file_and_line(tmp_path: Path, text: str, line: int, fragment: str
-                                     ) -> None:
+def test_bad_rows_name_file_and_line(tmp_path: Path, text: str, line: int, fragment: str) -> None:
     p = _write(tmp_path, text)
     with pytest.raises(InputError) as err:
         read_joints(p)

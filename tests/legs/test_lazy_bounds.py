@@ -30,8 +30,9 @@ def true_optimum(scene: ClampScene, p: PlanParams) -> float:
     """The optimal open route over every leg planned without a search budget (exact DP)."""
     full = dataclasses.replace(p, local_params=None, legs=quick_legs(mode="all"))
     st = run_stages(scene.workpiece, scene.joints, full)
-    legs = plan_legs(st.environment, st.route.points, st.route.ids, full.local,
-                     full.local_params, 0, full.legs)
+    legs = plan_legs(
+        st.environment, st.route.points, st.route.ids, full.local, full.local_params, 0, full.legs
+    )
     assert np.isfinite(legs.dist).all()
     res = solve_sequence(SequenceProblem(legs.dist, legs.ids), "exact")
     return float(res.length)
@@ -39,10 +40,12 @@ def true_optimum(scene: ClampScene, p: PlanParams) -> float:
 
 @pytest.mark.parametrize("sequencer", ["ils", "exact"])
 @pytest.mark.parametrize("mode", ["all", "neighbours"])
-def test_capped_legs_never_raise_the_bound_above_the_optimum(scene: ClampScene, sequencer: str,
-                                                             mode: str) -> None:
-    capped = PlanParams.from_options(None, local="lazy-theta", sequencer=sequencer,
-                                     max_expansions=40)
+def test_capped_legs_never_raise_the_bound_above_the_optimum(
+    scene: ClampScene, sequencer: str, mode: str
+) -> None:
+    capped = PlanParams.from_options(
+        None, local="lazy-theta", sequencer=sequencer, max_expansions=40
+    )
     capped = dataclasses.replace(capped, legs=quick_legs(mode=mode, neighbours=2))
     st = run_stages(scene.workpiece, scene.joints, capped)
     assert st.legs.capped, "the budget must cap some detour legs for this test to mean anything"
@@ -58,8 +61,9 @@ def test_capped_legs_never_raise_the_bound_above_the_optimum(scene: ClampScene, 
 
 
 def test_estimates_guide_but_the_bound_uses_straight_lines(scene: ClampScene) -> None:
-    p = dataclasses.replace(PlanParams(sequencer="ils"),
-                            legs=quick_legs(mode="neighbours", neighbours=1))
+    p = dataclasses.replace(
+        PlanParams(sequencer="ils"), legs=quick_legs(mode="neighbours", neighbours=1)
+    )
     st = run_stages(scene.workpiece, scene.joints, p)
     legs = st.legs
     assert legs.estimate is not None
@@ -91,8 +95,7 @@ def test_settling_rounds_use_planned_legs_only(scene: ClampScene, objective: str
     """With explore_rounds = 1 the second sequencing may use planned legs only: the lazy
     loop then settles at once, and the result is still a valid route and bound."""
     p = PlanParams.from_options(None, sequencer="ils", objective=objective)
-    p = dataclasses.replace(p, legs=quick_legs(mode="neighbours", neighbours=1,
-                                               explore_rounds=1))
+    p = dataclasses.replace(p, legs=quick_legs(mode="neighbours", neighbours=1, explore_rounds=1))
     st = run_stages(scene.workpiece, scene.joints, p)
     assert st.legs.stats["lazy_rounds"] <= 2
     used = list(zip(st.plan.sequence, st.plan.sequence[1:]))

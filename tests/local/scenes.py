@@ -14,8 +14,9 @@ from weldpath.inputs import Joint, Workpiece
 UP = np.array([0.0, 0.0, 1.0])
 
 
-def boxes_workpiece(*boxes: tuple[tuple[float, float, float], tuple[float, float, float]],
-                    name: str = "boxes") -> Workpiece:
+def boxes_workpiece(
+    *boxes: tuple[tuple[float, float, float], tuple[float, float, float]], name: str = "boxes"
+) -> Workpiece:
     """Closed boxes given as ((ex, ey, ez) extents, (cx, cy, cz) centre)."""
     tris = []
     for extents, centre in boxes:
@@ -25,8 +26,7 @@ def boxes_workpiece(*boxes: tuple[tuple[float, float, float], tuple[float, float
     return Workpiece.from_triangles(np.concatenate(tris), name)
 
 
-def pillar_workpiece(angle_deg: float = 0.0, offset: tuple[float, float] = (0.0, 0.0)
-                     ) -> Workpiece:
+def pillar_workpiece(angle_deg: float = 0.0, offset: tuple[float, float] = (0.0, 0.0)) -> Workpiece:
     """A 40 x 40 x 200 mm pillar, turned by ``angle_deg`` about z and shifted by ``offset``."""
     b = trimesh.creation.box(extents=(40.0, 40.0, 200.0))
     b.apply_transform(trimesh.transformations.rotation_matrix(np.radians(angle_deg), [0, 0, 1]))
@@ -34,8 +34,12 @@ def pillar_workpiece(angle_deg: float = 0.0, offset: tuple[float, float] = (0.0,
     return Workpiece.from_triangles(b.triangles, "pillar")
 
 
-def pillar_env(rule: str = "distance", clearance: float = 5.0, angle_deg: float = 0.0,
-               offset: tuple[float, float] = (0.0, 0.0)) -> Environment:
+def pillar_env(
+    rule: str = "distance",
+    clearance: float = 5.0,
+    angle_deg: float = 0.0,
+    offset: tuple[float, float] = (0.0, 0.0),
+) -> Environment:
     """The pillar between two free points 120 mm apart: the path must go round it."""
     work = pillar_workpiece(angle_deg, offset)
     joints = [Joint("a", np.array([-60.0, 5.0, 0.0])), Joint("b", np.array([60.0, -5.0, 0.0]))]
@@ -57,8 +61,9 @@ def assert_path_keeps_rule(env: Environment, points: np.ndarray, tol: float = 1e
     ends = env.checker.point_distance(pts)
     for s, d in enumerate(seg):
         need = min(env.clearance, ends[s], ends[s + 1])
-        assert d >= need - tol, f"segment {s} {pts[s]} -> {pts[s + 1]} is {d:.6f} mm from the " \
-                                f"mesh, needs {need:.6f}"
+        assert d >= need - tol, (
+            f"segment {s} {pts[s]} -> {pts[s + 1]} is {d:.6f} mm from the mesh, needs {need:.6f}"
+        )
 
 
 def traversable(env: Environment, point: np.ndarray) -> bool:
@@ -87,8 +92,13 @@ def _segment_polygon_distance(s: np.ndarray, g: np.ndarray, poly: np.ndarray) ->
         d3, d4 = _cross(g - s, a - s), _cross(g - s, b - s)
         if d1 * d2 < 0 and d3 * d4 < 0:
             return 0.0  # proper crossing
-        best = min(best, _seg_point_dist(a, b, s), _seg_point_dist(a, b, g),
-                   _seg_point_dist(s, g, a), _seg_point_dist(s, g, b))
+        best = min(
+            best,
+            _seg_point_dist(a, b, s),
+            _seg_point_dist(a, b, g),
+            _seg_point_dist(s, g, a),
+            _seg_point_dist(s, g, b),
+        )
     return best
 
 
@@ -113,8 +123,9 @@ def shortest_around_prism(poly: np.ndarray, r: float, s: np.ndarray, g: np.ndarr
     return best
 
 
-def _chain_length(cs: list[np.ndarray], r: float, s: np.ndarray, g: np.ndarray, side: float,
-                  corners: np.ndarray) -> float:
+def _chain_length(
+    cs: list[np.ndarray], r: float, s: np.ndarray, g: np.ndarray, side: float, corners: np.ndarray
+) -> float:
     """Length of s -> tangent -> corners ``cs`` (arcs + offset edges) -> tangent -> g with the
     obstacle on ``side``; inf unless every tangent and edge line supports the rounded shape."""
 
@@ -151,8 +162,7 @@ def _chain_length(cs: list[np.ndarray], r: float, s: np.ndarray, g: np.ndarray, 
     return total
 
 
-def hull_shortest(poly: np.ndarray, r: float, s: np.ndarray, g: np.ndarray,
-                  n: int = 4000) -> float:
+def hull_shortest(poly: np.ndarray, r: float, s: np.ndarray, g: np.ndarray, n: int = 4000) -> float:
     """Independent oracle: the shorter chain from s to g of the convex hull of s, g and the
     rounded polygon sampled at ``n`` points per corner circle (inscribed: a lower bound
     within r * (pi / n)^2 / 2 per unit angle of the exact value)."""

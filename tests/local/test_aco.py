@@ -31,8 +31,10 @@ def wall_workpiece() -> Workpiece:
 
 @pytest.fixture(scope="module")
 def wall_env() -> Environment:
-    joints = [Joint("a", np.array([-30.0, 0.0, 2.0]), UP),
-              Joint("b", np.array([30.0, 0.0, 2.0]), UP)]
+    joints = [
+        Joint("a", np.array([-30.0, 0.0, 2.0]), UP),
+        Joint("b", np.array([30.0, 0.0, 2.0]), UP),
+    ]
     return build_environment(wall_workpiece(), joints)
 
 
@@ -78,11 +80,17 @@ def test_same_seed_same_path_and_history(wall_env: Environment, pheromone: str) 
 
 
 @READINGS
-def test_route_is_six_axis_moves_between_traversable_cells(wall_env: Environment,
-                                                           pheromone: str) -> None:
+def test_route_is_six_axis_moves_between_traversable_cells(
+    wall_env: Environment, pheromone: str
+) -> None:
     a, b = ends(wall_env)
-    r = plan_aco(wall_env, a, b, AcoParams(iterations=10, ants=20, pheromone=pheromone),
-                 np.random.default_rng(1))
+    r = plan_aco(
+        wall_env,
+        a,
+        b,
+        AcoParams(iterations=10, ants=20, pheromone=pheromone),
+        np.random.default_rng(1),
+    )
     assert r.found and r.planner == "aco"
     assert np.array_equal(r.waypoints[0], a) and np.array_equal(r.waypoints[-1], b)
     steps = np.diff(r.waypoints, axis=0)
@@ -100,8 +108,16 @@ def test_never_beats_the_six_connected_optimum(wall_env: Environment, pheromone:
     a, b = ends(wall_env)
     opt = six_connected_optimum(wall_env, a, b)
     assert plan_path(wall_env, a, b, "astar6").length == pytest.approx(opt)
-    lengths = [plan_aco(wall_env, a, b, AcoParams(iterations=20, ants=20, pheromone=pheromone),
-                        np.random.default_rng(s)).length for s in range(4)]
+    lengths = [
+        plan_aco(
+            wall_env,
+            a,
+            b,
+            AcoParams(iterations=20, ants=20, pheromone=pheromone),
+            np.random.default_rng(s),
+        ).length
+        for s in range(4)
+    ]
     assert min(lengths) >= opt - 1e-9
     assert min(lengths) <= 1.5 * opt  # and gets somewhere near it
 
@@ -116,8 +132,9 @@ def test_dead_ants_are_counted(wall_env: Environment) -> None:
     for d, best, mean in zip(dead, r.history["best"], r.history["mean"]):
         assert (d == 30) == (best == np.inf) == (mean == np.inf)
     # a walk cap below the shortest route kills every ant: NO_PATH, all dead
-    capped = plan_aco(wall_env, a, b, AcoParams(iterations=3, ants=5, max_steps=5),
-                      np.random.default_rng(0))
+    capped = plan_aco(
+        wall_env, a, b, AcoParams(iterations=3, ants=5, max_steps=5), np.random.default_rng(0)
+    )
     assert capped.status is PathStatus.NO_PATH
     assert capped.history["dead"] == [5.0, 5.0, 5.0]
     assert capped.stats["capped_ants"] == 15
@@ -141,17 +158,32 @@ def test_invalid_endpoints(wall_env: Environment) -> None:
     a, _ = ends(wall_env)
     inside_wall = np.array([0.0, 0.0, 20.0])
     p = AcoParams(iterations=1, ants=1)
-    assert plan_aco(wall_env, inside_wall, a, p, np.random.default_rng(0)).status is \
-        PathStatus.INVALID_START
-    assert plan_aco(wall_env, a, inside_wall, p, np.random.default_rng(0)).status is \
-        PathStatus.INVALID_GOAL
+    assert (
+        plan_aco(wall_env, inside_wall, a, p, np.random.default_rng(0)).status
+        is PathStatus.INVALID_START
+    )
+    assert (
+        plan_aco(wall_env, a, inside_wall, p, np.random.default_rng(0)).status
+        is PathStatus.INVALID_GOAL
+    )
     same = plan_aco(wall_env, a, a, p, np.random.default_rng(0))
     assert same.found and same.length == 0.0
 
 
-@pytest.mark.parametrize("bad", [{"rho": 0.0}, {"rho": 1.5}, {"ants": 0}, {"iterations": 0},
-                                 {"q": 0.0}, {"alpha": -1.0}, {"max_steps": 0},
-                                 {"beta": float("nan")}, {"pheromone": "ground"}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"rho": 0.0},
+        {"rho": 1.5},
+        {"ants": 0},
+        {"iterations": 0},
+        {"q": 0.0},
+        {"alpha": -1.0},
+        {"max_steps": 0},
+        {"beta": float("nan")},
+        {"pheromone": "ground"},
+    ],
+)
 def test_bad_params_rejected(bad: dict) -> None:
     with pytest.raises(ParameterError):
         AcoParams(**bad)
@@ -159,8 +191,15 @@ def test_bad_params_rejected(bad: dict) -> None:
 
 def test_defaults_are_table_2() -> None:
     p = AcoParams()
-    assert (p.alpha, p.beta, p.rho, p.q, p.iterations, p.ants, p.initial_pheromone) == \
-        (1.0, 11.0, 0.9, 5.0, 50, 50, 0.5)
+    assert (p.alpha, p.beta, p.rho, p.q, p.iterations, p.ants, p.initial_pheromone) == (
+        1.0,
+        11.0,
+        0.9,
+        5.0,
+        50,
+        50,
+        0.5,
+    )
     assert p.pheromone == "edge"
 
 

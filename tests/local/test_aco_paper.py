@@ -47,8 +47,9 @@ def test_so_aco_3_to_7_matches_the_default_planner(paper_env: Environment) -> No
 def test_cli_table3_defaults_to_the_paper_scene(paper_env: Environment, tmp_path: Path) -> None:
     from tests.cli.helpers import run_cli
 
-    proc = run_cli("experiment", "table3", "--sizes", "4", "--runs", "2", "--out", tmp_path,
-                   "--json")
+    proc = run_cli(
+        "experiment", "table3", "--sizes", "4", "--runs", "2", "--out", tmp_path, "--json"
+    )
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(proc.stdout)
     assert [r["method"] for r in rows] == ["ACO", "SO-ACO"]

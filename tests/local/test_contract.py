@@ -26,14 +26,17 @@ Box = tuple[tuple[float, float, float], tuple[float, float, float]]
 
 
 @functools.lru_cache(maxsize=64)
-def scene_env(plate: Box, walls: tuple[Box, ...], a: tuple[float, float],
-              b: tuple[float, float]) -> Environment | None:
+def scene_env(
+    plate: Box, walls: tuple[Box, ...], a: tuple[float, float], b: tuple[float, float]
+) -> Environment | None:
     """A plate with walls standing on (or floating over) it and two joints on its top face;
     None if a joint has no free cell (a wall sits on it)."""
     work = boxes_workpiece(plate, *walls)
     top = plate[1][2] + plate[0][2] / 2
-    joints = [Joint("a", np.array([a[0], a[1], top]), UP), Joint("b", np.array([b[0], b[1], top]),
-                                                                  UP)]
+    joints = [
+        Joint("a", np.array([a[0], a[1], top]), UP),
+        Joint("b", np.array([b[0], b[1], top]), UP),
+    ]
     try:
         return build_environment(work, joints)
     except JointError:
@@ -51,15 +54,17 @@ def scenes(draw: st.DrawFn) -> tuple:
         cx, cy = draw(f(-15, 15)), draw(f(-10, 10))
         lift = draw(st.sampled_from([0.0, 0.0, 6.0]))  # standing on the plate, or floating
         cz = sz / 2 + ez / 2 + lift
-        walls.append(((round(ex, 1), round(ey, 1), round(ez, 1)),
-                      (round(cx, 1), round(cy, 1), round(cz, 1))))
+        walls.append(
+            ((round(ex, 1), round(ey, 1), round(ez, 1)), (round(cx, 1), round(cy, 1), round(cz, 1)))
+        )
     a = (round(draw(f(-sx / 2 + 6, -22)), 1), round(draw(f(-12, 12)), 1))
     b = (round(draw(f(22, sx / 2 - 6)), 1), round(draw(f(-12, 12)), 1))
     return plate, tuple(walls), a, b
 
 
-SETTINGS = settings(max_examples=15, deadline=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(
+    max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 
 
 def _params(name: str) -> object:
@@ -111,10 +116,10 @@ def test_same_seed_same_path(name: str, scene: tuple) -> None:
 @functools.lru_cache(maxsize=1)
 def block_env() -> Environment:
     """A closed 60 mm block (sealed interior) on a plate, one joint on the plate."""
-    work = boxes_workpiece(((120.0, 80.0, 4.0), (0.0, 0.0, 0.0)),
-                           ((60.0, 60.0, 60.0), (20.0, 0.0, 32.0)))
-    joints = [Joint("a", np.array([-45.0, 0.0, 2.0]), UP), Joint("b", np.array([-40.0, 20, 2]),
-                                                                  UP)]
+    work = boxes_workpiece(
+        ((120.0, 80.0, 4.0), (0.0, 0.0, 0.0)), ((60.0, 60.0, 60.0), (20.0, 0.0, 32.0))
+    )
+    joints = [Joint("a", np.array([-45.0, 0.0, 2.0]), UP), Joint("b", np.array([-40.0, 20, 2]), UP)]
     return build_environment(work, joints)
 
 

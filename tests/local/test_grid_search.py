@@ -83,8 +83,7 @@ def _random_flags(rng: np.random.Generator, shape: tuple[int, int, int]) -> np.n
     return flags
 
 
-def _brute_force(flags: np.ndarray, moves: list[tuple[int, int, int]], s: tuple, g: tuple
-                 ) -> float:
+def _brute_force(flags: np.ndarray, moves: list[tuple[int, int, int]], s: tuple, g: tuple) -> float:
     """Dijkstra on the explicit move graph (independent of the search code): a move is an
     edge iff every cell of its bounding box is free."""
     nx, ny, nz = flags.shape
@@ -97,7 +96,9 @@ def _brute_force(flags: np.ndarray, moves: list[tuple[int, int, int]], s: tuple,
             a, b, c = i + di, j + dj, k + dk
             if not (0 <= a < nx and 0 <= b < ny and 0 <= c < nz):
                 continue
-            box = free[min(i, a):max(i, a) + 1, min(j, b):max(j, b) + 1, min(k, c):max(k, c) + 1]
+            box = free[
+                min(i, a) : max(i, a) + 1, min(j, b) : max(j, b) + 1, min(k, c) : max(k, c) + 1
+            ]
             if box.all():
                 rows.append((i * ny + j) * nz + k)
                 cols.append((a * ny + b) * nz + c)
@@ -145,7 +146,7 @@ def test_astar_is_optimal_under_the_exact_move_rule() -> None:
     arrays = env.checker.arrays()
     lo = g.world_to_index(np.array([-45.0, -45.0, -2.0]))
     hi = g.world_to_index(np.array([45.0, 45.0, 2.0])) + 1
-    sub = np.ascontiguousarray(g.flags[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]])
+    sub = np.ascontiguousarray(g.flags[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]])
     origin = g.index_to_world(lo)
     nx, ny, nz = sub.shape
     rows, cols, w = [], [], []
@@ -166,7 +167,8 @@ def test_astar_is_optimal_under_the_exact_move_rule() -> None:
     for _ in range(5):
         s, t = free[rng.choice(len(free), 2, replace=False)]
         ref = dijkstra(graph, indices=(s[0] * ny + s[1]) * nz + s[2])[
-            (t[0] * ny + t[1]) * nz + t[2]]
+            (t[0] * ny + t[1]) * nz + t[2]
+        ]
         res = search_grid(sub, origin, g.cell, env.clearance, env.checker, s, t, ASTAR26)
         assert res.status is PathStatus.FOUND
         length = polyline_length(res.cells.astype(float) * g.cell)
@@ -206,8 +208,7 @@ def test_enclosed_goal_gives_the_right_status_quickly(thick_block: Workpiece) ->
     flags = np.zeros((9, 9, 9), dtype=np.uint8)
     flags[4] = OBSTACLE
     for mode in (ASTAR6, ASTAR26, LAZY_THETA):
-        res = search_grid(flags, np.zeros(3), 1.0, 0.4, empty_checker(), (0, 0, 0), (8, 8, 8),
-                          mode)
+        res = search_grid(flags, np.zeros(3), 1.0, 0.4, empty_checker(), (0, 0, 0), (8, 8, 8), mode)
         assert res.status is PathStatus.NO_PATH and res.expansions == 4 * 81
 
 
@@ -242,8 +243,9 @@ def test_bad_astar_params(kw: dict) -> None:
         AStarParams(**kw)
 
 
-@pytest.mark.parametrize("kw", [{"weight": 0.9}, {"resample": 0.0}, {"max_passes": 0},
-                                {"tighten_rounds": -1}])
+@pytest.mark.parametrize(
+    "kw", [{"weight": 0.9}, {"resample": 0.0}, {"max_passes": 0}, {"tighten_rounds": -1}]
+)
 def test_bad_any_angle_params(kw: dict) -> None:
     with pytest.raises(ParameterError):
         AnyAngleParams(**kw)

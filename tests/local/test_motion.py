@@ -105,9 +105,11 @@ def test_near_moves_that_dip_are_illegal(env: Environment) -> None:
             j = idx + d
             if not g.contains_index(j) or g.flags[tuple(j)] & BLOCKED:
                 continue
-            box = g.flags[min(idx[0], j[0]):max(idx[0], j[0]) + 1,
-                          min(idx[1], j[1]):max(idx[1], j[1]) + 1,
-                          min(idx[2], j[2]):max(idx[2], j[2]) + 1]
+            box = g.flags[
+                min(idx[0], j[0]) : max(idx[0], j[0]) + 1,
+                min(idx[1], j[1]) : max(idx[1], j[1]) + 1,
+                min(idx[2], j[2]) : max(idx[2], j[2]) + 1,
+            ]
             if np.any(box & BLOCKED):
                 continue
             a, b = g.index_to_world(idx), g.index_to_world(j)
@@ -156,15 +158,19 @@ def test_search_kernel_move_masks_equal_move_legal(env: Environment) -> None:
     near = np.argwhere((g.flags & (BLOCKED | NEAR)) == NEAR)
     cells = np.concatenate([trav[rng.choice(len(trav), 150)], near[rng.choice(len(near), 150)]])
     for idx in cells:
-        mask = int(cell_moves(flags, memo, *idx, every, g.origin, g.cell, env.clearance,
-                              index.arrays()))
+        mask = int(
+            cell_moves(flags, memo, *idx, every, g.origin, g.cell, env.clearance, index.arrays())
+        )
         for d in range(26):
             j = idx + MOVES[d]
             expect = bool(g.contains_index(j)) and bool(
-                move_legal(g.flags, *idx, *MOVES[d], g.origin, g.cell, env.clearance, *arrays))
+                move_legal(g.flags, *idx, *MOVES[d], g.origin, g.cell, env.clearance, *arrays)
+            )
             assert bool(mask & (1 << d)) == expect
-            assert move_ok(flags, memo, *idx, d, g.origin, g.cell, env.clearance,
-                           index.arrays()) == expect  # the memoised answer
+            assert (
+                move_ok(flags, memo, *idx, d, g.origin, g.cell, env.clearance, index.arrays())
+                == expect
+            )  # the memoised answer
 
 
 def test_paper_rule_segments_may_not_come_closer_than_their_ends() -> None:
@@ -180,8 +186,10 @@ def test_paper_rule_segments_may_not_come_closer_than_their_ends() -> None:
     assert not _accept(env, p, from_pillar(local * np.array([-1.0, -1.0, 1.0])))  # through it
     # round the vertical edge at 3 mm: both ends 3 mm away, the chord 2.6 mm
     corner = np.array([20.0, 20.0, 0.0])
-    a, b = (from_pillar(corner + 3.0 * np.array([np.cos(t), np.sin(t), 0.0]))
-            for t in np.radians([15, 75]))
+    a, b = (
+        from_pillar(corner + 3.0 * np.array([np.cos(t), np.sin(t), 0.0]))
+        for t in np.radians([15, 75])
+    )
     assert not _accept(env, a, b)
     assert _accept(env, a, from_pillar(2.0 * to_pillar(a) - corner))  # radially away: allowed
 
@@ -194,8 +202,11 @@ def test_segments_acceptable_vectorised() -> None:
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.tuples(coord, coord, st.floats(-8, 8)), st.tuples(coord, coord, st.floats(-8, 8)),
-       st.sampled_from(["distance", "paper"]))
+@given(
+    st.tuples(coord, coord, st.floats(-8, 8)),
+    st.tuples(coord, coord, st.floats(-8, 8)),
+    st.sampled_from(["distance", "paper"]),
+)
 def test_motion_index_decides_like_the_reference_rule(a: tuple, b: tuple, rule: str) -> None:
     """The fast index (buckets, stamps, bounding spheres) gives the same decision as
     :func:`segment_acceptable` on the environment's own checker."""

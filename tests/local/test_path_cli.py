@@ -15,8 +15,12 @@ from weldpath.local import DEFAULT_PLANNER, PLANNERS, polyline_length
 
 
 def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "weldpath.cli.main", "path", *map(str, args)],
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "weldpath.cli.main", "path", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +44,9 @@ def test_json_on_the_demo_scene(tmp_path: Path) -> None:
     assert out["from"] == "3" and out["to"] == "7" and out["planner"] == DEFAULT_PLANNER
     assert out["status"] == "found"
     wp = np.array(out["waypoints"])
-    assert np.array_equal(wp[0], out["virtual"]["3"]) and np.array_equal(wp[-1],
-                                                                        out["virtual"]["7"])
+    assert np.array_equal(wp[0], out["virtual"]["3"]) and np.array_equal(
+        wp[-1], out["virtual"]["7"]
+    )
     assert out["length"] == pytest.approx(polyline_length(wp))
     assert out["straight_length"] <= out["length"] <= 1.05 * out["straight_length"]
     assert out["min_clearance"] >= out["clearance"] - 1e-6
@@ -52,9 +57,29 @@ def test_json_on_the_demo_scene(tmp_path: Path) -> None:
 
 def test_text_output_grid_options_and_planner(wall_files: tuple[Path, Path]) -> None:
     mesh, joints = wall_files
-    res = run_cli("--mesh", mesh, "--joints", joints, "--from", "A", "--to", "B",
-                  "--planner", "astar6", "--cell", "4", "--clearance", "3", "--rule", "paper",
-                  "--max-snap", "4", "--bounds=-60,-40,-20,60,40,50", "--max-memory", "1")
+    res = run_cli(
+        "--mesh",
+        mesh,
+        "--joints",
+        joints,
+        "--from",
+        "A",
+        "--to",
+        "B",
+        "--planner",
+        "astar6",
+        "--cell",
+        "4",
+        "--clearance",
+        "3",
+        "--rule",
+        "paper",
+        "--max-snap",
+        "4",
+        "--bounds=-60,-40,-20,60,40,50",
+        "--max-memory",
+        "1",
+    )
     assert res.returncode == 0, res.stderr
     assert "A -> B with astar6: found" in res.stdout
     length = float(res.stdout.split("length")[1].split("mm")[0])
@@ -67,9 +92,33 @@ def test_text_output_grid_options_and_planner(wall_files: tuple[Path, Path]) -> 
 @pytest.mark.skipif("aco" not in PLANNERS, reason="the ACO planner is not registered")
 def test_aco_options_and_seed(wall_files: tuple[Path, Path]) -> None:
     mesh, joints = wall_files
-    args = ("--mesh", mesh, "--joints", joints, "--from", "A", "--to", "B", "--planner", "aco",
-            "--ants", "7", "--iterations", "3", "--alpha", "1.5", "--beta", "6", "--rho", "0.7",
-            "--q", "2", "--seed", "5", "--json")
+    args = (
+        "--mesh",
+        mesh,
+        "--joints",
+        joints,
+        "--from",
+        "A",
+        "--to",
+        "B",
+        "--planner",
+        "aco",
+        "--ants",
+        "7",
+        "--iterations",
+        "3",
+        "--alpha",
+        "1.5",
+        "--beta",
+        "6",
+        "--rho",
+        "0.7",
+        "--q",
+        "2",
+        "--seed",
+        "5",
+        "--json",
+    )
     one, two = run_cli(*args), run_cli(*args)
     assert one.returncode == 0, one.stderr
     a, b = json.loads(one.stdout), json.loads(two.stdout)
@@ -82,8 +131,9 @@ def test_aco_options_and_seed(wall_files: tuple[Path, Path]) -> None:
 
 def test_no_path_exits_3_naming_both_joints(wall_files: tuple[Path, Path]) -> None:
     mesh, joints = wall_files
-    res = run_cli("--mesh", mesh, "--joints", joints, "--from", "A", "--to", "B",
-                  "--planner", "straight")
+    res = run_cli(
+        "--mesh", mesh, "--joints", joints, "--from", "A", "--to", "B", "--planner", "straight"
+    )
     assert res.returncode == 3
     assert "joint A" in res.stderr and "joint B" in res.stderr
     assert "Traceback" not in res.stderr
@@ -94,13 +144,15 @@ def test_unknown_joint_and_planner_exit_2(wall_files: tuple[Path, Path]) -> None
     res = run_cli("--mesh", mesh, "--joints", joints, "--from", "A", "--to", "Z9")
     assert res.returncode == 2
     assert "Z9" in res.stderr and "Traceback" not in res.stderr
-    res = run_cli("--mesh", mesh, "--joints", joints, "--from", "A", "--to", "B",
-                  "--planner", "teleport")
+    res = run_cli(
+        "--mesh", mesh, "--joints", joints, "--from", "A", "--to", "B", "--planner", "teleport"
+    )
     assert res.returncode == 2 and "teleport" in res.stderr
 
 
 def test_path_set_reaches_any_planner_field_and_names_a_wrong_one(
-        capsys: pytest.CaptureFixture[str]) -> None:
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     from weldpath.cli.main import main
 
     args = ["path", "--demo", "paper", "--from", "3", "--to", "7", "--json"]
@@ -109,5 +161,5 @@ def test_path_set_reaches_any_planner_field_and_names_a_wrong_one(
     assert out["params"]["weight"] == 1.0 and out["params"]["tighten_rounds"] == 0
     assert main([*args, "--set", "ants=5"]) == 2  # not a lazy-theta field
     assert "ants" in capsys.readouterr().err
-    assert main([*args, "--set", "weight=\"heavy\""]) == 2  # ill-typed
+    assert main([*args, "--set", 'weight="heavy"']) == 2  # ill-typed
     assert "weight" in capsys.readouterr().err

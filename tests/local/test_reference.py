@@ -30,20 +30,31 @@ def pillar_polygon(angle_deg: float, offset: tuple[float, float]) -> np.ndarray:
 
 def test_exact_optimum_matches_the_hull_oracle() -> None:
     poly = pillar_polygon(30.0, (1.3, -0.4))
-    for s, g in (((-60.0, 5.0), (60.0, -5.0)), ((-50.0, -40.0), (45.0, 30.0)),
-                 ((-55.0, 0.0), (40.0, 35.0))):
+    for s, g in (
+        ((-60.0, 5.0), (60.0, -5.0)),
+        ((-50.0, -40.0), (45.0, 30.0)),
+        ((-55.0, 0.0), (40.0, 35.0)),
+    ):
         s2, g2 = np.array(s), np.array(g)
         exact = shortest_around_prism(poly, 5.0, s2, g2)
         assert exact > np.linalg.norm(g2 - s2) + 1.0  # really forced round
         assert exact == pytest.approx(hull_shortest(poly, 5.0, s2, g2), abs=1e-5)
     # a clear line is its own optimum
-    assert shortest_around_prism(poly, 5.0, np.array([-60.0, 50.0]), np.array([60.0, 50.0])) \
-        == pytest.approx(120.0)
+    assert shortest_around_prism(
+        poly, 5.0, np.array([-60.0, 50.0]), np.array([60.0, 50.0])
+    ) == pytest.approx(120.0)
 
 
-@pytest.mark.parametrize("angle, offset", [(0.0, (0.0, 0.0)), (10.0, (2.0, -3.0)),
-                                           (30.0, (1.3, -0.4)), (45.0, (1.7, 3.1)),
-                                           (63.0, (0.3, 1.2))])
+@pytest.mark.parametrize(
+    "angle, offset",
+    [
+        (0.0, (0.0, 0.0)),
+        (10.0, (2.0, -3.0)),
+        (30.0, (1.3, -0.4)),
+        (45.0, (1.7, 3.1)),
+        (63.0, (0.3, 1.2)),
+    ],
+)
 def test_default_planner_within_one_percent_of_the_optimum(angle: float, offset: tuple) -> None:
     env = pillar_env(angle_deg=angle, offset=offset)
     a, b = env.virtual[0].position, env.virtual[1].position

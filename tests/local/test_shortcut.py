@@ -71,11 +71,13 @@ def test_degenerate_inputs(env: Environment) -> None:
 
 
 def test_resample_first_tightens_an_any_angle_path(env: Environment) -> None:
-    raw = plan_path(env, *_ends(env), "lazy-theta", PLANNERS["lazy-theta"].make_params(
-        shortcut=False))
+    raw = plan_path(
+        env, *_ends(env), "lazy-theta", PLANNERS["lazy-theta"].make_params(shortcut=False)
+    )
     paper = shortcut_path(env, raw.waypoints)
-    first = shortcut_path(env, raw.waypoints, ShortcutParams(resample_first=True, step=2.5,
-                                                             both_directions=True))
+    first = shortcut_path(
+        env, raw.waypoints, ShortcutParams(resample_first=True, step=2.5, both_directions=True)
+    )
     assert paper.length <= raw.length + 1e-9
     assert first.length < paper.length - 0.05
     assert first.failed_segments == 0
@@ -98,8 +100,11 @@ def polylines(draw: st.DrawFn) -> np.ndarray:
         if draw(st.booleans()):
             pts.append(env.grid.index_to_world(free[draw(st.integers(0, len(free) - 1))]))
         else:
-            pts.append(np.array([draw(st.floats(-70, 70)), draw(st.floats(-40, 40)),
-                                 draw(st.floats(-20, 20))]))
+            pts.append(
+                np.array(
+                    [draw(st.floats(-70, 70)), draw(st.floats(-40, 40)), draw(st.floats(-20, 20))]
+                )
+            )
     return np.array(pts)
 
 

@@ -17,9 +17,17 @@ from pathlib import Path
 import pytest
 
 NAMES = ("chromium", "chromium-browser", "google-chrome")
-FLAGS = ("--headless=new", "--no-sandbox", "--use-angle=swiftshader",
-         "--enable-unsafe-swiftshader", "--disable-dev-shm-usage", "--hide-scrollbars",
-         "--no-first-run", "--enable-logging=stderr", "--v=0")
+FLAGS = (
+    "--headless=new",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-dev-shm-usage",
+    "--hide-scrollbars",
+    "--no-first-run",
+    "--enable-logging=stderr",
+    "--v=0",
+)
 TIMEOUT = 120  #: s per browser run
 
 
@@ -38,8 +46,10 @@ def require_browser() -> str:
     """The browser, or skip (fail under ``WELDPATH_REQUIRE_BROWSER=1``)."""
     path = find_browser()
     if path is None:
-        msg = ("no headless browser: install chromium (apt-get install -y chromium) or set "
-               "WELDPATH_BROWSER")
+        msg = (
+            "no headless browser: install chromium (apt-get install -y chromium) or set "
+            "WELDPATH_BROWSER"
+        )
         if os.environ.get("WELDPATH_REQUIRE_BROWSER") == "1":
             pytest.fail(msg + " (WELDPATH_REQUIRE_BROWSER=1)")
         pytest.skip(msg)
@@ -75,9 +85,14 @@ def load(browser: str, page: Path, tmp: Path) -> Loaded:
     return Loaded(r.stdout, console)
 
 
-def screenshot(browser: str, page: Path, out: Path, tmp: Path, size: str = "1280,1600"
-               ) -> Path:
+def screenshot(browser: str, page: Path, out: Path, tmp: Path, size: str = "1280,1600") -> Path:
     """A PNG of ``page`` at window ``size`` (waits for the page's timers up to 20 s)."""
-    _run(browser, "--virtual-time-budget=20000", f"--window-size={size}",
-         f"--screenshot={out}", page.resolve().as_uri(), tmp=tmp)
+    _run(
+        browser,
+        "--virtual-time-budget=20000",
+        f"--window-size={size}",
+        f"--screenshot={out}",
+        page.resolve().as_uri(),
+        tmp=tmp,
+    )
     return out

@@ -37,8 +37,11 @@ def read_rapid(text: str) -> tuple[dict[str, Pose], list[tuple[str, str]], Pose]
             in_proc = False
             continue
         if in_proc:
-            m = re.fullmatch(r"(MoveJ|MoveL) (\w+),vWeldpath,(fine|zWeldpath),tool0"
-                             r"\\WObj:=wobjWeldpath;(  ! .*)?", s)
+            m = re.fullmatch(
+                r"(MoveJ|MoveL) (\w+),vWeldpath,(fine|zWeldpath),tool0"
+                r"\\WObj:=wobjWeldpath;(  ! .*)?",
+                s,
+            )
             if m:
                 assert m.group(2) in targets, m.group(2)
                 moves.append((m.group(1), m.group(2)))
@@ -47,21 +50,30 @@ def read_rapid(text: str) -> tuple[dict[str, Pose], list[tuple[str, str]], Pose]
             else:
                 moves.append(("weld", s))
             continue
-        m = re.fullmatch(rf"CONST robtarget (\w+):=\[\[({NUM}),({NUM}),({NUM})\],"
-                         rf"\[({NUM}),({NUM}),({NUM}),({NUM})\],\[0,0,0,0\],"
-                         r"\[9E\+09,9E\+09,9E\+09,9E\+09,9E\+09,9E\+09\]\];  ! .*", s)
+        m = re.fullmatch(
+            rf"CONST robtarget (\w+):=\[\[({NUM}),({NUM}),({NUM})\],"
+            rf"\[({NUM}),({NUM}),({NUM}),({NUM})\],\[0,0,0,0\],"
+            r"\[9E\+09,9E\+09,9E\+09,9E\+09,9E\+09,9E\+09\]\];  ! .*",
+            s,
+        )
         if m:
             v = [float(x) for x in m.groups()[1:]]
             targets[m.group(1)] = (np.array(v[:3]), _quat(v[3:]))
             continue
-        m = re.fullmatch(rf'TASK PERS wobjdata wobjWeldpath:=\[FALSE,TRUE,"",{pose},'
-                         r"\[\[0,0,0\],\[1,0,0,0\]\]\];", s)
+        m = re.fullmatch(
+            rf'TASK PERS wobjdata wobjWeldpath:=\[FALSE,TRUE,"",{pose},'
+            r"\[\[0,0,0\],\[1,0,0,0\]\]\];",
+            s,
+        )
         if m:
             v = [float(x) for x in m.groups()]
             wobj = (np.array(v[:3]), _quat(v[3:]))
             continue
-        assert re.fullmatch(rf"CONST (speeddata vWeldpath|zonedata zWeldpath):=\[(FALSE,)?"
-                            rf"{NUM}(,{NUM})*\];", s), s
+        assert re.fullmatch(
+            rf"CONST (speeddata vWeldpath|zonedata zWeldpath):=\[(FALSE,)?"
+            rf"{NUM}(,{NUM})*\];",
+            s,
+        ), s
     assert wobj is not None
     return targets, moves, wobj
 
@@ -104,8 +116,11 @@ def read_krl(src: str, dat: str) -> tuple[dict[str, Pose], list[tuple[str, str]]
         if m:
             assert m.group(2) in points, m.group(2)
             moves.append((m.group(1), m.group(2)))
-        elif re.fullmatch(rf"\$(BASE = PART_BASE|TOOL = TOOL_DATA\[1\]|VEL\.CP = {NUM}|"
-                          rf"ACC\.CP = {NUM}|APO\.CDIS = {NUM})", s):
+        elif re.fullmatch(
+            rf"\$(BASE = PART_BASE|TOOL = TOOL_DATA\[1\]|VEL\.CP = {NUM}|"
+            rf"ACC\.CP = {NUM}|APO\.CDIS = {NUM})",
+            s,
+        ):
             continue
         else:
             moves.append(("weld", s))
@@ -125,7 +140,7 @@ def read_tp(text: str) -> tuple[dict[int, Pose], list[tuple[str, int | str]]]:
     attr = "\n".join(lines[: lines.index("/APPL")])
     count = int(re.search(r"LINE_COUNT\t= (\d+);", attr).group(1))
     moves: list[tuple[str, int | str]] = []
-    for k, line in enumerate(lines[mn + 1: pos_at], start=1):
+    for k, line in enumerate(lines[mn + 1 : pos_at], start=1):
         m = re.fullmatch(r"\s*(\d+):(.*)", line)
         assert m and int(m.group(1)) == k, line
         body = m.group(2)
@@ -139,15 +154,16 @@ def read_tp(text: str) -> tuple[dict[int, Pose], list[tuple[str, int | str]]]:
             assert body.startswith("  ") and body.endswith(";"), body
             moves.append(("weld", body.strip()))
     assert count == pos_at - mn - 1
-    block = "\n".join(lines[pos_at + 1: lines.index("/END")])
+    block = "\n".join(lines[pos_at + 1 : lines.index("/END")])
     rx = re.compile(
         r'P\[(\d+):"\w+"\]\{\n   GP1:\n\tUF : 0, UT : 1,\t\tCONFIG : \'N U T, 0, 0, 0\',\n'
         rf"\tX = *({NUM})  mm,\tY = *({NUM})  mm,\tZ = *({NUM})  mm,\n"
-        rf"\tW = *({NUM}) deg,\tP = *({NUM}) deg,\tR = *({NUM}) deg\n\}};")
+        rf"\tW = *({NUM}) deg,\tP = *({NUM}) deg,\tR = *({NUM}) deg\n\}};"
+    )
     positions: dict[int, Pose] = {}
     end = 0
     for m in rx.finditer(block):
-        assert block[end: m.start()].strip() == "", block[end: m.start()]
+        assert block[end : m.start()].strip() == "", block[end : m.start()]
         end = m.end()
         v = [float(x) for x in m.groups()[1:]]
         w, p, r = v[3:]
@@ -159,6 +175,22 @@ def read_tp(text: str) -> tuple[dict[int, Pose], list[tuple[str, int | str]]]:
 
 def read_csv(text: str) -> list[dict[str, str]]:
     rows = list(csv.DictReader(io.StringIO(text)))
-    assert rows and list(rows[0]) == ["id", "order", "x", "y", "z", "qw", "qx", "qy", "qz",
-                                      "rotation", "a", "b", "c", "w", "p", "r"]
+    assert rows and list(rows[0]) == [
+        "id",
+        "order",
+        "x",
+        "y",
+        "z",
+        "qw",
+        "qx",
+        "qy",
+        "qz",
+        "rotation",
+        "a",
+        "b",
+        "c",
+        "w",
+        "p",
+        "r",
+    ]
     return rows

@@ -38,12 +38,13 @@ def home_plan() -> Plan:
 
 def _expected(plan: Plan) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Weld target name (pW<n>) -> (position, rotation) in the part frame."""
-    return {f"pW{k}": (plan.pose(jid).position, quaternion_to_matrix(plan.pose(jid).quaternion))
-            for k, jid in enumerate(plan.sequence, start=1)}
+    return {
+        f"pW{k}": (plan.pose(jid).position, quaternion_to_matrix(plan.pose(jid).quaternion))
+        for k, jid in enumerate(plan.sequence, start=1)
+    }
 
 
-def _to_part(pose: tuple[np.ndarray, np.ndarray], frame: Frame
-             ) -> tuple[np.ndarray, np.ndarray]:
+def _to_part(pose: tuple[np.ndarray, np.ndarray], frame: Frame) -> tuple[np.ndarray, np.ndarray]:
     r = frame.rotation
     return r.T @ (pose[0] - frame.translation), r.T @ pose[1]
 
@@ -119,8 +120,7 @@ def test_csv(paper_plan: Plan) -> None:
 
 
 def test_weld_template_and_identity_frame(home_plan: Plan) -> None:
-    opts = ExportOptions(weld_template="SpotL {target}, v1000, gun1; ! {id} #{n}",
-                         linear_legs=True)
+    opts = ExportOptions(weld_template="SpotL {target}, v1000, gun1; ! {id} #{n}", linear_legs=True)
     (text,) = render_plan(home_plan, "rapid", opts).values()
     _, moves, wobj = read_rapid(text)
     welds = [s for kind, s in moves if kind == "weld"]
@@ -144,16 +144,32 @@ def test_frame_parse() -> None:
 
 def test_export_cli(home_plan: Plan, tmp_path: Path) -> None:
     plan_path = weldpath.write_plan(home_plan, tmp_path / "plan.json")
-    r = run_cli("export", plan_path, "--format", "rapid,krl,tp,csv", "--out", tmp_path / "p",
-                "--frame=-100,0,50,0,0,180", "--weld-template", "SpotL {target}, v1000, gun1;")
+    r = run_cli(
+        "export",
+        plan_path,
+        "--format",
+        "rapid,krl,tp,csv",
+        "--out",
+        tmp_path / "p",
+        "--frame=-100,0,50,0,0,180",
+        "--weld-template",
+        "SpotL {target}, v1000, gun1;",
+    )
     assert r.returncode == 0, r.stderr
     names = sorted(p.name for p in (tmp_path / "p").iterdir())
-    assert names == ["WELDPATH.ls", "weldpath.dat", "weldpath.mod", "weldpath.src",
-                     "weldpath_poses.csv"]
+    assert names == [
+        "WELDPATH.ls",
+        "weldpath.dat",
+        "weldpath.mod",
+        "weldpath.src",
+        "weldpath_poses.csv",
+    ]
     assert "SpotL pW1, v1000, gun1;" in (tmp_path / "p" / "weldpath.mod").read_text()
-    for args, message in ((["--format", "abb"], "unknown export format 'abb'"),
-                          (["--frame", "1,2"], "frame must be six"),
-                          (["--weld-template", "{oops}"], "unknown placeholder")):
+    for args, message in (
+        (["--format", "abb"], "unknown export format 'abb'"),
+        (["--frame", "1,2"], "frame must be six"),
+        (["--weld-template", "{oops}"], "unknown placeholder"),
+    ):
         r = run_cli("export", plan_path, "--out", tmp_path / "q", *args)
         assert r.returncode == 2 and message in r.stderr, r.stderr
     (tmp_path / "broken.json").write_text("{")
@@ -162,8 +178,9 @@ def test_export_cli(home_plan: Plan, tmp_path: Path) -> None:
     assert not (tmp_path / "q").exists()
 
 
-def test_export_writes_atomically(home_plan: Plan, tmp_path: Path,
-                                  monkeypatch: pytest.MonkeyPatch) -> None:
+def test_export_writes_atomically(
+    home_plan: Plan, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import weldpath.outputs.atomic as atomic
     import weldpath.outputs.export as export
 

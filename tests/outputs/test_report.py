@@ -26,40 +26,74 @@ def clamp_scene(tmp_path: Path) -> ClampScene:
 
 @pytest.fixture
 def clamp_plan(clamp_scene: ClampScene) -> Plan:
-    return plan(clamp_scene.workpiece, clamp_scene.joints,
-                PlanParams(local=detour_planner(), legs=quick_legs(), approach=25.0))
+    return plan(
+        clamp_scene.workpiece,
+        clamp_scene.joints,
+        PlanParams(local=detour_planner(), legs=quick_legs(), approach=25.0),
+    )
 
 
 def big_plan(n: int = 4000, per_leg: int = 8) -> Plan:
     """A synthetic plan of ``n`` welds whose legs have ``per_leg`` waypoints."""
     rng = np.random.default_rng(0)
     pos = rng.uniform(0, 4000, (n, 3))
-    joints = tuple(PlanJoint(f"w{k:04d}", p, p + np.array([0, 0, 8.0]), np.array([0, 0, 1.0]),
-                             p + np.array([0, 0, 30.0])) for k, p in enumerate(pos))
+    joints = tuple(
+        PlanJoint(
+            f"w{k:04d}",
+            p,
+            p + np.array([0, 0, 8.0]),
+            np.array([0, 0, 1.0]),
+            p + np.array([0, 0, 30.0]),
+        )
+        for k, p in enumerate(pos)
+    )
     legs = []
     for k in range(n - 1):
         a, b = joints[k].approach, joints[k + 1].approach
         t = np.linspace(0, 1, per_leg)[:, None]
         wp = a + t * (b - a) + np.sin(np.pi * t) * rng.normal(0, 20, 3)
-        legs.append(Leg(joints[k].id, joints[k + 1].id,
-                        float(np.linalg.norm(np.diff(wp, axis=0), axis=1).sum()), wp,
-                        "lazy-theta" if k % 3 else "straight", 7.5, 0.4))
+        legs.append(
+            Leg(
+                joints[k].id,
+                joints[k + 1].id,
+                float(np.linalg.norm(np.diff(wp, axis=0), axis=1).sum()),
+                wp,
+                "lazy-theta" if k % 3 else "straight",
+                7.5,
+                0.4,
+            )
+        )
     total = sum(leg.length for leg in legs)
-    return Plan(joints=joints, sequence=tuple(j.id for j in joints), closed=False,
-                legs=tuple(legs), total_length=total, lower_bound=0.97 * total, optimal=False,
-                parameters={"local": "lazy-theta", "sequencer": "large", "cell": 5.0},
-                statistics={"sequencer": {"name": "large", "history": list(range(50, 0, -1))}},
-                unreachable=(Unreachable("w9999s", "inside a sealed space"),),
-                cycle_time=CycleTime(4000.0, 1600.0, 400.0, 3200.0, 800.0),
-                objective=Objective("length", "mm", total, 0.97 * total, False))
+    return Plan(
+        joints=joints,
+        sequence=tuple(j.id for j in joints),
+        closed=False,
+        legs=tuple(legs),
+        total_length=total,
+        lower_bound=0.97 * total,
+        optimal=False,
+        parameters={"local": "lazy-theta", "sequencer": "large", "cell": 5.0},
+        statistics={"sequencer": {"name": "large", "history": list(range(50, 0, -1))}},
+        unreachable=(Unreachable("w9999s", "inside a sealed space"),),
+        cycle_time=CycleTime(4000.0, 1600.0, 400.0, 3200.0, 800.0),
+        objective=Objective("length", "mm", total, 0.97 * total, False),
+    )
 
 
-def test_report_has_summary_table_and_offline_plotly(clamp_plan: Plan,
-                                                     clamp_scene: ClampScene) -> None:
+def test_report_has_summary_table_and_offline_plotly(
+    clamp_plan: Plan, clamp_scene: ClampScene
+) -> None:
     text = report_html(clamp_plan, clamp_scene.workpiece)
     assert len(ROW.findall(text)) == len(clamp_plan.legs)
-    for what in ("cycle time", "objective", "unreachable", "parameters", "approach 25.0",
-                 "min clearance (mm)", "approach and retract"):
+    for what in (
+        "cycle time",
+        "objective",
+        "unreachable",
+        "parameters",
+        "approach 25.0",
+        "min clearance (mm)",
+        "approach and retract",
+    ):
         assert what in text
     assert f"{clamp_plan.cycle_time.total:.2f} s" in text
     assert text.count("plotly.js v") >= 1 and len(re.findall(r"<script[^>]*\ssrc=", text)) == 0
@@ -82,8 +116,9 @@ def test_decimate_keeps_corners_and_ends() -> None:
     np.testing.assert_array_equal(out, pts[[0, 2, 4]])
 
 
-def test_report_in_a_headless_browser(clamp_plan: Plan, clamp_scene: ClampScene,
-                                      tmp_path: Path) -> None:
+def test_report_in_a_headless_browser(
+    clamp_plan: Plan, clamp_scene: ClampScene, tmp_path: Path
+) -> None:
     browser = require_browser()
     page = write_plan_html(clamp_plan, clamp_scene.workpiece, tmp_path / "plan.html")
     seen = load(browser, page, tmp_path)
@@ -98,5 +133,5 @@ def test_report_in_a_headless_browser(clamp_plan: Plan, clamp_scene: ClampScene,
     colours = len(np.unique(img.reshape(-1, 3), axis=0))
     assert colours > 200, colours  # text, table and a shaded 3D view, not a blank page
     # the 3D view (below the summary) is drawn: many colours in its band
-    band = img[int(0.35 * img.shape[0]):int(0.7 * img.shape[0])]
+    band = img[int(0.35 * img.shape[0]) : int(0.7 * img.shape[0])]
     assert len(np.unique(band.reshape(-1, 3), axis=0)) > 100

@@ -38,8 +38,7 @@ class ClampScene:
     joints: list[Joint]
 
 
-def write_clamp_scene(folder: Path, xy: tuple[tuple[float, float], ...] = JOINT_XY
-                      ) -> ClampScene:
+def write_clamp_scene(folder: Path, xy: tuple[tuple[float, float], ...] = JOINT_XY) -> ClampScene:
     folder.mkdir(parents=True, exist_ok=True)
     plate = trimesh.creation.box(extents=(100, 100, 4))
     clamp = trimesh.creation.box(extents=(4, 60, 40))
@@ -48,20 +47,30 @@ def write_clamp_scene(folder: Path, xy: tuple[tuple[float, float], ...] = JOINT_
     plate.export(meshes[0])
     clamp.export(meshes[1])
     joints_file = folder / "joints.csv"
-    joints_file.write_text("id,x,y,z,nx,ny,nz\n" + "".join(
-        f"{i + 1},{x},{y},2,0,0,1\n" for i, (x, y) in enumerate(xy)))
-    return ClampScene(folder, meshes, joints_file, load_workpiece(list(meshes)),
-                      read_joints(joints_file))
+    joints_file.write_text(
+        "id,x,y,z,nx,ny,nz\n" + "".join(f"{i + 1},{x},{y},2,0,0,1\n" for i, (x, y) in enumerate(xy))
+    )
+    return ClampScene(
+        folder, meshes, joints_file, load_workpiece(list(meshes)), read_joints(joints_file)
+    )
 
 
 #: Joints of :func:`write_sealed_scene`: four on the plate, two in the sealed box section and
 #: one whose normal points into the plate (no free cell on its side within max_snap 2).
-SEALED_JOINTS = (("1", (-30, 0, 2), (0, 0, 1)), ("b1", (100, 0, 0), None),
-                 ("2", (30, 0, 2), (0, 0, 1)), ("down", (0, 30, 2), (0, 0, -1)),
-                 ("3", (-30, 20, 2), (0, 0, 1)), ("b2", (82, 0, 0), (1, 0, 0)),
-                 ("4", (30, -20, 2), (0, 0, 1)))
-SEALED_REASONS = {"b1": "inside a sealed space", "b2": "inside a sealed space",
-                  "down": "no free cell on its normal side within max_snap"}
+SEALED_JOINTS = (
+    ("1", (-30, 0, 2), (0, 0, 1)),
+    ("b1", (100, 0, 0), None),
+    ("2", (30, 0, 2), (0, 0, 1)),
+    ("down", (0, 30, 2), (0, 0, -1)),
+    ("3", (-30, 20, 2), (0, 0, 1)),
+    ("b2", (82, 0, 0), (1, 0, 0)),
+    ("4", (30, -20, 2), (0, 0, 1)),
+)
+SEALED_REASONS = {
+    "b1": "inside a sealed space",
+    "b2": "inside a sealed space",
+    "down": "no free cell on its normal side within max_snap",
+}
 
 
 def write_sealed_scene(folder: Path) -> ClampScene:
@@ -70,8 +79,9 @@ def write_sealed_scene(folder: Path) -> ClampScene:
     ``max_snap = 2``."""
     folder.mkdir(parents=True, exist_ok=True)
     plate = trimesh.creation.box(extents=(100, 100, 4))
-    box = trimesh.util.concatenate([trimesh.creation.box(extents=(40, 40, 40)),
-                                    trimesh.creation.box(extents=(36, 36, 36))])
+    box = trimesh.util.concatenate(
+        [trimesh.creation.box(extents=(40, 40, 40)), trimesh.creation.box(extents=(36, 36, 36))]
+    )
     box.apply_translation((100, 0, 0))
     meshes = (folder / "plate.stl", folder / "box.stl")
     plate.export(meshes[0])
@@ -81,5 +91,6 @@ def write_sealed_scene(folder: Path) -> ClampScene:
     for jid, p, n in SEALED_JOINTS:
         rows.append(",".join(str(v) for v in (jid, *p, *(n if n else ("", "", "")))) + "\n")
     joints_file.write_text("id,x,y,z,nx,ny,nz\n" + "".join(rows))
-    return ClampScene(folder, meshes, joints_file, load_workpiece(list(meshes)),
-                      read_joints(joints_file))
+    return ClampScene(
+        folder, meshes, joints_file, load_workpiece(list(meshes)), read_joints(joints_file)
+    )

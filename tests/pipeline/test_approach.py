@@ -42,7 +42,8 @@ def test_legs_run_between_approach_points(clamp_scene: ClampScene, tmp_path: Pat
         np.testing.assert_allclose(leg.waypoints[0], stops[leg.from_id])
         np.testing.assert_allclose(leg.waypoints[-1], stops[leg.to_id])
     assert p.cycle_time.approach == pytest.approx(
-        len(p.joints) * 2 * stop_time(25.0, PlanParams().robot))
+        len(p.joints) * 2 * stop_time(25.0, PlanParams().robot)
+    )
     assert p.parameters["approach"] == 25.0
     report = check_plan(p)
     assert report.ok, report.failures
@@ -97,27 +98,39 @@ def test_short_approach_is_a_parameter_error(clamp_scene: ClampScene) -> None:
 
 
 def test_no_mesh_approach_follows_the_normals() -> None:
-    joints = [Joint("a", np.zeros(3), normal=np.array([0, 0, 2.0])),
-              Joint("b", np.array([100.0, 0, 0])), Joint("c", np.array([0, 80.0, 0]))]
+    joints = [
+        Joint("a", np.zeros(3), normal=np.array([0, 0, 2.0])),
+        Joint("b", np.array([100.0, 0, 0])),
+        Joint("c", np.array([0, 80.0, 0])),
+    ]
     p = plan(None, joints, PlanParams(legs=quick_legs(), approach=10.0))
     for j in p.joints:
         np.testing.assert_allclose(j.approach, j.position + np.array([0, 0, 10.0]))
     assert check_plan(p).ok
 
 
-def test_programs_move_linearly_through_the_approach_points(clamp_scene: ClampScene,
-                                                            tmp_path: Path) -> None:
+def test_programs_move_linearly_through_the_approach_points(
+    clamp_scene: ClampScene, tmp_path: Path
+) -> None:
     p = plan(clamp_scene.workpiece, clamp_scene.joints, params(approach=25.0))
     text = export_plan(p, "rapid", tmp_path)[0].read_text()
     first = p.joint(p.sequence[0])
     assert "approach point of" in text
     a = first.approach
-    assert f"[[{a[0]:g},{a[1]:g},{a[2]:g}]" in text.replace(".0,", ",").replace(".0]", "]") \
+    assert (
+        f"[[{a[0]:g},{a[1]:g},{a[2]:g}]" in text.replace(".0,", ",").replace(".0]", "]")
         or f"{a[2]:g}" in text
+    )
     assert "MoveL pW1" in text and "MoveL pA1" in text
 
 
 def test_convenience_api_takes_approach(clamp_scene: ClampScene) -> None:
-    p = weldpath.plan([str(m) for m in clamp_scene.meshes], clamp_scene.joints_file,
-                      approach=25, local=detour_planner(), cache=False, workers=1)
+    p = weldpath.plan(
+        [str(m) for m in clamp_scene.meshes],
+        clamp_scene.joints_file,
+        approach=25,
+        local=detour_planner(),
+        cache=False,
+        workers=1,
+    )
     assert all(j.approach is not None for j in p.joints)

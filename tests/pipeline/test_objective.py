@@ -21,8 +21,13 @@ from weldpath.pipeline import plan
 from weldpath.robot.cycle_time import polyline_time, stop_time, stop_time_array
 from weldpath.robot.params import RobotParams
 
-LIMITS = [RobotParams(), RobotParams(speed=300.0, accel=2000.0), RobotParams(jerk=20000.0),
-          RobotParams(blend=5.0), RobotParams(blend=20.0, jerk=50000.0, speed=1500.0)]
+LIMITS = [
+    RobotParams(),
+    RobotParams(speed=300.0, accel=2000.0),
+    RobotParams(jerk=20000.0),
+    RobotParams(blend=5.0),
+    RobotParams(blend=20.0, jerk=50000.0, speed=1500.0),
+]
 
 
 @pytest.mark.parametrize("robot", LIMITS, ids=range(len(LIMITS)))
@@ -39,8 +44,12 @@ def test_straight_time_bounds_every_polyline(robot: RobotParams) -> None:
 
 @pytest.mark.parametrize("robot", LIMITS, ids=range(len(LIMITS)))
 def test_vectorised_stop_time_matches(robot: RobotParams) -> None:
-    d = np.concatenate([[0.0, 1e-4, 0.2, 1.0, 33.0, 200.0, 2500.0, np.inf],
-                        np.random.default_rng(1).uniform(0, 3000, 40)])
+    d = np.concatenate(
+        [
+            [0.0, 1e-4, 0.2, 1.0, 33.0, 200.0, 2500.0, np.inf],
+            np.random.default_rng(1).uniform(0, 3000, 40),
+        ]
+    )
     got = stop_time_array(d, robot)
     want = np.array([stop_time(float(x), robot) if np.isfinite(x) else np.inf for x in d])
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0)
@@ -63,8 +72,9 @@ def test_time_objective_on_points_is_the_time_optimum() -> None:
     """Without a mesh, exact sequencing on times beats (or ties) the length order on time."""
     rng = np.random.default_rng(5)
     # clustered points: short hops are relatively slow (acceleration-bound)
-    joints = [Joint(str(i), rng.uniform(0, 60, 3) + np.array([400 * (i % 3), 0, 0]))
-              for i in range(9)]
+    joints = [
+        Joint(str(i), rng.uniform(0, 60, 3) + np.array([400 * (i % 3), 0, 0])) for i in range(9)
+    ]
     by_len = plan(None, joints, PlanParams(legs=quick_legs()))
     by_time = plan(None, joints, PlanParams(legs=quick_legs(), objective="time"))
     assert by_time.objective is not None and by_time.objective.name == "time"
@@ -75,9 +85,14 @@ def test_time_objective_on_points_is_the_time_optimum() -> None:
     pos = {j.id: j.position for j in joints}
     robot = RobotParams()
     ids = list(pos)
-    best = min(sum(stop_time(float(np.linalg.norm(pos[a] - pos[b])), robot)
-                   for a, b in itertools.pairwise(order))
-               for order in itertools.permutations(ids) if order[0] < order[-1])
+    best = min(
+        sum(
+            stop_time(float(np.linalg.norm(pos[a] - pos[b])), robot)
+            for a, b in itertools.pairwise(order)
+        )
+        for order in itertools.permutations(ids)
+        if order[0] < order[-1]
+    )
     assert by_time.objective.total == pytest.approx(best, rel=1e-9)
     assert by_time.objective.lower_bound == pytest.approx(best, rel=1e-9)
     # a heuristic sequencer: the bound (exact DP at this size) is on times, not re-converted
@@ -87,10 +102,14 @@ def test_time_objective_on_points_is_the_time_optimum() -> None:
     assert by_len.objective.total == pytest.approx(by_len.total_length)
 
 
-def test_time_objective_on_a_mesh_keeps_a_valid_bound(clamp_scene: ClampScene,
-                                                      tmp_path: Path) -> None:
-    p = plan(clamp_scene.workpiece, clamp_scene.joints,
-             PlanParams(local=detour_planner(), legs=quick_legs(), objective="time"))
+def test_time_objective_on_a_mesh_keeps_a_valid_bound(
+    clamp_scene: ClampScene, tmp_path: Path
+) -> None:
+    p = plan(
+        clamp_scene.workpiece,
+        clamp_scene.joints,
+        PlanParams(local=detour_planner(), legs=quick_legs(), objective="time"),
+    )
     o = p.objective
     assert o is not None and o.lower_bound is not None
     assert o.lower_bound <= o.total + 1e-9

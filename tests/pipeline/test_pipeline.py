@@ -40,8 +40,9 @@ def test_no_mesh_plan_is_straight_legs_through_the_joints(points_only: list[Join
         np.testing.assert_allclose(leg.waypoints[1], pos[leg.to_id])
     for j in p.joints:
         np.testing.assert_array_equal(j.virtual, j.position)
-    exact = solve_sequence(SequenceProblem.from_points(np.array(list(pos.values())),
-                                                       list(pos)), "exact")
+    exact = solve_sequence(
+        SequenceProblem.from_points(np.array(list(pos.values())), list(pos)), "exact"
+    )
     assert p.total_length == pytest.approx(exact.length, rel=1e-9)
     assert p.optimal and p.gap == pytest.approx(0.0, abs=1e-12)
     assert p.meshes == () and check_plan(p).ok
@@ -52,8 +53,7 @@ def test_plan_keeps_clearance_and_detours_round_the_clamp(clamp_scene: ClampScen
     assert sorted(p.sequence) == sorted(j.id for j in clamp_scene.joints)
     assert p.total_length == pytest.approx(sum(leg.length for leg in p.legs))
     assert p.lower_bound is not None and p.lower_bound <= p.total_length + 1e-9
-    assert all(leg.min_clearance is not None and leg.min_clearance >= 5.0 - 1e-6
-               for leg in p.legs)
+    assert all(leg.min_clearance is not None and leg.min_clearance >= 5.0 - 1e-6 for leg in p.legs)
     stats = p.statistics["legs"]
     assert stats["legs"] == 15 and stats["straight"] + stats["planned"] == 15
     assert stats["planned"] > 0  # pairs across the clamp need a detour
@@ -76,10 +76,14 @@ def test_closed_tour_returns_to_the_first_joint(clamp_scene: ClampScene) -> None
 
 
 @pytest.mark.parametrize(("start", "sequencer"), [(None, "auto"), ("5", "auto"), ("5", "pso")])
-def test_home_starts_and_ends_the_route(clamp_scene: ClampScene, start: str | None,
-                                        sequencer: str) -> None:
-    p = plan(clamp_scene.workpiece, clamp_scene.joints, params(home=(0.0, -45.0, 30.0),
-                                                               start=start, sequencer=sequencer))
+def test_home_starts_and_ends_the_route(
+    clamp_scene: ClampScene, start: str | None, sequencer: str
+) -> None:
+    p = plan(
+        clamp_scene.workpiece,
+        clamp_scene.joints,
+        params(home=(0.0, -45.0, 30.0), start=start, sequencer=sequencer),
+    )
     assert p.home is not None and not p.closed
     assert len(p.legs) == len(p.sequence) + 1
     assert p.legs[0].from_id == "home" and p.legs[-1].to_id == "home"
@@ -116,16 +120,24 @@ def test_missing_legs_are_avoided_when_an_order_exists(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("sequencer, mode", [("auto", "auto"), ("ils", "neighbours")])
-def test_result_does_not_depend_on_workers_or_executor(clamp_scene: ClampScene, sequencer: str,
-                                                       mode: str) -> None:
+def test_result_does_not_depend_on_workers_or_executor(
+    clamp_scene: ClampScene, sequencer: str, mode: str
+) -> None:
     """Bit for bit apart from timings; ("ils", "neighbours"): lazy rounds on the coarse
     level's estimates with warm-started ILS."""
-    runs = [plan(clamp_scene.workpiece, clamp_scene.joints,
-                 params(legs=dataclasses.replace(legs, mode=mode), sequencer=sequencer),
-                 executor=ex)
-            for legs, ex in ((quick_legs(), None),
-                             (quick_legs(workers=2, serial_below=1, batch_size=2), None),
-                             (quick_legs(workers=2, serial_below=1), ThreadPoolExecutor(2)))]
+    runs = [
+        plan(
+            clamp_scene.workpiece,
+            clamp_scene.joints,
+            params(legs=dataclasses.replace(legs, mode=mode), sequencer=sequencer),
+            executor=ex,
+        )
+        for legs, ex in (
+            (quick_legs(), None),
+            (quick_legs(workers=2, serial_below=1, batch_size=2), None),
+            (quick_legs(workers=2, serial_below=1), ThreadPoolExecutor(2)),
+        )
+    ]
     texts = [_comparable(r) for r in runs]
     assert texts[0] == texts[1] == texts[2]
 
@@ -145,8 +157,12 @@ def test_leg_cache_hit_plans_nothing(clamp_scene: ClampScene, tmp_path: Path) ->
     st = again.statistics["legs"]
     assert st["cached"] == st["legs"] == 15 and st["planned"] == 0 and st["straight"] == 0
     assert list(again.legs[0].waypoints.shape) == list(
-        next(leg for leg in first.legs if {leg.from_id, leg.to_id} == {
-            again.legs[0].from_id, again.legs[0].to_id}).waypoints.shape)
+        next(
+            leg
+            for leg in first.legs
+            if {leg.from_id, leg.to_id} == {again.legs[0].from_id, again.legs[0].to_id}
+        ).waypoints.shape
+    )
     other = plan(clamp_scene.workpiece, clamp_scene.joints, params(legs=legs, seed=1))
     expect_hit = not weldpath.local.PLANNERS[detour_planner()].stochastic
     assert (other.statistics["legs"]["cached"] == 15) == expect_hit
@@ -156,10 +172,16 @@ def test_leg_cache_hit_plans_nothing(clamp_scene: ClampScene, tmp_path: Path) ->
 def test_lazy_mode_finds_the_same_optimum(clamp_scene: ClampScene, mode: str) -> None:
     """With an exact sequencer, orders found on straight-line lower bounds that use only
     planned legs are optimal for the full matrix too; ``auto`` goes lazy for exact sequencers."""
-    full = plan(clamp_scene.workpiece, clamp_scene.joints,
-                params(sequencer="exact", legs=quick_legs(mode="all")))
-    lazy = plan(clamp_scene.workpiece, clamp_scene.joints,
-                params(sequencer="exact", legs=quick_legs(mode=mode, neighbours=1)))
+    full = plan(
+        clamp_scene.workpiece,
+        clamp_scene.joints,
+        params(sequencer="exact", legs=quick_legs(mode="all")),
+    )
+    lazy = plan(
+        clamp_scene.workpiece,
+        clamp_scene.joints,
+        params(sequencer="exact", legs=quick_legs(mode=mode, neighbours=1)),
+    )
     assert lazy.total_length == pytest.approx(full.total_length, rel=1e-9)
     assert lazy.optimal and full.optimal
     st = lazy.statistics["legs"]
@@ -177,9 +199,16 @@ def test_straight_matrix_is_a_lower_bound(clamp_scene: ClampScene) -> None:
 
 
 def test_convenience_entry_point(clamp_scene: ClampScene) -> None:
-    p = weldpath.plan(meshes=list(clamp_scene.meshes), joints=clamp_scene.joints_file,
-                      local=detour_planner(), sequencer="exact", seed=3, start="1",
-                      cache=False, workers=1)
+    p = weldpath.plan(
+        meshes=list(clamp_scene.meshes),
+        joints=clamp_scene.joints_file,
+        local=detour_planner(),
+        sequencer="exact",
+        seed=3,
+        start="1",
+        cache=False,
+        workers=1,
+    )
     assert p.sequence[0] == "1" and p.optimal and p.parameters["seed"] == 3
     assert [Path(m.path).name for m in p.meshes] == ["plate.stl", "clamp.stl"]
     assert p.parameters["config"]["plan"]["start"] == "1"

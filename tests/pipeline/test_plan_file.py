@@ -20,8 +20,11 @@ from weldpath.plan_data import SCHEMA, Plan
 
 @pytest.fixture
 def good_plan(clamp_scene: ClampScene) -> Plan:
-    return plan(clamp_scene.workpiece, clamp_scene.joints,
-                PlanParams(local=detour_planner(), legs=quick_legs(), home=(0.0, -45.0, 30.0)))
+    return plan(
+        clamp_scene.workpiece,
+        clamp_scene.joints,
+        PlanParams(local=detour_planner(), legs=quick_legs(), home=(0.0, -45.0, 30.0)),
+    )
 
 
 def assert_plans_equal(a: Plan, b: Plan) -> None:
@@ -40,7 +43,8 @@ def assert_plans_equal(a: Plan, b: Plan) -> None:
             np.testing.assert_array_equal(x, y)
         elif f.name in ("statistics", "parameters"):
             assert json.dumps(plan_to_dict(a)[f.name], sort_keys=True) == json.dumps(
-                plan_to_dict(b)[f.name], sort_keys=True)
+                plan_to_dict(b)[f.name], sort_keys=True
+            )
         else:
             assert x == y, f.name
 
@@ -55,11 +59,25 @@ def test_round_trip(good_plan: Plan, tmp_path: Path) -> None:
 def test_file_fields_and_relative_mesh_paths(good_plan: Plan, tmp_path: Path) -> None:
     data = json.loads(write_plan(good_plan, tmp_path / "out" / "plan.json").read_text())
     assert data["schema"] == SCHEMA and data["units"] == "mm"
-    assert [m["path"] for m in data["workpiece"]["meshes"]] == ["../scene/plate.stl",
-                                                                "../scene/clamp.stl"]
+    assert [m["path"] for m in data["workpiece"]["meshes"]] == [
+        "../scene/plate.stl",
+        "../scene/clamp.stl",
+    ]
     assert all(len(m["sha256"]) == 64 for m in data["workpiece"]["meshes"])
-    for key in ("parameters", "joints", "sequence", "closed", "home", "legs", "total_length",
-                "lower_bound", "gap", "optimal", "times", "statistics"):
+    for key in (
+        "parameters",
+        "joints",
+        "sequence",
+        "closed",
+        "home",
+        "legs",
+        "total_length",
+        "lower_bound",
+        "gap",
+        "optimal",
+        "times",
+        "statistics",
+    ):
         assert key in data, key
     assert {"cell", "clearance", "rule", "local", "sequencer", "seed"} <= set(data["parameters"])
     assert set(data["joints"][0]) >= {"id", "position", "virtual", "normal"}
@@ -68,15 +86,18 @@ def test_file_fields_and_relative_mesh_paths(good_plan: Plan, tmp_path: Path) ->
     assert math.isclose(data["total_length"], sum(x["length"] for x in data["legs"]))
 
 
-@pytest.mark.parametrize(("edit", "message"), [
-    (lambda d: d.update(schema="weldpath-plan/9"), "schema: expected 'weldpath-plan/1'"),
-    (lambda d: d.pop("sequence"), "sequence: missing"),
-    (lambda d: d["legs"][1].update(waypoints=[[0, 0]]), r"legs\[1\]\.waypoints\[0\]"),
-    (lambda d: d["legs"][0].update(length="long"), r"legs\[0\]\.length: expected a finite"),
-    (lambda d: d["joints"][2].pop("virtual"), r"joints\[2\]\.virtual"),
-    (lambda d: d.update(closed="yes"), "closed: expected true/false"),
-    (lambda d: d["workpiece"]["meshes"][0].pop("sha256"), r"workpiece\.meshes\[0\]\.sha256"),
-])
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d.update(schema="weldpath-plan/9"), "schema: expected 'weldpath-plan/1'"),
+        (lambda d: d.pop("sequence"), "sequence: missing"),
+        (lambda d: d["legs"][1].update(waypoints=[[0, 0]]), r"legs\[1\]\.waypoints\[0\]"),
+        (lambda d: d["legs"][0].update(length="long"), r"legs\[0\]\.length: expected a finite"),
+        (lambda d: d["joints"][2].pop("virtual"), r"joints\[2\]\.virtual"),
+        (lambda d: d.update(closed="yes"), "closed: expected true/false"),
+        (lambda d: d["workpiece"]["meshes"][0].pop("sha256"), r"workpiece\.meshes\[0\]\.sha256"),
+    ],
+)
 def test_read_errors_name_the_field(good_plan: Plan, tmp_path: Path, edit, message: str) -> None:
     path = write_plan(good_plan, tmp_path / "plan.json")
     data = json.loads(path.read_text())

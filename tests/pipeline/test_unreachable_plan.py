@@ -34,8 +34,7 @@ REACHABLE = [jid for jid in ALL_IDS if jid not in SEALED_REASONS]
 
 
 def sealed_params(**kw: object) -> PlanParams:
-    return PlanParams(environment=EnvironmentParams(max_snap=2), legs=quick_legs(),
-                      **kw)  # type: ignore[arg-type]
+    return PlanParams(environment=EnvironmentParams(max_snap=2), legs=quick_legs(), **kw)  # type: ignore[arg-type]
 
 
 @pytest.fixture
@@ -60,8 +59,9 @@ def skipped(sealed: ClampScene) -> Plan:
 def test_skip_plans_the_rest_and_records_the_skipped(skipped: Plan) -> None:
     p = skipped
     assert sorted(p.sequence) == sorted(REACHABLE)
-    assert p.unreachable == tuple(Unreachable(j, SEALED_REASONS[j]) for j in ALL_IDS
-                                  if j in SEALED_REASONS)
+    assert p.unreachable == tuple(
+        Unreachable(j, SEALED_REASONS[j]) for j in ALL_IDS if j in SEALED_REASONS
+    )
     # every joint of the job stays in the plan: the skipped ones without a virtual joint
     assert [j.id for j in p.joints] == ALL_IDS
     assert all((j.virtual is None) == (j.id in SEALED_REASONS) for j in p.joints)
@@ -80,16 +80,18 @@ def test_skipping_is_logged(sealed: ClampScene, caplog: pytest.LogCaptureFixture
 def test_plan_file_keeps_the_skipped_joints(skipped: Plan, tmp_path: Path) -> None:
     path = write_plan(skipped, tmp_path / "plan.json")
     data = json.loads(path.read_text())
-    assert data["unreachable"] == [{"id": j, "reason": SEALED_REASONS[j]}
-                                   for j in ALL_IDS if j in SEALED_REASONS]
+    assert data["unreachable"] == [
+        {"id": j, "reason": SEALED_REASONS[j]} for j in ALL_IDS if j in SEALED_REASONS
+    ]
     assert next(j for j in data["joints"] if j["id"] == "b1")["virtual"] is None
     back = read_plan(path)
     assert back.unreachable == skipped.unreachable
     assert check_plan(back).ok
 
 
-def test_plan_file_always_has_the_field_and_old_files_load(tmp_path: Path,
-                                                           points_only: list) -> None:
+def test_plan_file_always_has_the_field_and_old_files_load(
+    tmp_path: Path, points_only: list
+) -> None:
     p = plan(None, points_only, PlanParams(legs=quick_legs()))
     path = write_plan(p, tmp_path / "plan.json")
     data = json.loads(path.read_text())
@@ -97,8 +99,10 @@ def test_plan_file_always_has_the_field_and_old_files_load(tmp_path: Path,
     del data["unreachable"]  # a file written before the field existed
     path.write_text(json.dumps(data))
     assert read_plan(path).unreachable == ()
-    for bad, where in (({"unreachable": {"id": "x"}}, "unreachable: expected a list"),
-                       ({"unreachable": [{"id": "p1"}]}, r"unreachable\[0\]\.reason: missing")):
+    for bad, where in (
+        ({"unreachable": {"id": "x"}}, "unreachable: expected a list"),
+        ({"unreachable": [{"id": "p1"}]}, r"unreachable\[0\]\.reason: missing"),
+    ):
         path.write_text(json.dumps({**data, **bad}))
         with pytest.raises(PlanFileError, match=where):
             read_plan(path)
@@ -115,19 +119,28 @@ def test_check_counts_each_joint_once_sequenced_or_unreachable(skipped: Plan) ->
     # a sequenced joint also listed as unreachable
     both = (*skipped.unreachable, Unreachable(skipped.sequence[0], "inside a sealed space"))
     r = check_plan(_tampered(skipped, unreachable=both), check_meshes=False)
-    assert not r.ok and any(f"joint {skipped.sequence[0]} is visited but also listed" in str(f)
-                            for f in r.failures)
+    assert not r.ok and any(
+        f"joint {skipped.sequence[0]} is visited but also listed" in str(f) for f in r.failures
+    )
     # listed twice, or an id that is not a joint
-    r = check_plan(_tampered(skipped, unreachable=(*skipped.unreachable,
-                                                   skipped.unreachable[0],
-                                                   Unreachable("ghost", "outside the grid"))),
-                   check_meshes=False)
+    r = check_plan(
+        _tampered(
+            skipped,
+            unreachable=(
+                *skipped.unreachable,
+                skipped.unreachable[0],
+                Unreachable("ghost", "outside the grid"),
+            ),
+        ),
+        check_meshes=False,
+    )
     text = " | ".join(map(str, r.failures))
     assert "joint b1 is listed 2 times" in text and "'ghost', which is not a joint" in text
     # a sequenced joint without a virtual joint
     first = skipped.sequence[0]
-    joints = tuple(dataclasses.replace(j, virtual=None) if j.id == first else j
-                   for j in skipped.joints)
+    joints = tuple(
+        dataclasses.replace(j, virtual=None) if j.id == first else j for j in skipped.joints
+    )
     r = check_plan(_tampered(skipped, joints=joints), check_meshes=False)
     text = " | ".join(map(str, r.failures))
     assert f"joint {first} is visited but has no virtual joint" in text
@@ -138,8 +151,9 @@ def test_weldpath_plan_accepts_skip_unreachable(sealed: ClampScene) -> None:
     kw = {"max_snap": 2, "cache": False, "workers": 1}
     with pytest.raises(UnreachableJointsError):
         weldpath.plan(meshes=list(sealed.meshes), joints=sealed.joints_file, **kw)
-    p = weldpath.plan(meshes=list(sealed.meshes), joints=sealed.joints_file,
-                      skip_unreachable=True, **kw)
+    p = weldpath.plan(
+        meshes=list(sealed.meshes), joints=sealed.joints_file, skip_unreachable=True, **kw
+    )
     assert {u.id for u in p.unreachable} == set(SEALED_REASONS)
     assert p.parameters["config"]["plan"]["skip_unreachable"] is True
 
@@ -164,6 +178,7 @@ def test_unreachable_start_is_an_error_even_when_skipping(sealed: ClampScene) ->
 
 # -- joints without any collision-free leg ---------------------------------------------------
 
+
 def straight_params(**kw: object) -> PlanParams:
     legs = kw.pop("legs", quick_legs())
     return PlanParams(local="straight", legs=legs, **kw)  # type: ignore[arg-type]
@@ -176,8 +191,7 @@ def test_joint_without_any_leg_is_unreachable(tmp_path: Path) -> None:
         plan(scene.workpiece, scene.joints, straight_params())
     assert err.value.unreachable == (Unreachable("3", REASON_NO_LEG),)
     p = plan(scene.workpiece, scene.joints, straight_params(skip_unreachable=True))
-    assert sorted(p.sequence) == ["1", "2"] and p.unreachable == (Unreachable("3",
-                                                                              REASON_NO_LEG),)
+    assert sorted(p.sequence) == ["1", "2"] and p.unreachable == (Unreachable("3", REASON_NO_LEG),)
     assert p.joint("3").virtual is None and p.joint("1").virtual is not None
     assert check_plan(p).ok
 

@@ -70,8 +70,9 @@ def test_approach_counts_both_ways(points: list[Joint]) -> None:
     plan = weldpath.plan(None, points)
     p = RobotParams()
     up = np.array([0, 0, 10.0])
-    moved = dataclasses.replace(plan, joints=tuple(
-        dataclasses.replace(j, virtual=j.position + up) for j in plan.joints))
+    moved = dataclasses.replace(
+        plan, joints=tuple(dataclasses.replace(j, virtual=j.position + up) for j in plan.joints)
+    )
     c = annotate(moved, p).cycle_time
     assert c.approach == pytest.approx(len(points) * 2 * stop_time(10.0, p))
 
@@ -97,8 +98,14 @@ def test_joint_reference_columns(tmp_path: Path) -> None:
     r = weldpath.robot.rotations.quaternion_to_matrix(plan.pose("1").quaternion)
     np.testing.assert_allclose(r[:, 0], [0, 1, 0], atol=1e-12)
     jsn = tmp_path / "j.json"
-    jsn.write_text(json.dumps([{"id": "a", "position": [0, 0, 0], "approach_x": [1, 1, 0]},
-                               {"id": "b", "position": [1, 0, 0]}]))
+    jsn.write_text(
+        json.dumps(
+            [
+                {"id": "a", "position": [0, 0, 0], "approach_x": [1, 1, 0]},
+                {"id": "b", "position": [1, 0, 0]},
+            ]
+        )
+    )
     assert math.isclose(read_joints(jsn)[0].reference[0], math.sqrt(0.5))
     csv.write_text("id,x,y,z,ax,ay,az\n1,0,0,0,0,1,\n2,5,0,0,,,\n")
     with pytest.raises(weldpath.errors.JointError, match="ax,ay,az"):

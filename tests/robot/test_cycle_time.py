@@ -53,8 +53,10 @@ def test_ruckig_agrees_with_closed_form() -> None:
 @pytest.mark.parametrize("jerk", [None, 50000.0])
 @pytest.mark.parametrize("blend", [0.0, 2.0, 20.0, 200.0])
 def test_monotonic_in_speed_limit(jerk: float | None, blend: float) -> None:
-    times = [polyline_time(ZIGZAG, RobotParams(speed=v, jerk=jerk, blend=blend))
-             for v in (100, 300, 1000, 3000)]
+    times = [
+        polyline_time(ZIGZAG, RobotParams(speed=v, jerk=jerk, blend=blend))
+        for v in (100, 300, 1000, 3000)
+    ]
     assert all(t1 >= t2 - 1e-12 for t1, t2 in itertools.pairwise(times))
     assert times[0] > times[-1]
 
@@ -91,9 +93,18 @@ def test_degenerate_polylines() -> None:
     assert polyline_time(np.zeros((3, 3)), RobotParams(blend=5)) == 0.0
 
 
-@pytest.mark.parametrize("bad", [{"speed": 0}, {"accel": -1}, {"jerk": 0}, {"blend": -1},
-                                 {"weld": math.nan}, {"engine": "fast"},
-                                 {"reference": (0, 0, 0)}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"speed": 0},
+        {"accel": -1},
+        {"jerk": 0},
+        {"blend": -1},
+        {"weld": math.nan},
+        {"engine": "fast"},
+        {"reference": (0, 0, 0)},
+    ],
+)
 def test_bad_params(bad: dict) -> None:
     with pytest.raises(ParameterError):
         RobotParams(**bad)

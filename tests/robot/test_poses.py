@@ -24,8 +24,7 @@ from weldpath.robot.rotations import (
 )
 
 
-def _joint(jid: str, pos: tuple, normal: tuple | None, virtual: tuple | None = None
-           ) -> PlanJoint:
+def _joint(jid: str, pos: tuple, normal: tuple | None, virtual: tuple | None = None) -> PlanJoint:
     n = None if normal is None else np.asarray(normal, float) / np.linalg.norm(normal)
     p = np.asarray(pos, float)
     return PlanJoint(jid, p, np.asarray(virtual, float) if virtual else p.copy(), n)
@@ -52,9 +51,12 @@ def test_electrode_axis_is_opposite_the_normal() -> None:
 
 def test_continuity_turns_as_little_as_possible() -> None:
     # normals swinging round the Y axis: the x axis keeps pointing the same way in the XZ plane
-    joints = [_joint(str(k), (k * 10.0, 0, 0),
-                     (math.sin(math.radians(a)), 0.0, math.cos(math.radians(a))))
-              for k, a in enumerate(range(0, 100, 10))]
+    joints = [
+        _joint(
+            str(k), (k * 10.0, 0, 0), (math.sin(math.radians(a)), 0.0, math.cos(math.radians(a)))
+        )
+        for k, a in enumerate(range(0, 100, 10))
+    ]
     poses = compute_poses(joints, [j.id for j in joints])
     xs = [_matrix(p)[:, 0] for p in poses]
     ys = [_matrix(p)[:, 1] for p in poses]
@@ -65,8 +67,11 @@ def test_continuity_turns_as_little_as_possible() -> None:
 
 
 def test_continuity_follows_the_sequence_not_the_file_order() -> None:
-    joints = [_joint("a", (0, 0, 0), (0, 0, 1)), _joint("b", (1, 0, 0), (0, 1, 0)),
-              _joint("c", (2, 0, 0), (0, 0, 1))]
+    joints = [
+        _joint("a", (0, 0, 0), (0, 0, 1)),
+        _joint("b", (1, 0, 0), (0, 1, 0)),
+        _joint("c", (2, 0, 0), (0, 0, 1)),
+    ]
     p1 = compute_poses(joints, ["a", "b", "c"])
     p2 = compute_poses(joints, ["c", "b", "a"])
     assert [p.id for p in p1] == [p.id for p in p2] == ["a", "b", "c"]
@@ -79,8 +84,12 @@ def test_references() -> None:
     for p in job:
         np.testing.assert_allclose(_matrix(p)[:, 0], [0, 1, 0], atol=1e-12)
         assert p.rotation == pytest.approx(-90.0)  # X to Y is -90 degrees about -Z
-    own = compute_poses(joints, ["a", "b"], PoseParams(reference=(0, 1, 0)),
-                        references={"b": np.array([-1.0, 0, 0])})
+    own = compute_poses(
+        joints,
+        ["a", "b"],
+        PoseParams(reference=(0, 1, 0)),
+        references={"b": np.array([-1.0, 0, 0])},
+    )
     np.testing.assert_allclose(_matrix(own[1])[:, 0], [-1, 0, 0], atol=1e-12)
     np.testing.assert_allclose(_matrix(own[0])[:, 0], [0, 1, 0], atol=1e-12)
 
@@ -94,10 +103,14 @@ def test_reference_parallel_to_the_axis_is_ignored(caplog: pytest.LogCaptureFixt
 
 def test_missing_normal_from_the_nearest_face(caplog: pytest.LogCaptureFixture) -> None:
     # a plate z = 0; the virtual joint above it, so the normal is +Z and the tool points down
-    plate = np.array([[[-50, -50, 0], [50, -50, 0], [50, 50, 0]],
-                      [[-50, -50, 0], [50, 50, 0], [-50, 50, 0]]], float)
-    joints = [_joint("a", (1, 2, 0), None, virtual=(1, 2, 5)),
-              _joint("b", (3, 2, 0), None, virtual=(3, 2, -5))]
+    plate = np.array(
+        [[[-50, -50, 0], [50, -50, 0], [50, 50, 0]], [[-50, -50, 0], [50, 50, 0], [-50, 50, 0]]],
+        float,
+    )
+    joints = [
+        _joint("a", (1, 2, 0), None, virtual=(1, 2, 5)),
+        _joint("b", (3, 2, 0), None, virtual=(3, 2, -5)),
+    ]
     with caplog.at_level(logging.WARNING):
         pa, pb = compute_poses(joints, ["a", "b"], triangles=plate)
     assert "joint a has no normal" in caplog.text
@@ -109,10 +122,16 @@ def test_missing_normal_from_the_nearest_face(caplog: pytest.LogCaptureFixture) 
     np.testing.assert_allclose(_matrix(pc)[:, 2], [0, 0, -1], atol=1e-12)
 
 
-@pytest.mark.parametrize(("matrix", "abc"), [
-    (rot_z(90), (90, 0, 0)), (rot_y(90), (0, 90, 0)), (rot_x(90), (0, 0, 90)),
-    (rot_x(180), (0, 0, 180)), (rot_z(30) @ rot_y(-20) @ rot_x(45), (30, -20, 45)),
-])
+@pytest.mark.parametrize(
+    ("matrix", "abc"),
+    [
+        (rot_z(90), (90, 0, 0)),
+        (rot_y(90), (0, 90, 0)),
+        (rot_x(90), (0, 0, 90)),
+        (rot_x(180), (0, 0, 180)),
+        (rot_z(30) @ rot_y(-20) @ rot_x(45), (30, -20, 45)),
+    ],
+)
 def test_euler_conventions(matrix: np.ndarray, abc: tuple) -> None:
     got = matrix_to_zyx(matrix)
     np.testing.assert_allclose(zyx_to_matrix(*got), matrix, atol=1e-12)

@@ -109,8 +109,10 @@ def test_sill_is_sealed_and_only_designated_welds_fail_to_snap(model, whole) -> 
     assert grid.sealed_cells > 0.8 * (2600 * 90 * 130) / 125  # most of the sill's inside
     checked = {True: 0, False: 0}
     for line in model.lines:
-        if not (line.name.startswith(("sill_r", "sill_inside_r", "floor_sill", "side_sill_r"))
-                and line.points[0, 1] > 0):
+        if not (
+            line.name.startswith(("sill_r", "sill_inside_r", "floor_sill", "side_sill_r"))
+            and line.points[0, 1] > 0
+        ):
             continue
         pos, nrm = _sites(line)
         for sign in (1.0, -1.0) if line.two_sided else (1.0,):
@@ -150,7 +152,8 @@ def test_api_and_cache(tmp_path, monkeypatch) -> None:
     assert np.abs(positions - welds.positions).max() < 1e-6
     written = write_scene("biw", tmp_path / "out", welds=40, seed=2)
     assert [p.read_bytes() for p in written] == [
-        p.read_bytes() for p in (*scene.meshes, scene.joints)]
+        p.read_bytes() for p in (*scene.meshes, scene.joints)
+    ]
     # the float32 STL still carries every weld within 1e-3 mm
     stl = trimesh.load_mesh(written[0])
     panels = trimesh.load_mesh(written[1])

@@ -26,8 +26,9 @@ def paper_problem() -> SequenceProblem:
 def tsplib_problem(name: str) -> SequenceProblem:
     """A TSPLIB EUC_2D instance as a closed tour on nint distances."""
     _, coords = read_coords(TSPLIB / f"{name}.tsp")
-    return SequenceProblem(nint_matrix(coords), tuple(str(i + 1) for i in range(len(coords))),
-                           closed=True)
+    return SequenceProblem(
+        nint_matrix(coords), tuple(str(i + 1) for i in range(len(coords))), closed=True
+    )
 
 
 def random_problem(
@@ -39,5 +40,6 @@ def random_problem(
         pts = rng.random((n, 2)) * 100.0
         return SequenceProblem.from_points(pts, start=start, closed=closed)
     a = rng.random((n, n)) * 100.0
-    return SequenceProblem(np.triu(a, 1) + np.triu(a, 1).T, tuple(map(str, range(n))),
-                           start=start, closed=closed)
+    return SequenceProblem(
+        np.triu(a, 1) + np.triu(a, 1).T, tuple(map(str, range(n))), start=start, closed=closed
+    )

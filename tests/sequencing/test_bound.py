@@ -21,8 +21,9 @@ from weldpath.sequencing import SequenceProblem, gap, lower_bound, solve_sequenc
     shape=st.sampled_from([(None, False), (0, False), (None, True)]),
     metric=st.booleans(),
 )
-def test_one_tree_below_optimum(n: int, seed: int, shape: tuple[int | None, bool],
-                                metric: bool) -> None:
+def test_one_tree_below_optimum(
+    n: int, seed: int, shape: tuple[int | None, bool], metric: bool
+) -> None:
     start, closed = shape
     p = random_problem(n, seed, start=start, closed=closed, metric=metric)
     opt = solve_sequence(p, "exact").length

@@ -31,8 +31,9 @@ def problems(draw: st.DrawFn) -> SequenceProblem:
     vals = draw(st.lists(st.floats(0, 100, allow_nan=False), min_size=n * n, max_size=n * n))
     a = np.triu(np.array(vals).reshape(n, n), 1)
     start = draw(st.one_of(st.none(), st.integers(0, n - 1)))
-    return SequenceProblem(a + a.T, tuple(f"j{i}" for i in range(n)), start=start,
-                           closed=draw(st.booleans()))
+    return SequenceProblem(
+        a + a.T, tuple(f"j{i}" for i in range(n)), start=start, closed=draw(st.booleans())
+    )
 
 
 def test_registry_contents_and_flags() -> None:

@@ -59,8 +59,10 @@ def test_difference_is_a_shortest_list_reaching_the_target(
     xa, ya, lo = pair(x, y, fix_first)
     shortest = 9 - n_cycles(xa, ya)
     out = np.empty((9, 2), dtype=np.int64)
-    for k in (difference(xa, ya, out, lo),
-              difference_in_order(xa, ya, out, lo, np.array(keys[: 9 - lo]))):
+    for k in (
+        difference(xa, ya, out, lo),
+        difference_in_order(xa, ya, out, lo, np.array(keys[: 9 - lo])),
+    ):
         assert k == shortest
         assert (out[:k] >= lo).all()
         z = ya.copy()
@@ -127,15 +129,35 @@ def test_table4_defaults_and_readings() -> None:
     p = PSOParams()
     assert (p.iterations, p.particles, p.c1, p.c2, p.w) == (100, 50, 1.0, 1.0, 0.4)
     assert (p.gbest, p.random, p.rounding, p.order, p.simplify) == (
-        "sync", "particle", "stochastic", "concat", False)
+        "sync",
+        "particle",
+        "stochastic",
+        "concat",
+        False,
+    )
     assert (p.above_one, p.max_velocity, p.difference, p.swap) == (
-        "repeat", None, "index", "positions")
+        "repeat",
+        None,
+        "index",
+        "positions",
+    )
 
 
-@pytest.mark.parametrize("bad", [{"gbest": "eager"}, {"random": "dim"}, {"rounding": "round"},
-                                 {"order": "x"}, {"above_one": "wrap"}, {"difference": "y"},
-                                 {"swap": "cities"}, {"max_velocity": 0}, {"w": -1.0},
-                                 {"particles": 0}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"gbest": "eager"},
+        {"random": "dim"},
+        {"rounding": "round"},
+        {"order": "x"},
+        {"above_one": "wrap"},
+        {"difference": "y"},
+        {"swap": "cities"},
+        {"max_velocity": 0},
+        {"w": -1.0},
+        {"particles": 0},
+    ],
+)
 def test_bad_params_rejected(bad: dict) -> None:
     with pytest.raises(ParameterError):
         PSOParams(**bad)
@@ -161,19 +183,29 @@ def test_history_is_gbest_per_iteration(paper: SequenceProblem) -> None:
 
 READINGS = [
     dict(zip(("random", "rounding", "difference", "swap", "order"), combo, strict=True))
-    for combo in itertools.product(("particle", "component"),
-                                   ("ceil", "floor", "stochastic", "subset"),
-                                   ("index", "random"), ("positions", "nodes"),
-                                   ("concat", "sequential"))
+    for combo in itertools.product(
+        ("particle", "component"),
+        ("ceil", "floor", "stochastic", "subset"),
+        ("index", "random"),
+        ("positions", "nodes"),
+        ("concat", "sequential"),
+    )
 ]
 
 
 @pytest.mark.parametrize("reading", READINGS, ids=lambda r: "-".join(r.values()))
 def test_every_reading_is_deterministic_and_valid(reading: dict) -> None:
     i = READINGS.index(reading)
-    extra = {"gbest": ("sync", "async")[i % 2], "simplify": bool(i // 2 % 2),
-             "max_velocity": (None, 5)[i // 4 % 2], "above_one": ("repeat", "clamp")[i % 3 % 2],
-             "c1": 1.5, "w": 0.6, "iterations": 15, "particles": 8}
+    extra = {
+        "gbest": ("sync", "async")[i % 2],
+        "simplify": bool(i // 2 % 2),
+        "max_velocity": (None, 5)[i // 4 % 2],
+        "above_one": ("repeat", "clamp")[i % 3 % 2],
+        "c1": 1.5,
+        "w": 0.6,
+        "iterations": 15,
+        "particles": 8,
+    }
     base = paper_problem()
     for start, closed in ((None, False), (4, False), (4, True)):
         p = SequenceProblem(base.dist[:9, :9], base.ids[:9], start=start, closed=closed)

@@ -20,6 +20,7 @@ Cli = Callable[..., tuple[int, str, str]]
 @pytest.fixture
 def cli(capsys: pytest.CaptureFixture[str]) -> Cli:
     """Run ``weldpath ARGS`` in this process: (exit code, stdout, stderr)."""
+
     def run(*args: object) -> tuple[int, str, str]:
         capsys.readouterr()
         code = main([str(a) for a in args])
@@ -39,9 +40,24 @@ def scene_dir(tmp_path_factory: pytest.TempPathFactory) -> ClampScene:
 def plan_path(scene_dir: ClampScene, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A good plan of the clamp scene (plate top at z = 2, clamp wall at x = 0)."""
     out = scene_dir.folder / "plan"
-    code = main(["plan", "--mesh", str(scene_dir.meshes[0]), "--mesh", str(scene_dir.meshes[1]),
-                 "--joints", str(scene_dir.joints_file), "--out", str(out), "--no-figures",
-                 "--no-cache", "--no-progress", "--workers", "1"])
+    code = main(
+        [
+            "plan",
+            "--mesh",
+            str(scene_dir.meshes[0]),
+            "--mesh",
+            str(scene_dir.meshes[1]),
+            "--joints",
+            str(scene_dir.joints_file),
+            "--out",
+            str(out),
+            "--no-figures",
+            "--no-cache",
+            "--no-progress",
+            "--workers",
+            "1",
+        ]
+    )
     assert code == 0
     return out / "plan.json"
 
@@ -77,5 +93,10 @@ def relength(data: dict) -> None:
 
 def copy_scene(scene: ClampScene, dest: Path) -> ClampScene:
     shutil.copytree(scene.folder, dest, ignore=shutil.ignore_patterns("plan", "tampered-*"))
-    return ClampScene(dest, (dest / "plate.stl", dest / "clamp.stl"), dest / "joints.csv",
-                      scene.workpiece, scene.joints)
+    return ClampScene(
+        dest,
+        (dest / "plate.stl", dest / "clamp.stl"),
+        dest / "joints.csv",
+        scene.workpiece,
+        scene.joints,
+    )

@@ -14,9 +14,24 @@ from weldpath.legs.cache import LegCache
 
 
 def _plan(cli: Cli, scene, cache: Path, out: Path) -> tuple[int, str, str]:
-    return cli("plan", "--mesh", scene.meshes[0], "--mesh", scene.meshes[1], "--joints",
-               scene.joints_file, "--out", out, "--no-figures", "--no-progress", "--workers",
-               "1", "--set", f"legs.cache_dir={str(cache)!r}", "--json")
+    return cli(
+        "plan",
+        "--mesh",
+        scene.meshes[0],
+        "--mesh",
+        scene.meshes[1],
+        "--joints",
+        scene.joints_file,
+        "--out",
+        out,
+        "--no-figures",
+        "--no-progress",
+        "--workers",
+        "1",
+        "--set",
+        f"legs.cache_dir={str(cache)!r}",
+        "--json",
+    )
 
 
 def _cache_file(cache: Path) -> Path:
@@ -24,8 +39,9 @@ def _cache_file(cache: Path) -> Path:
     return path
 
 
-def test_cache_rewritten_through_the_metal_is_not_used(cli: Cli, scene_dir, tmp_path: Path,
-                                                      caplog: pytest.LogCaptureFixture) -> None:
+def test_cache_rewritten_through_the_metal_is_not_used(
+    cli: Cli, scene_dir, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
     cache = tmp_path / "cache"
     assert _plan(cli, scene_dir, cache, tmp_path / "a")[0] == 0
     path = _cache_file(cache)
@@ -57,15 +73,16 @@ def test_cache_rewritten_through_the_metal_is_not_used(cli: Cli, scene_dir, tmp_
 
 
 @pytest.mark.parametrize("damage", ["truncate", "empty", "garbage"])
-def test_corrupt_cache_file_is_ignored_and_rebuilt(cli: Cli, scene_dir, tmp_path: Path,
-                                                   caplog: pytest.LogCaptureFixture,
-                                                   damage: str) -> None:
+def test_corrupt_cache_file_is_ignored_and_rebuilt(
+    cli: Cli, scene_dir, tmp_path: Path, caplog: pytest.LogCaptureFixture, damage: str
+) -> None:
     cache = tmp_path / "cache"
     assert _plan(cli, scene_dir, cache, tmp_path / "a")[0] == 0
     path = _cache_file(cache)
     raw = path.read_bytes()
-    path.write_bytes({"truncate": raw[: len(raw) // 2], "empty": b"",
-                      "garbage": b"\x00\xff" * 100}[damage])
+    path.write_bytes(
+        {"truncate": raw[: len(raw) // 2], "empty": b"", "garbage": b"\x00\xff" * 100}[damage]
+    )
     for run in ("b", "c"):
         caplog.clear()
         with caplog.at_level(logging.WARNING):

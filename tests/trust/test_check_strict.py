@@ -21,6 +21,7 @@ def test_good_plan_passes_with_true_closest_approach(cli: Cli, plan_path: Path) 
 @pytest.mark.parametrize("delta", [1e-3, 1.0, 2.5])
 def test_interior_waypoint_inside_the_clearance_fails(cli: Cli, tamper, delta: float) -> None:
     """An interior waypoint delta mm above the plate (clearance 5) is caught, lengths true."""
+
     def edit(d: dict) -> None:
         wp = d["legs"][0]["waypoints"]
         mid = (np.array(wp[0]) + np.array(wp[-1])) / 2
@@ -51,8 +52,9 @@ def test_mesh_dropped_from_the_list_fails(cli: Cli, tamper) -> None:
 
 
 @pytest.mark.parametrize("value", [0, -100, "remove", "NaN", "Infinity"])
-def test_clearance_must_be_finite_and_positive(cli: Cli, tamper, plan_path: Path,
-                                               value: object) -> None:
+def test_clearance_must_be_finite_and_positive(
+    cli: Cli, tamper, plan_path: Path, value: object
+) -> None:
     def edit(d: dict) -> None:
         if value == "remove":
             del d["parameters"]["clearance"]
@@ -63,8 +65,9 @@ def test_clearance_must_be_finite_and_positive(cli: Cli, tamper, plan_path: Path
 
     path = tamper(edit)
     if value in ("NaN", "Infinity"):  # JSON's non-standard tokens, as Python writes them
-        path.write_text(path.read_text().replace(f'"clearance": "{value}"',
-                                                 f'"clearance": {value}'))
+        path.write_text(
+            path.read_text().replace(f'"clearance": "{value}"', f'"clearance": {value}')
+        )
         code, _, err = cli("check", path)
         assert code == 2 and "not allowed" in err
         return
@@ -80,11 +83,15 @@ def test_config_clearance_must_agree(cli: Cli, tamper) -> None:
     assert code == 1 and "config.grid.clearance" in out
 
 
-@pytest.mark.parametrize("edit", [
-    lambda d: d.update(lower_bound=d["total_length"] * 1.5),
-    lambda d: d.update(gap=-0.25),
-    lambda d: d.update(lower_bound=d["total_length"] * 0.5, gap=1.0, optimal=True),
-], ids=["bound-above-total", "negative-gap", "false-optimal"])
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda d: d.update(lower_bound=d["total_length"] * 1.5),
+        lambda d: d.update(gap=-0.25),
+        lambda d: d.update(lower_bound=d["total_length"] * 0.5, gap=1.0, optimal=True),
+    ],
+    ids=["bound-above-total", "negative-gap", "false-optimal"],
+)
 def test_bound_gap_and_optimal_must_agree(cli: Cli, tamper, edit) -> None:
     code, out, _ = cli("check", tamper(edit))
     assert code == 1 and "FAIL bound" in out
@@ -123,6 +130,7 @@ def test_one_virtual_joint_200mm_away_fails(cli: Cli, tamper) -> None:
 
 def test_joint_removed_everywhere_fails(cli: Cli, tamper) -> None:
     """Drop the last joint of the sequence from joints, sequence and legs together."""
+
     def edit(d: dict) -> None:
         last = d["sequence"][-1]
         d["joints"] = [j for j in d["joints"] if j["id"] != last]

@@ -18,9 +18,23 @@ from weldpath.inputs.mesh import load_workpiece
 
 
 def _plan_args(scene, out: Path, *extra: object) -> list[object]:
-    return ["plan", "--mesh", scene.meshes[0], "--mesh", scene.meshes[1], "--joints",
-            scene.joints_file, "--out", out, "--no-figures", "--no-cache", "--no-progress",
-            "--workers", "1", *extra]
+    return [
+        "plan",
+        "--mesh",
+        scene.meshes[0],
+        "--mesh",
+        scene.meshes[1],
+        "--joints",
+        scene.joints_file,
+        "--out",
+        out,
+        "--no-figures",
+        "--no-cache",
+        "--no-progress",
+        "--workers",
+        "1",
+        *extra,
+    ]
 
 
 def _input_error(result: tuple[int, str, str], *words: str) -> None:
@@ -32,12 +46,12 @@ def _input_error(result: tuple[int, str, str], *words: str) -> None:
 
 
 def test_config_is_a_folder_or_binary(cli: Cli, scene_dir, tmp_path: Path) -> None:
-    _input_error(cli(*_plan_args(scene_dir, tmp_path / "o", "--config", tmp_path)),
-                 "not a regular file")
+    _input_error(
+        cli(*_plan_args(scene_dir, tmp_path / "o", "--config", tmp_path)), "not a regular file"
+    )
     binary = tmp_path / "c.toml"
     binary.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
-    _input_error(cli(*_plan_args(scene_dir, tmp_path / "o", "--config", binary)),
-                 "not a TOML file")
+    _input_error(cli(*_plan_args(scene_dir, tmp_path / "o", "--config", binary)), "not a TOML file")
 
 
 def test_cache_dir_must_be_a_path(cli: Cli, scene_dir, tmp_path: Path) -> None:
@@ -56,8 +70,10 @@ def test_out_is_a_file_found_first(cli: Cli, scene_dir, tmp_path: Path) -> None:
     assert target.read_text() == "keep me"
 
 
-@pytest.mark.skipif(os.geteuid() == 0 if hasattr(os, "geteuid") else True,
-                    reason="root writes into read-only folders")
+@pytest.mark.skipif(
+    os.geteuid() == 0 if hasattr(os, "geteuid") else True,
+    reason="root writes into read-only folders",
+)
 def test_out_in_a_read_only_folder(cli: Cli, scene_dir, tmp_path: Path) -> None:
     ro = tmp_path / "ro"
     ro.mkdir()
@@ -68,8 +84,9 @@ def test_out_in_a_read_only_folder(cli: Cli, scene_dir, tmp_path: Path) -> None:
         ro.chmod(stat.S_IRWXU)
 
 
-def test_out_check_uses_permissions(cli: Cli, scene_dir, tmp_path: Path,
-                                    monkeypatch: pytest.MonkeyPatch) -> None:
+def test_out_check_uses_permissions(
+    cli: Cli, scene_dir, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """(As root, the read-only case is simulated: os.access says no.)"""
     out = tmp_path / "out"
     out.mkdir()
@@ -78,15 +95,24 @@ def test_out_check_uses_permissions(cli: Cli, scene_dir, tmp_path: Path,
     assert list(tmp_path.glob(".out.tmp-*")) == []
 
 
-@pytest.mark.parametrize(("flag", "value", "word"), [
-    ("--clearance", "1e300", "--clearance"), ("--cell", "1e300", "--cell"),
-    ("--cell", "1e-20", "cell"), ("--max-memory", "nan", "--max-memory"),
-    ("--max-memory", "inf", "--max-memory"), ("--max-memory", "-1", "--max-memory"),
-    ("--max-snap", "100000", "--max-snap"), ("--max-snap", "-1", "--max-snap"),
-    ("--clearance", "nan", "--clearance"), ("--cell", "inf", "--cell"),
-])
-def test_bad_numbers_are_refused(cli: Cli, scene_dir, tmp_path: Path, flag: str, value: str,
-                                 word: str) -> None:
+@pytest.mark.parametrize(
+    ("flag", "value", "word"),
+    [
+        ("--clearance", "1e300", "--clearance"),
+        ("--cell", "1e300", "--cell"),
+        ("--cell", "1e-20", "cell"),
+        ("--max-memory", "nan", "--max-memory"),
+        ("--max-memory", "inf", "--max-memory"),
+        ("--max-memory", "-1", "--max-memory"),
+        ("--max-snap", "100000", "--max-snap"),
+        ("--max-snap", "-1", "--max-snap"),
+        ("--clearance", "nan", "--clearance"),
+        ("--cell", "inf", "--cell"),
+    ],
+)
+def test_bad_numbers_are_refused(
+    cli: Cli, scene_dir, tmp_path: Path, flag: str, value: str, word: str
+) -> None:
     _input_error(cli(*_plan_args(scene_dir, tmp_path / "o", f"{flag}={value}")), word)
     assert not (tmp_path / "o").exists()
 
@@ -96,7 +122,7 @@ def test_non_finite_config_is_refused(cli: Cli, scene_dir, tmp_path: Path, key: 
     cfg = tmp_path / "c.toml"
     cfg.write_text(f"[grid]\n{key} = nan\n")
     _input_error(cli(*_plan_args(scene_dir, tmp_path / "o", "--config", cfg)), key)
-    cfg.write_text("[local]\nplanner = \"aco\"\nalpha = inf\n")
+    cfg.write_text('[local]\nplanner = "aco"\nalpha = inf\n')
     _input_error(cli(*_plan_args(scene_dir, tmp_path / "o", "--config", cfg)), "alpha")
 
 
@@ -108,8 +134,18 @@ def test_joints_folder_or_device(cli: Cli, scene_dir, tmp_path: Path) -> None:
 
 
 def test_png_with_unknown_suffix(cli: Cli, scene_dir, tmp_path: Path) -> None:
-    _input_error(cli("grid", "--mesh", scene_dir.meshes[0], "--joints", scene_dir.joints_file,
-                     "--png", tmp_path / "x.txt"), "picture format")
+    _input_error(
+        cli(
+            "grid",
+            "--mesh",
+            scene_dir.meshes[0],
+            "--joints",
+            scene_dir.joints_file,
+            "--png",
+            tmp_path / "x.txt",
+        ),
+        "picture format",
+    )
 
 
 def test_scene_out_is_a_file(cli: Cli, tmp_path: Path) -> None:
@@ -118,8 +154,7 @@ def test_scene_out_is_a_file(cli: Cli, tmp_path: Path) -> None:
     _input_error(cli("scene", "paper", "--out", f), "not a folder")
 
 
-def test_home_outside_the_parts_box_grows_the_grid(cli: Cli, scene_dir, tmp_path: Path
-                                                   ) -> None:
+def test_home_outside_the_parts_box_grows_the_grid(cli: Cli, scene_dir, tmp_path: Path) -> None:
     code, out, err = cli(*_plan_args(scene_dir, tmp_path / "o", "--home", "0,0,100", "--json"))
     assert code == 0, err
     assert json.loads(out)["home"][2] == pytest.approx(100.0, abs=15.0)
@@ -145,8 +180,18 @@ def _metres_scene(tmp_path: Path) -> tuple[Path, Path]:
 
 def test_metres_are_refused_with_a_hint_and_read_with_units(cli: Cli, tmp_path: Path) -> None:
     mesh, joints = _metres_scene(tmp_path)
-    base = ["plan", "--mesh", mesh, "--joints", joints, "--no-figures", "--no-cache",
-            "--no-progress", "--workers", "1"]
+    base = [
+        "plan",
+        "--mesh",
+        mesh,
+        "--joints",
+        joints,
+        "--no-figures",
+        "--no-cache",
+        "--no-progress",
+        "--workers",
+        "1",
+    ]
     _input_error(cli(*base, "--out", tmp_path / "o"), "--units m")
     code, out, err = cli(*base, "--out", tmp_path / "o", "--units", "m", "--json")
     assert code == 0, err
@@ -169,8 +214,7 @@ def test_too_many_joints_refused_early(cli: Cli, scene_dir, tmp_path: Path) -> N
     _input_error(cli(*args), "more than 1,000 joints", "--max-joints")
 
 
-def test_far_joint_warnings_are_summarised(scene_dir, caplog: pytest.LogCaptureFixture
-                                           ) -> None:
+def test_far_joint_warnings_are_summarised(scene_dir, caplog: pytest.LogCaptureFixture) -> None:
     from weldpath.environment import build_environment
     from weldpath.inputs import Joint
 
@@ -182,14 +226,20 @@ def test_far_joint_warnings_are_summarised(scene_dir, caplog: pytest.LogCaptureF
     assert len(env.warnings) == 11
 
 
-@pytest.mark.parametrize("item", [
-    {"id": [1], "position": [0, 0, 0]}, {"id": True, "position": [0, 0, 0]},
-    {"id": "a", "position": [True, 0, 0]}, {"id": "a", "position": ["1", 0, 0]},
-    {"id": "a", "position": [0, 0, 0], "normal": [0, 0, False]},
-    {"id": {"x": 1}, "position": [0, 0, 0]},
-])
-def test_json_ids_and_coordinates_are_type_checked(cli: Cli, scene_dir, tmp_path: Path,
-                                                   item: dict) -> None:
+@pytest.mark.parametrize(
+    "item",
+    [
+        {"id": [1], "position": [0, 0, 0]},
+        {"id": True, "position": [0, 0, 0]},
+        {"id": "a", "position": [True, 0, 0]},
+        {"id": "a", "position": ["1", 0, 0]},
+        {"id": "a", "position": [0, 0, 0], "normal": [0, 0, False]},
+        {"id": {"x": 1}, "position": [0, 0, 0]},
+    ],
+)
+def test_json_ids_and_coordinates_are_type_checked(
+    cli: Cli, scene_dir, tmp_path: Path, item: dict
+) -> None:
     f = tmp_path / "j.json"
     f.write_text(json.dumps([item, {"id": "z", "position": [1, 1, 1]}]))
     args = _plan_args(scene_dir, tmp_path / "o")
@@ -212,8 +262,9 @@ def test_ids_are_kept_exactly(tmp_path: Path) -> None:
     assert [j.id for j in read_joints(f)] == [" 1", "A "]
 
 
-def test_interrupted_rerun_leaves_no_mixed_folder(cli: Cli, scene_dir, tmp_path: Path,
-                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+def test_interrupted_rerun_leaves_no_mixed_folder(
+    cli: Cli, scene_dir, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """A run into an existing folder that fails late leaves the old outputs as they were."""
     scene = copy_scene(scene_dir, tmp_path / "s")
     out = tmp_path / "o"

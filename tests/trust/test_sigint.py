@@ -37,12 +37,31 @@ def _joints(path: Path, n: int = 24) -> None:
 
 
 def _command(folder: Path, out: Path, workers: int) -> list[str]:
-    return [sys.executable, "-m", "weldpath.cli.main", "plan",
-            "--mesh", str(folder / "plate.stl"), "--mesh", str(folder / "clamp.stl"),
-            "--joints", str(folder / "many.csv"), "--out", str(out), "--no-figures",
-            "--no-progress", "--no-straight-first", "--set", "legs.mode=all",
-            "--set", "legs.serial_below=1", "--workers", str(workers),
-            "--set", f"legs.cache_dir={str(folder / 'cache')!r}"]
+    return [
+        sys.executable,
+        "-m",
+        "weldpath.cli.main",
+        "plan",
+        "--mesh",
+        str(folder / "plate.stl"),
+        "--mesh",
+        str(folder / "clamp.stl"),
+        "--joints",
+        str(folder / "many.csv"),
+        "--out",
+        str(out),
+        "--no-figures",
+        "--no-progress",
+        "--no-straight-first",
+        "--set",
+        "legs.mode=all",
+        "--set",
+        "legs.serial_below=1",
+        "--workers",
+        str(workers),
+        "--set",
+        f"legs.cache_dir={str(folder / 'cache')!r}",
+    ]
 
 
 def _group_alive(pgid: int) -> list[int]:
@@ -71,8 +90,16 @@ def _consistent(out: Path, folder: Path) -> None:
             assert len(z["length"]) == len(z["offsets"]) - 1
 
 
-def _judge(k: int, workers: int, out: Path, delay: float, proc: subprocess.Popen, err: str,
-           took: float, folder: Path) -> int:
+def _judge(
+    k: int,
+    workers: int,
+    out: Path,
+    delay: float,
+    proc: subprocess.Popen,
+    err: str,
+    took: float,
+    folder: Path,
+) -> int:
     """Assert what one interrupted run must leave; returns its exit code."""
     where = f"run {k}: delay {delay:.2f} s, {workers} workers: rc {proc.returncode}"
     assert "Traceback" not in err, f"{where}\n{err}"
@@ -91,8 +118,9 @@ def _judge(k: int, workers: int, out: Path, delay: float, proc: subprocess.Popen
     return int(proc.returncode)
 
 
-@pytest.mark.skipif(sys.platform == "win32" or not Path("/proc").is_dir(),
-                    reason="POSIX signals and /proc")
+@pytest.mark.skipif(
+    sys.platform == "win32" or not Path("/proc").is_dir(), reason="POSIX signals and /proc"
+)
 def test_sigint_at_random_moments(tmp_path: Path) -> None:
     folder = tmp_path / "scene"
     write_clamp_scene(folder)
@@ -102,8 +130,7 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
     # a previous complete run in one of the folders: interrupted reruns must keep it whole
     prev = tmp_path / "out-prev"
     t0 = time.monotonic()
-    subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True,
-                   timeout=120)
+    subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True, timeout=120)
     whole = time.monotonic() - t0  # moments are drawn over the length of a whole run
     shutil.rmtree(folder / "cache")
     outcomes: list[int] = []
@@ -114,11 +141,19 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
             workers = 1 + k % 2
             out = prev if k % 4 == 0 else tmp_path / f"out-{k}"
             # a third of the moments in the start (imports), the rest in grid, legs, writing
-            delay = float(rng.uniform(0.05, 0.55 * whole) if k % 3 == 0
-                          else rng.uniform(0.55 * whole, 0.95 * whole))
-            proc = subprocess.Popen(_command(folder, out, workers), env=env, text=True,
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    start_new_session=True)
+            delay = float(
+                rng.uniform(0.05, 0.55 * whole)
+                if k % 3 == 0
+                else rng.uniform(0.55 * whole, 0.95 * whole)
+            )
+            proc = subprocess.Popen(
+                _command(folder, out, workers),
+                env=env,
+                text=True,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                start_new_session=True,
+            )
             runs.append((k, workers, out, delay, proc, time.monotonic()))
         for k, workers, out, delay, proc, started in sorted(runs, key=lambda r: r[3]):
             time.sleep(max(0.0, started + delay - time.monotonic()))
@@ -134,8 +169,9 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
             outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder))
     assert outcomes.count(130) >= RUNS // 3  # signals that came while working
     # a rerun succeeds, from the legs cached by the interrupted runs
-    done = subprocess.run([*_command(folder, prev, 2), "--json"], env=env, capture_output=True,
-                          text=True, timeout=120)
+    done = subprocess.run(
+        [*_command(folder, prev, 2), "--json"], env=env, capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["legs"]["cached"] > 0
     _consistent(prev, folder)

@@ -19,20 +19,32 @@ EXIT_SOME_FAILED = 1
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("batch", help="plan many jobs (one per station) from a jobs file",
-                       description="Plan every [[job]] of a TOML jobs file (meshes, joints, "
-                       "parameters) into DIR/NAME/ (plan.json and figures, as weldpath plan "
-                       "writes), skip jobs whose inputs and parameters are unchanged, and write "
-                       "DIR/summary.csv and DIR/summary.html. With --executor dask every job "
-                       "is one task on the cluster. Exit 1 if some job failed.")
+    p = sub.add_parser(
+        "batch",
+        help="plan many jobs (one per station) from a jobs file",
+        description="Plan every [[job]] of a TOML jobs file (meshes, joints, "
+        "parameters) into DIR/NAME/ (plan.json and figures, as weldpath plan "
+        "writes), skip jobs whose inputs and parameters are unchanged, and write "
+        "DIR/summary.csv and DIR/summary.html. With --executor dask every job "
+        "is one task on the cluster. Exit 1 if some job failed.",
+    )
     p.add_argument("jobs", type=Path, metavar="JOBS.toml", help="the jobs file")
-    p.add_argument("--out", type=Path, default=Path("weldpath-batch"), metavar="DIR",
-                   help="output folder (default %(default)s)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("weldpath-batch"),
+        metavar="DIR",
+        help="output folder (default %(default)s)",
+    )
     p.add_argument("--force", action="store_true", help="re-plan jobs that are up to date")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the leg cache")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes for the legs (or of the local Dask cluster)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="worker processes for the legs (or of the local Dask cluster)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip plan.png/plan.html")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     add_executor_args(p)
@@ -60,8 +72,15 @@ def run(args: argparse.Namespace) -> int:
         """As ``weldpath plan`` writes: verified, all files of the job replaced together."""
         staged = StagedFolder.prepare(folder, PLAN_OUTPUTS)
         try:
-            done = write_outputs(plan, workpiece, staged.path, args.no_figures, final=folder,
-                                 joints_path=job.joints, units=job.units)
+            done = write_outputs(
+                plan,
+                workpiece,
+                staged.path,
+                args.no_figures,
+                final=folder,
+                joints_path=job.joints,
+                units=job.units,
+            )
             staged.commit()
         finally:
             staged.discard()
@@ -70,22 +89,36 @@ def run(args: argparse.Namespace) -> int:
     def report(res: JobResult) -> None:
         if args.json:
             return
-        what = res.error if res.status == "failed" else (
-            f"{res.plan.total_length:.2f} mm" if res.plan is not None else "")
+        what = (
+            res.error
+            if res.status == "failed"
+            else (f"{res.plan.total_length:.2f} mm" if res.plan is not None else "")
+        )
         print(f"{res.name:<20} {res.status:<8} {what}", flush=True)
 
     with dask_client_from_args(args) as client:
-        results = run_batch(jobs, args.out, overrides_from_args(args), client=client,
-                            writer=writer, force=args.force, retries=args.retries,
-                            progress=not args.no_progress, on_result=report)
+        results = run_batch(
+            jobs,
+            args.out,
+            overrides_from_args(args),
+            client=client,
+            writer=writer,
+            force=args.force,
+            retries=args.retries,
+            progress=not args.no_progress,
+            on_result=report,
+        )
     files = write_summary(results, args.out)
     failed = [r.name for r in results if r.status == "failed"]
     if args.json:
-        print_json({"jobs": summary_rows(results, args.out),
-                    "files": {k: str(v) for k, v in files.items()}})
+        print_json(
+            {
+                "jobs": summary_rows(results, args.out),
+                "files": {k: str(v) for k, v in files.items()},
+            }
+        )
     else:
-        counts = {s: sum(r.status == s for r in results) for s in ("planned", "skipped",
-                                                                    "failed")}
+        counts = {s: sum(r.status == s for r in results) for s in ("planned", "skipped", "failed")}
         print(f"{len(results)} jobs: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
         for name, path in files.items():
             print(f"{name + ':':<12} {os.path.relpath(path)}")

@@ -10,19 +10,29 @@ from weldpath.cli.common import number_type, print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("check", help="verify a plan file (sequence, legs, lengths, clearance)",
-                       description="Verify a plan from any source: every joint visited once "
-                       "(or listed once as unreachable), legs joined up and starting/ending at "
-                       "the virtual joints, lengths equal to the polylines, and every segment "
-                       "keeping the clearance from the meshes (exact segment-vs-triangle "
-                       "distances). Exit 0 if OK, 1 if not.")
+    p = sub.add_parser(
+        "check",
+        help="verify a plan file (sequence, legs, lengths, clearance)",
+        description="Verify a plan from any source: every joint visited once "
+        "(or listed once as unreachable), legs joined up and starting/ending at "
+        "the virtual joints, lengths equal to the polylines, and every segment "
+        "keeping the clearance from the meshes (exact segment-vs-triangle "
+        "distances). Exit 0 if OK, 1 if not.",
+    )
     p.add_argument("plan", type=Path, metavar="PLAN.json", help="plan file to check")
-    p.add_argument("--clearance", type=number_type(0, MAX_CLEARANCE, "--clearance"),
-                   metavar="MM",
-                   help="clearance to require (default: the plan's parameters.clearance)")
-    p.add_argument("--joints", type=Path, metavar="FILE",
-                   help="joint file the plan must hold exactly (default: the one recorded in "
-                   "the plan, when present)")
+    p.add_argument(
+        "--clearance",
+        type=number_type(0, MAX_CLEARANCE, "--clearance"),
+        metavar="MM",
+        help="clearance to require (default: the plan's parameters.clearance)",
+    )
+    p.add_argument(
+        "--joints",
+        type=Path,
+        metavar="FILE",
+        help="joint file the plan must hold exactly (default: the one recorded in "
+        "the plan, when present)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON report")
     p.set_defaults(run=run)
 
@@ -47,14 +57,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"FAIL {f}")
     c = report.checked
     clear = c.get("clearance")
-    detail = (f", clearance {clear:g} mm (closest approach {c['min_distance']:.6g} mm, "
-              f"{c['triangles']} triangles)" if isinstance(clear, float)
-              and c.get("min_distance") is not None else "")
+    detail = (
+        f", clearance {clear:g} mm (closest approach {c['min_distance']:.6g} mm, "
+        f"{c['triangles']} triangles)"
+        if isinstance(clear, float) and c.get("min_distance") is not None
+        else ""
+    )
     if report.ok:
         skipped = f" ({c['unreachable']} unreachable)" if c.get("unreachable") else ""
         moves = f", {c['approaches']} approach moves" if c.get("approaches") else ""
-        print(f"OK: {args.plan}: {c.get('joints', 0)} joints{skipped}, {c.get('legs', 0)} legs"
-              f"{moves}{detail}")
+        print(
+            f"OK: {args.plan}: {c.get('joints', 0)} joints{skipped}, {c.get('legs', 0)} legs"
+            f"{moves}{detail}"
+        )
         return 0
     print(f"{len(report.failures)} check(s) failed: {args.plan}")
     return 1

@@ -39,14 +39,21 @@ FULL_COMPARISON_MAX = 60
 def register(sub: argparse._SubParsersAction) -> None:
     from weldpath.scenes import SCENES
 
-    p = sub.add_parser("demo", help="plan a built-in scene and compare with the paper",
-                       description="Run weldpath plan on a built-in scene (the paper's 15 joints "
-                       "by default, or a fixture with clamps), write everything into a folder "
-                       "and compare the result with the paper's.")
+    p = sub.add_parser(
+        "demo",
+        help="plan a built-in scene and compare with the paper",
+        description="Run weldpath plan on a built-in scene (the paper's 15 joints "
+        "by default, or a fixture with clamps), write everything into a folder "
+        "and compare the result with the paper's.",
+    )
     p.add_argument("--scene", default="paper", choices=SCENES, help="scene (default paper)")
-    p.add_argument("--welds", type=int, metavar="N",
-                   help=f"welds of the generated car body (scene biw; default {BIW_WELDS}); "
-                   "its welds inside closed sections are skipped and listed")
+    p.add_argument(
+        "--welds",
+        type=int,
+        metavar="N",
+        help=f"welds of the generated car body (scene biw; default {BIW_WELDS}); "
+        "its welds inside closed sections are skipped and listed",
+    )
     add_algorithm_args(p)
     add_grid_args(p)
     add_output_args(p, default_out=Path("weldpath-demo"))
@@ -68,8 +75,15 @@ def run(args: argparse.Namespace) -> int:
     if scene.unreachable and args.skip_unreachable is None:  # a car body has such welds
         params = dataclasses.replace(params, skip_unreachable=True)
     workpiece = load_workpiece(meshes)
-    done = execute(args, params, workpiece, read_joints(joints_file), args.out,
-                   mesh_names=tuple(p.stem for p in meshes), joints_path=joints_file)
+    done = execute(
+        args,
+        params,
+        workpiece,
+        read_joints(joints_file),
+        args.out,
+        mesh_names=tuple(p.stem for p in meshes),
+        joints_path=joints_file,
+    )
     rows = comparison(done, params, progress=not args.no_progress)
     done.files.update(write_programs(done.plan, args.out))
     if not args.no_figures:
@@ -80,9 +94,15 @@ def run(args: argparse.Namespace) -> int:
 
             write_plan_html(done.plan, workpiece, args.out / "plan.html", convergence=series)
     if args.json:
-        print_json({"scene": args.scene, "rows": rows,
-                    "files": {k: str(v) for k, v in done.files.items()},
-                    "times": done.plan.times, "unreachable": unreachable_list(done.plan)})
+        print_json(
+            {
+                "scene": args.scene,
+                "rows": rows,
+                "files": {k: str(v) for k, v in done.files.items()},
+                "times": done.plan.times,
+                "unreachable": unreachable_list(done.plan),
+            }
+        )
         return 0
     print(f"scene {args.scene}: {scene.description}")
     print_summary(done)
@@ -112,51 +132,111 @@ def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[
     plan = done.plan
     rows: list[dict[str, Any]] = []
     if st.route.n > FULL_COMPARISON_MAX:
-        note = "proven optimal" if plan.optimal else (
-            f"gap <= {100 * plan.gap:.2f} % to the 1-tree bound" if plan.gap is not None else "")
-        rows.append({"what": f"weldpath, {plan.parameters.get('sequencer')}",
-                     "length": plan.total_length, "sequence": _short(plan.sequence),
-                     "note": note})
+        note = (
+            "proven optimal"
+            if plan.optimal
+            else (
+                f"gap <= {100 * plan.gap:.2f} % to the 1-tree bound" if plan.gap is not None else ""
+            )
+        )
+        rows.append(
+            {
+                "what": f"weldpath, {plan.parameters.get('sequencer')}",
+                "length": plan.total_length,
+                "sequence": _short(plan.sequence),
+                "note": note,
+            }
+        )
         if plan.lower_bound is not None:
-            rows.append({"what": "lower bound (1-tree)", "length": plan.lower_bound,
-                         "sequence": "", "note": "no route is shorter"})
+            rows.append(
+                {
+                    "what": "lower bound (1-tree)",
+                    "length": plan.lower_bound,
+                    "sequence": "",
+                    "note": "no route is shorter",
+                }
+            )
         return rows
     if st.route.n == 15 and set(plan.sequence) == {str(i) for i in range(1, 16)}:
-        rows.append({"what": "paper, PSO (section 5.2)", "sequence": PAPER_SEQUENCE,
-                     "length": PAPER_LENGTH, "note": "collision-free, paper's part (no clamps)"})
-        rows.append({"what": "paper's order, straight legs", "sequence": PAPER_SEQUENCE,
-                     "length": PAPER_STRAIGHT, "note": "through Table 1's joints"})
+        rows.append(
+            {
+                "what": "paper, PSO (section 5.2)",
+                "sequence": PAPER_SEQUENCE,
+                "length": PAPER_LENGTH,
+                "note": "collision-free, paper's part (no clamps)",
+            }
+        )
+        rows.append(
+            {
+                "what": "paper's order, straight legs",
+                "sequence": PAPER_SEQUENCE,
+                "length": PAPER_STRAIGHT,
+                "note": "through Table 1's joints",
+            }
+        )
     best = plan.total_length
-    note = "proven optimal" if plan.optimal else (
-        f"gap <= {100 * plan.gap:.2f} % to the 1-tree bound" if plan.gap is not None else "")
-    rows.append({"what": f"weldpath, {plan.parameters.get('sequencer')}", "length": best,
-                 "sequence": "-".join(plan.sequence), "note": note})
+    note = (
+        "proven optimal"
+        if plan.optimal
+        else (f"gap <= {100 * plan.gap:.2f} % to the 1-tree bound" if plan.gap is not None else "")
+    )
+    rows.append(
+        {
+            "what": f"weldpath, {plan.parameters.get('sequencer')}",
+            "length": best,
+            "sequence": "-".join(plan.sequence),
+            "note": note,
+        }
+    )
     pso_params = dataclasses.replace(params, sequencer="pso", sequencer_params=None)
     pso = Solver(st.route, pso_params, st.solver.seed)
     # The paper runs its PSO on the full collision-free leg matrix: plan the legs the lazy
     # mode skipped (a no-op in mode "all"; cached for the next run).
-    legs = plan_legs(st.environment, st.legs.points, st.legs.ids, params.local,
-                     params.local_params, st.solver.seed, params.legs, base=st.legs,
-                     progress=progress)
+    legs = plan_legs(
+        st.environment,
+        st.legs.points,
+        st.legs.ids,
+        params.local,
+        params.local_params,
+        st.solver.seed,
+        params.legs,
+        base=st.legs,
+        progress=progress,
+    )
     _, res = pso(legs)
     order = st.route.joint_order(res, pso.problem(legs))
     length = res.length - pso.offset
     gap = (length - best) / best if plan.optimal and best > 0 else None
-    rows.append({"what": f"weldpath legs, paper's PSO (seed {st.solver.seed})",
-                 "sequence": "-".join(st.route.ids[i] for i in order), "length": length,
-                 "note": (f"+{100 * gap:.2f} % over the optimum" if gap is not None
-                          else f"{res.iterations} iterations"),
-                 "history": [h - pso.offset for h in res.history]})
+    rows.append(
+        {
+            "what": f"weldpath legs, paper's PSO (seed {st.solver.seed})",
+            "sequence": "-".join(st.route.ids[i] for i in order),
+            "length": length,
+            "note": (
+                f"+{100 * gap:.2f} % over the optimum"
+                if gap is not None
+                else f"{res.iterations} iterations"
+            ),
+            "history": [h - pso.offset for h in res.history],
+        }
+    )
     straight = straight_matrix(st.route.points, st.route.ids)
-    exact_params = dataclasses.replace(params, sequencer="exact", sequencer_params=None) \
-        if st.route.n <= 16 else params
+    exact_params = (
+        dataclasses.replace(params, sequencer="exact", sequencer_params=None)
+        if st.route.n <= 16
+        else params
+    )
     lb = Solver(st.route, exact_params, st.solver.seed)
     _, res = lb(straight)
     order = st.route.joint_order(res, lb.problem(straight))
-    rows.append({"what": "straight legs through the virtual joints",
-                 "sequence": "-".join(st.route.ids[i] for i in order),
-                 "length": res.length - lb.offset,
-                 "note": "lower bound of any route" if res.optimal else "heuristic"})
+    rows.append(
+        {
+            "what": "straight legs through the virtual joints",
+            "sequence": "-".join(st.route.ids[i] for i in order),
+            "length": res.length - lb.offset,
+            "note": "lower bound of any route" if res.optimal else "heuristic",
+        }
+    )
     return rows
 
 
@@ -164,8 +244,11 @@ def _short(sequence: tuple[str, ...], shown: int = 4) -> str:
     """A long sequence as its first and last ids."""
     if len(sequence) <= 2 * shown:
         return "-".join(sequence)
-    return "-".join(sequence[:shown]) + f"-...({len(sequence) - 2 * shown} more)-" + \
-        "-".join(sequence[-shown:])
+    return (
+        "-".join(sequence[:shown])
+        + f"-...({len(sequence) - 2 * shown} more)-"
+        + "-".join(sequence[-shown:])
+    )
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
@@ -173,12 +256,10 @@ def print_table(rows: list[dict[str, Any]]) -> None:
     seqw = max(len(r["sequence"]) for r in rows)
     print(f"{'':<{width}}  {'sequence':<{seqw}}  {'length':>9}")
     for r in rows:
-        print(f"{r['what']:<{width}}  {r['sequence']:<{seqw}}  {r['length']:>9.2f} mm  "
-              f"{r['note']}")
+        print(f"{r['what']:<{width}}  {r['sequence']:<{seqw}}  {r['length']:>9.2f} mm  {r['note']}")
 
 
-def _convergence(done: Outputs, rows: list[dict[str, Any]], out: Path
-                 ) -> dict[str, list[float]]:
+def _convergence(done: Outputs, rows: list[dict[str, Any]], out: Path) -> dict[str, list[float]]:
     """Figure 11: the PSO's best length per iteration on our legs, against the optimum;
     returns the series drawn ({} when there is no PSO row)."""
     from weldpath.plotting.convergence import plot_convergence
@@ -189,8 +270,12 @@ def _convergence(done: Outputs, rows: list[dict[str, Any]], out: Path
     series = {"PSO gBest (paper's Table 4 parameters)": pso["history"]}
     if done.plan.optimal:
         series["optimum (exact)"] = list(np.full(len(pso["history"]), done.plan.total_length))
-    plot_convergence(series, out / "convergence.png",
-                     title="Iterative process of particle swarm optimisation (cf. Fig. 11)",
-                     xlabel="iteration", ylabel="route length (mm)")
+    plot_convergence(
+        series,
+        out / "convergence.png",
+        title="Iterative process of particle swarm optimisation (cf. Fig. 11)",
+        xlabel="iteration",
+        ylabel="route length (mm)",
+    )
     done.files["convergence"] = out / "convergence.png"
     return series

@@ -27,23 +27,41 @@ def register(sub: argparse._SubParsersAction) -> None:
     from weldpath.outputs.export import EXPORTERS
 
     formats = ", ".join(f"{k} ({v.description})" for k, v in EXPORTERS.items())
-    p = sub.add_parser("export", help="write robot programs from a plan file",
-                       description="Write a plan as robot programs: " + formats + ". "
-                       "Conventions and what weldpath cannot know: docs/robot-programs.md.")
+    p = sub.add_parser(
+        "export",
+        help="write robot programs from a plan file",
+        description="Write a plan as robot programs: " + formats + ". "
+        "Conventions and what weldpath cannot know: docs/robot-programs.md.",
+    )
     p.add_argument("plan", type=Path, metavar="PLAN.json", help="plan file")
-    p.add_argument("--format", default="rapid", metavar="NAME[,NAME]",
-                   help="one or more of " + ", ".join(EXPORTERS) + " (default rapid)")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="output folder (default: the plan's folder)")
+    p.add_argument(
+        "--format",
+        default="rapid",
+        metavar="NAME[,NAME]",
+        help="one or more of " + ", ".join(EXPORTERS) + " (default rapid)",
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="output folder (default: the plan's folder)"
+    )
     p.add_argument("--name", default="weldpath", help="program/module name (default weldpath)")
-    p.add_argument("--frame", type=_frame, metavar="X,Y,Z,RX,RY,RZ",
-                   help="the part frame in the robot base: mm, and degrees about the fixed "
-                   "X, then Y, then Z axes (write --frame=-10,... if it starts with a minus)")
-    p.add_argument("--weld-template", metavar="TEXT",
-                   help="the line written at each weld, with {target}, {id}, {n}; e.g. "
-                   "\"SpotL {target}, v1000, gun1;\" (default: a marked comment)")
-    p.add_argument("--linear-legs", action="store_true",
-                   help="linear moves along the legs (default: joint moves)")
+    p.add_argument(
+        "--frame",
+        type=_frame,
+        metavar="X,Y,Z,RX,RY,RZ",
+        help="the part frame in the robot base: mm, and degrees about the fixed "
+        "X, then Y, then Z axes (write --frame=-10,... if it starts with a minus)",
+    )
+    p.add_argument(
+        "--weld-template",
+        metavar="TEXT",
+        help="the line written at each weld, with {target}, {id}, {n}; e.g. "
+        '"SpotL {target}, v1000, gun1;" (default: a marked comment)',
+    )
+    p.add_argument(
+        "--linear-legs",
+        action="store_true",
+        help="linear moves along the legs (default: joint moves)",
+    )
     p.add_argument("--json", action="store_true", help="print the files written as JSON")
     p.set_defaults(run=run)
 
@@ -57,8 +75,12 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("--format: give a format: " + ", ".join(EXPORTERS))
     for f in formats:
         EXPORTERS[f]  # a ParameterError naming the formats, before any work
-    options = ExportOptions(name=args.name, frame=args.frame or Frame(),
-                            weld_template=args.weld_template, linear_legs=args.linear_legs)
+    options = ExportOptions(
+        name=args.name,
+        frame=args.frame or Frame(),
+        weld_template=args.weld_template,
+        linear_legs=args.linear_legs,
+    )
     plan = read_plan(args.plan)
     out = args.out if args.out is not None else args.plan.parent
     written = {f: export_plan(plan, f, out, options) for f in formats}

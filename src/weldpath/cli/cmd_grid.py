@@ -8,9 +8,12 @@ from weldpath.cli.common import add_grid_args, add_input_args, build_env, load_i
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("grid", help="build the 3D grid model and virtual joints (paper section 3)",
-                       description="Build the voxel grid around the workpiece, label obstacle "
-                       "cells and snap every joint to its virtual joint.")
+    p = sub.add_parser(
+        "grid",
+        help="build the 3D grid model and virtual joints (paper section 3)",
+        description="Build the voxel grid around the workpiece, label obstacle "
+        "cells and snap every joint to its virtual joint.",
+    )
     add_input_args(p)
     add_grid_args(p)
     p.add_argument("--json", action="store_true", help="print a JSON object instead of text")
@@ -52,16 +55,20 @@ def run(args: argparse.Namespace) -> int:
         print_json(info)
         return 0
     nx, ny, nz = g.shape
-    print(f"grid        {nx} x {ny} x {nz} = {g.n_cells:,} cells of {g.cell:g} mm "
-          f"(rule {g.rule}, clearance {g.clearance:g} mm)")
+    print(
+        f"grid        {nx} x {ny} x {nz} = {g.n_cells:,} cells of {g.cell:g} mm "
+        f"(rule {g.rule}, clearance {g.clearance:g} mm)"
+    )
     print(f"origin      {', '.join(f'{v:.2f}' for v in g.origin)} mm (centre of cell 0,0,0)")
     print(f"obstacle    {g.obstacle_cells:,} cells")
     print(f"free        {g.free_cells:,} cells ({g.sealed_cells:,} sealed inside solids)")
     print(f"triangles   {info['triangles']:,}")
     print(f"build time  {g.build_time_s:.3f} s (environment {env.time_s:.3f} s)")
-    print(f"joints      {len(env.virtual)} virtual joints, offsets "
-          f"{min(info['virtual_offsets'].values()):.2f}-{max(info['virtual_offsets'].values()):.2f}"
-          " mm")
+    print(
+        f"joints      {len(env.virtual)} virtual joints, offsets "
+        f"{min(info['virtual_offsets'].values()):.2f}-{max(info['virtual_offsets'].values()):.2f}"
+        " mm"
+    )
     if args.png:
         print(f"picture     {args.png}")
     return 0

@@ -37,26 +37,46 @@ PLANNER_OPTIONS: tuple[tuple[str, type, str], ...] = (
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("path", help="plan one collision-free path between two joints",
-                       description="Plan the collision-free local path between two weld joints "
-                       "(their virtual joints, paper section 3 step 4) with one local planner.")
+    p = sub.add_parser(
+        "path",
+        help="plan one collision-free path between two joints",
+        description="Plan the collision-free local path between two weld joints "
+        "(their virtual joints, paper section 3 step 4) with one local planner.",
+    )
     add_input_args(p)
     g = p.add_argument_group("query")
     g.add_argument("--from", dest="from_id", required=True, metavar="ID", help="start joint id")
     g.add_argument("--to", dest="to_id", required=True, metavar="ID", help="goal joint id")
-    g.add_argument("--planner", choices=sorted(PLANNERS), default=DEFAULT_PLANNER,
-                   metavar="NAME", help="local planner: " + ", ".join(sorted(PLANNERS))
-                   + " (default %(default)s)")
-    g.add_argument("--seed", type=int, default=0,
-                   help="random seed for stochastic planners (default %(default)s)")
+    g.add_argument(
+        "--planner",
+        choices=sorted(PLANNERS),
+        default=DEFAULT_PLANNER,
+        metavar="NAME",
+        help="local planner: " + ", ".join(sorted(PLANNERS)) + " (default %(default)s)",
+    )
+    g.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="random seed for stochastic planners (default %(default)s)",
+    )
     a = p.add_argument_group("planner parameters (used by planners that have them, e.g. aco)")
     for name, kind, text in PLANNER_OPTIONS:
-        parse = (int_type(0, 10**7, f"--{name}") if kind is int
-                 else number_type(0, 1e6, f"--{name}", strict_low=False))
+        parse = (
+            int_type(0, 10**7, f"--{name}")
+            if kind is int
+            else number_type(0, 1e6, f"--{name}", strict_low=False)
+        )
         a.add_argument(f"--{name}", type=parse, metavar="N" if kind is int else "X", help=text)
-    a.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
-                   help="any field of the planner's parameters, e.g. --set weight=1.3 or "
-                   "--set local.max_expansions=50000 (repeatable; values are TOML)")
+    a.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="any field of the planner's parameters, e.g. --set weight=1.3 or "
+        "--set local.max_expansions=50000 (repeatable; values are TOML)",
+    )
     add_grid_args(p)
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -75,14 +95,19 @@ def planner_params(args: argparse.Namespace) -> object:
     from weldpath.errors import InputError
 
     names = {f.name for f in fields(PLANNERS[args.planner].params_type)}
-    values = {name: getattr(args, name) for name, _, _ in PLANNER_OPTIONS
-              if getattr(args, name) is not None and name in names}
+    values = {
+        name: getattr(args, name)
+        for name, _, _ in PLANNER_OPTIONS
+        if getattr(args, name) is not None and name in names
+    }
     for text in args.settings:
         key, value = parse_setting(text)
         key = key.removeprefix("local.")
         if key not in names:
-            raise InputError(f"--set {key}: not a parameter of planner {args.planner!r} "
-                             f"(its parameters: {', '.join(sorted(names))})")
+            raise InputError(
+                f"--set {key}: not a parameter of planner {args.planner!r} "
+                f"(its parameters: {', '.join(sorted(names))})"
+            )
         values[key] = value
     return PlanParams.from_options(None, local=args.planner, local_params=values).local_params
 
@@ -95,12 +120,15 @@ def run(args: argparse.Namespace) -> int:
     env = build_env(args, inputs)
     va, vb = env.virtual_of(args.from_id), env.virtual_of(args.to_id)  # unknown id: exit 2
     params = planner_params(args)
-    result = PLANNERS[args.planner].function(env, va.position, vb.position, params,
-                           np.random.default_rng(args.seed))
+    result = PLANNERS[args.planner].function(
+        env, va.position, vb.position, params, np.random.default_rng(args.seed)
+    )
     if not result.found:
-        raise NoPathError(f"no collision-free path from joint {args.from_id} to joint "
-                          f"{args.to_id} with {args.planner} ({result.status.value})",
-                          pairs=[(args.from_id, args.to_id)])
+        raise NoPathError(
+            f"no collision-free path from joint {args.from_id} to joint "
+            f"{args.to_id} with {args.planner} ({result.status.value})",
+            pairs=[(args.from_id, args.to_id)],
+        )
     wp = result.waypoints
     min_clear = env.checker.polyline_clearance(wp)
     straight = float(np.linalg.norm(vb.position - va.position))
@@ -125,8 +153,9 @@ def run(args: argparse.Namespace) -> int:
             "params": dataclasses.asdict(params),
             "seed": args.seed,
             "virtual": {args.from_id: va.position, args.to_id: vb.position},
-            "joints": {j: env.joints[env.joint_index(j)].position
-                       for j in (args.from_id, args.to_id)},
+            "joints": {
+                j: env.joints[env.joint_index(j)].position for j in (args.from_id, args.to_id)
+            },
         }
         if result.history:
             out["history"] = result.history
@@ -134,12 +163,16 @@ def run(args: argparse.Namespace) -> int:
             out["png"] = str(args.png)
         print_json(out)
         return 0
-    cap = " (at least; distances are exact up to that)" if min_clear >= env.checker.radius \
-        - 1e-6 else ""
-    print(f"path        {args.from_id} -> {args.to_id} with {args.planner}: "
-          f"{result.status.value}")
-    print(f"length      {result.length:.3f} mm over {len(wp)} waypoints "
-          f"(straight line {straight:.3f} mm, x{result.length / max(straight, 1e-12):.4f})")
+    cap = (
+        " (at least; distances are exact up to that)"
+        if min_clear >= env.checker.radius - 1e-6
+        else ""
+    )
+    print(f"path        {args.from_id} -> {args.to_id} with {args.planner}: {result.status.value}")
+    print(
+        f"length      {result.length:.3f} mm over {len(wp)} waypoints "
+        f"(straight line {straight:.3f} mm, x{result.length / max(straight, 1e-12):.4f})"
+    )
     print(f"time        {1e3 * result.time_s:.2f} ms planning")
     print(f"clearance   {min_clear:.3f} mm{cap} (required {env.clearance:g} mm)")
     if args.png:

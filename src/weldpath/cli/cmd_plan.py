@@ -36,11 +36,14 @@ def _sequencer_names() -> list[str]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("plan", help="plan the collision-free weld route (legs + sequence)",
-                       description="Plan a collision-free path through every weld joint: the "
-                       "leg between every pair of joints with a local planner, then the visiting "
-                       "order with a sequencer. Writes plan.json, plan.png, plan.html (and "
-                       "convergence.png for stochastic sequencers) into --out.")
+    p = sub.add_parser(
+        "plan",
+        help="plan the collision-free weld route (legs + sequence)",
+        description="Plan a collision-free path through every weld joint: the "
+        "leg between every pair of joints with a local planner, then the visiting "
+        "order with a sequencer. Writes plan.json, plan.png, plan.html (and "
+        "convergence.png for stochastic sequencers) into --out.",
+    )
     add_input_args(p, mesh_required=False)
     add_algorithm_args(p)
     add_grid_args(p)
@@ -51,41 +54,88 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def add_algorithm_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("planning")
-    g.add_argument("--local", choices=sorted(PLANNERS), metavar="NAME",
-                   help="local planner for the legs: " + ", ".join(sorted(PLANNERS)))
-    g.add_argument("--global", dest="sequencer", choices=_sequencer_names(), metavar="NAME",
-                   help="sequencer for the weld order: " + ", ".join(_sequencer_names())
-                   + " (default auto)")
+    g.add_argument(
+        "--local",
+        choices=sorted(PLANNERS),
+        metavar="NAME",
+        help="local planner for the legs: " + ", ".join(sorted(PLANNERS)),
+    )
+    g.add_argument(
+        "--global",
+        dest="sequencer",
+        choices=_sequencer_names(),
+        metavar="NAME",
+        help="sequencer for the weld order: " + ", ".join(_sequencer_names()) + " (default auto)",
+    )
     g.add_argument("--start", metavar="ID", help="joint id the sequence starts with")
-    g.add_argument("--closed", action="store_true", default=None,
-                   help="return to the first joint (a closed tour)")
-    g.add_argument("--home", type=parse_point, metavar="X,Y,Z",
-                   help="robot home position, mm: the route starts and ends there")
+    g.add_argument(
+        "--closed",
+        action="store_true",
+        default=None,
+        help="return to the first joint (a closed tour)",
+    )
+    g.add_argument(
+        "--home",
+        type=parse_point,
+        metavar="X,Y,Z",
+        help="robot home position, mm: the route starts and ends there",
+    )
     g.add_argument("--seed", type=int, help="random seed (default 0)")
-    g.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
-                   help="any parameter, e.g. local.iterations=20, sequence.particles=100, "
-                   "legs.neighbours=8 (section optional when the name is unambiguous)")
-    g.add_argument("--no-straight-first", dest="straight_first", action="store_false",
-                   default=None, help="run the local planner even where the straight segment "
-                   "is clear (reproduces the paper's ACO legs)")
-    g.add_argument("--skip-unreachable", action="store_true", default=None,
-                   help="plan the other joints when some cannot be reached (no free cell near "
-                   "them, or no collision-free leg); the plan lists them under 'unreachable'")
-    g.add_argument("--approach", type=float, metavar="D",
-                   help="approach distance, mm: legs run between approach points D along each "
-                   "weld's normal, the torch moves straight in and out (default: legs between "
-                   "virtual joints)")
-    g.add_argument("--objective", choices=("length", "time"),
-                   help="what the sequencer minimises: route length (default) or motion time "
-                   "under the [robot] limits")
-    g.add_argument("--config", type=Path, metavar="FILE",
-                   help="TOML configuration (or a plan.json to repeat its run)")
+    g.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="any parameter, e.g. local.iterations=20, sequence.particles=100, "
+        "legs.neighbours=8 (section optional when the name is unambiguous)",
+    )
+    g.add_argument(
+        "--no-straight-first",
+        dest="straight_first",
+        action="store_false",
+        default=None,
+        help="run the local planner even where the straight segment "
+        "is clear (reproduces the paper's ACO legs)",
+    )
+    g.add_argument(
+        "--skip-unreachable",
+        action="store_true",
+        default=None,
+        help="plan the other joints when some cannot be reached (no free cell near "
+        "them, or no collision-free leg); the plan lists them under 'unreachable'",
+    )
+    g.add_argument(
+        "--approach",
+        type=float,
+        metavar="D",
+        help="approach distance, mm: legs run between approach points D along each "
+        "weld's normal, the torch moves straight in and out (default: legs between "
+        "virtual joints)",
+    )
+    g.add_argument(
+        "--objective",
+        choices=("length", "time"),
+        help="what the sequencer minimises: route length (default) or motion time "
+        "under the [robot] limits",
+    )
+    g.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TOML configuration (or a plan.json to repeat its run)",
+    )
 
 
 def add_output_args(p: argparse.ArgumentParser, default_out: Path) -> None:
     g = p.add_argument_group("output")
-    g.add_argument("--out", type=Path, default=default_out, metavar="DIR",
-                   help="output folder (default %(default)s)")
+    g.add_argument(
+        "--out",
+        type=Path,
+        default=default_out,
+        metavar="DIR",
+        help="output folder (default %(default)s)",
+    )
     g.add_argument("--json", action="store_true", help="print a JSON summary instead of text")
     g.add_argument("--no-cache", action="store_true", help="do not read or write the leg cache")
     g.add_argument("--workers", type=int, metavar="N", help="worker processes for the legs")
@@ -103,10 +153,14 @@ def params_from_args(args: argparse.Namespace) -> PlanParams:
     base: dict[str, Any] = {}
     if args.config is not None:
         base = config_layer(args.config)
-    over: dict[str, dict[str, Any]] = {s: {} for s in ("grid", "local", "sequence", "legs",
-                                                       "plan")}
-    for flag, key in (("cell", "cell"), ("clearance", "clearance"), ("rule", "rule"),
-                      ("bounds", "bounds"), ("max_snap", "max_snap")):
+    over: dict[str, dict[str, Any]] = {s: {} for s in ("grid", "local", "sequence", "legs", "plan")}
+    for flag, key in (
+        ("cell", "cell"),
+        ("clearance", "clearance"),
+        ("rule", "rule"),
+        ("bounds", "bounds"),
+        ("max_snap", "max_snap"),
+    ):
         if getattr(args, flag, None) is not None:
             over["grid"][key] = getattr(args, flag)
     if getattr(args, "max_memory", None) is not None:
@@ -143,8 +197,10 @@ def params_from_args(args: argparse.Namespace) -> PlanParams:
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     """:func:`weldpath.config.merge_layers`, with unset (``None``) values left out."""
     out = merge_layers(base, over)
-    return {k: {kk: vv for kk, vv in v.items() if vv is not None} if isinstance(v, dict) else v
-            for k, v in out.items()}
+    return {
+        k: {kk: vv for kk, vv in v.items() if vv is not None} if isinstance(v, dict) else v
+        for k, v in out.items()
+    }
 
 
 def parse_setting(text: str) -> tuple[str, Any]:
@@ -183,14 +239,23 @@ def verify_plan(plan: Plan, workpiece: Workpiece | None) -> None:
     if not report.ok:
         shown = "; ".join(str(f) for f in report.failures[:5])
         more = f" (and {len(report.failures) - 5} more)" if len(report.failures) > 5 else ""
-        raise PlanVerificationError(f"the plan fails its own check, not written: {shown}{more}",
-                                    report.failures)
+        raise PlanVerificationError(
+            f"the plan fails its own check, not written: {shown}{more}", report.failures
+        )
 
 
-def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece | None,
-            joints: list, out: Path, mesh_names: tuple[str, ...] = (),
-            final: Path | None = None, joints_path: Path | None = None,
-            units: str = "mm", executor: Executor | None = None) -> Outputs:
+def execute(
+    args: argparse.Namespace,
+    params: PlanParams,
+    workpiece: Workpiece | None,
+    joints: list,
+    out: Path,
+    mesh_names: tuple[str, ...] = (),
+    final: Path | None = None,
+    joints_path: Path | None = None,
+    units: str = "mm",
+    executor: Executor | None = None,
+) -> Outputs:
     """Plan, verify, and write plan.json (+ figures) into ``out``; shared by ``plan`` and
     ``demo``. ``final``: the folder ``out`` will be moved to (paths in the plan are relative
     to it); ``joints_path``: the joint file, recorded with its sha256; ``units``: of the files;
@@ -201,15 +266,29 @@ def execute(args: argparse.Namespace, params: PlanParams, workpiece: Workpiece |
     if workpiece is not None and joints:
         announce_grid(workpiece, joints, params)
     stages = run_stages(workpiece, joints, params, executor=executor, progress=progress)
-    result, files = write_outputs(stages.plan, workpiece, out, getattr(args, "no_figures", False),
-                                  mesh_names, final, joints_path, units)
+    result, files = write_outputs(
+        stages.plan,
+        workpiece,
+        out,
+        getattr(args, "no_figures", False),
+        mesh_names,
+        final,
+        joints_path,
+        units,
+    )
     return Outputs(result, files, stages)
 
 
-def write_outputs(plan: Plan, workpiece: Workpiece | None, out: Path, no_figures: bool = False,
-                  mesh_names: tuple[str, ...] = (), final: Path | None = None,
-                  joints_path: Path | None = None, units: str = "mm"
-                  ) -> tuple[Plan, dict[str, Path]]:
+def write_outputs(
+    plan: Plan,
+    workpiece: Workpiece | None,
+    out: Path,
+    no_figures: bool = False,
+    mesh_names: tuple[str, ...] = (),
+    final: Path | None = None,
+    joints_path: Path | None = None,
+    units: str = "mm",
+) -> tuple[Plan, dict[str, Path]]:
     """Record the inputs in ``plan``, verify it, and write plan.json and, unless
     ``no_figures``, plan.png, plan.html and convergence.png into ``out``; shared by ``plan``,
     ``demo`` and ``batch``. Returns the plan as written and the files by kind."""
@@ -218,9 +297,15 @@ def write_outputs(plan: Plan, workpiece: Workpiece | None, out: Path, no_figures
     from weldpath.plan_data import MeshRef, joints_digest
 
     result = dataclasses.replace(
-        plan, joints_sha256=joints_digest(plan.joints), input_units=units,
-        joints_file=(MeshRef(os.path.abspath(joints_path), file_sha256(joints_path))
-                     if joints_path is not None else None))
+        plan,
+        joints_sha256=joints_digest(plan.joints),
+        input_units=units,
+        joints_file=(
+            MeshRef(os.path.abspath(joints_path), file_sha256(joints_path))
+            if joints_path is not None
+            else None
+        ),
+    )
     verify_plan(result, workpiece)
     files = {"plan": write_plan(result, out / "plan.json", base_dir=final or out)}
     if not no_figures:
@@ -235,9 +320,13 @@ def write_outputs(plan: Plan, workpiece: Workpiece | None, out: Path, no_figures
             from weldpath.plotting.convergence import plot_convergence
 
             name = result.statistics["sequencer"]["name"]
-            plot_convergence({f"{name}: best length": history}, out / "convergence.png",
-                             title=f"Iterative process of the {name} sequencer (cf. Fig. 11)",
-                             xlabel="iteration", ylabel=_history_label(result))
+            plot_convergence(
+                {f"{name}: best length": history},
+                out / "convergence.png",
+                title=f"Iterative process of the {name} sequencer (cf. Fig. 11)",
+                xlabel="iteration",
+                ylabel=_history_label(result),
+            )
             files["convergence"] = out / "convergence.png"
     if final is not None:
         files = {k: final / Path(v).name for k, v in files.items()}
@@ -256,9 +345,12 @@ def announce_grid(workpiece: Workpiece, joints: list, params: PlanParams) -> Non
     shape, need = grid_plan(workpiece, joints, params.environment, params.home)
     g = params.environment.grid
     cells = shape[0] * shape[1] * shape[2]
-    print(f"{GRID_LINE}{shape[0]} x {shape[1]} x {shape[2]} = {cells / 1e6:.1f} M cells of "
-          f"{g.cell:g} mm, about {need / 2**30:.2f} GiB to build "
-          f"(limit {g.max_memory_bytes / 2**30:.2f} GiB)", file=sys.stderr)
+    print(
+        f"{GRID_LINE}{shape[0]} x {shape[1]} x {shape[2]} = {cells / 1e6:.1f} M cells of "
+        f"{g.cell:g} mm, about {need / 2**30:.2f} GiB to build "
+        f"(limit {g.max_memory_bytes / 2**30:.2f} GiB)",
+        file=sys.stderr,
+    )
 
 
 def _history_label(plan: Plan) -> str:
@@ -276,9 +368,17 @@ def run(args: argparse.Namespace) -> int:
         params = params_from_args(args)
         inputs = load_inputs(args)
         with leg_executor_from_args(args) as executor:
-            done = execute(args, params, inputs.workpiece, inputs.joints, staged.path,
-                           final=args.out, joints_path=inputs.joints_path, units=inputs.units,
-                           executor=executor)
+            done = execute(
+                args,
+                params,
+                inputs.workpiece,
+                inputs.joints,
+                staged.path,
+                final=args.out,
+                joints_path=inputs.joints_path,
+                units=inputs.units,
+                executor=executor,
+            )
         staged.commit()
     finally:
         staged.discard()
@@ -292,17 +392,24 @@ def run(args: argparse.Namespace) -> int:
 def summary(done: Outputs) -> dict[str, Any]:
     """The JSON summary of a run (``--json``)."""
     p = done.plan
-    return {"sequence": list(p.sequence), "total_length": p.total_length,
-            "lower_bound": p.lower_bound, "gap": p.gap, "optimal": p.optimal,
-            "closed": p.closed, "home": None if p.home is None else [float(v) for v in p.home],
-            "times": p.times, "legs": p.statistics.get("legs", {}),
-            "cycle_time": (None if p.cycle_time is None
-                           else dataclasses.asdict(p.cycle_time)),
-            "sequencer": p.statistics.get("sequencer", {}).get("name"),
-            "objective": None if p.objective is None else {
-                **dataclasses.asdict(p.objective), "gap": p.objective.gap},
-            "unreachable": unreachable_list(p),
-            "files": {k: str(v) for k, v in done.files.items()}}
+    return {
+        "sequence": list(p.sequence),
+        "total_length": p.total_length,
+        "lower_bound": p.lower_bound,
+        "gap": p.gap,
+        "optimal": p.optimal,
+        "closed": p.closed,
+        "home": None if p.home is None else [float(v) for v in p.home],
+        "times": p.times,
+        "legs": p.statistics.get("legs", {}),
+        "cycle_time": (None if p.cycle_time is None else dataclasses.asdict(p.cycle_time)),
+        "sequencer": p.statistics.get("sequencer", {}).get("name"),
+        "objective": None
+        if p.objective is None
+        else {**dataclasses.asdict(p.objective), "gap": p.objective.gap},
+        "unreachable": unreachable_list(p),
+        "files": {k: str(v) for k, v in done.files.items()},
+    }
 
 
 def unreachable_list(p: Plan) -> list[dict[str, str]]:
@@ -337,17 +444,27 @@ def print_summary(done: Outputs) -> None:
     print(f"total        {p.total_length:.2f} mm{bound}")
     if p.objective is not None and p.objective.name == "time":
         o = p.objective
-        note = "optimal for these legs" if o.optimal else (
-            f"lower bound {o.lower_bound:.3f} s, gap {100 * o.gap:.2f} %" if o.gap is not None
-            else "no bound")
+        note = (
+            "optimal for these legs"
+            if o.optimal
+            else (
+                f"lower bound {o.lower_bound:.3f} s, gap {100 * o.gap:.2f} %"
+                if o.gap is not None
+                else "no bound"
+            )
+        )
         print(f"objective    time: legs {o.total:.3f} s ({note})")
-    print(f"legs         {int(legs.get('legs', 0))}: {int(legs.get('straight', 0))} straight, "
-          f"{int(legs.get('planned', 0))} planned ({p.parameters.get('local')}), "
-          f"{int(legs.get('cached', 0))} from cache")
+    print(
+        f"legs         {int(legs.get('legs', 0))}: {int(legs.get('straight', 0))} straight, "
+        f"{int(legs.get('planned', 0))} planned ({p.parameters.get('local')}), "
+        f"{int(legs.get('cached', 0))} from cache"
+    )
     if p.cycle_time is not None:
         c = p.cycle_time
-        print(f"cycle time   {c.total:.2f} s: legs {c.legs:.2f} s, approach {c.approach:.2f} s, "
-              f"weld {c.weld:.2f} s, gun {c.gun:.2f} s")
+        print(
+            f"cycle time   {c.total:.2f} s: legs {c.legs:.2f} s, approach {c.approach:.2f} s, "
+            f"weld {c.weld:.2f} s, gun {c.gun:.2f} s"
+        )
     print("times        " + ", ".join(f"{k} {v:.2f} s" for k, v in p.times.items()))
     for name, path in done.files.items():
         print(f"{name + ':':<12} {os.path.relpath(path)}")

@@ -36,24 +36,48 @@ class Inputs:
 
 def add_input_args(p: argparse.ArgumentParser, mesh_required: bool = True) -> None:
     g = p.add_argument_group("inputs")
-    g.add_argument("--mesh", action="append", type=Path, default=[], metavar="FILE",
-                   help="workpiece mesh (STL/OBJ/PLY, mm); repeat for part, fixtures, clamps")
-    g.add_argument("--joints", type=Path, metavar="FILE",
-                   help="weld joints: CSV with header id,x,y,z[,nx,ny,nz] or JSON")
-    g.add_argument("--demo", metavar="SCENE", choices=_scene_names(),
-                   help="use a built-in scene instead of --mesh/--joints: "
-                   + ", ".join(_scene_names()))
-    g.add_argument("--units", choices=tuple(UNITS), default="mm",
-                   help="units of the mesh and joint files, scaled to mm (default mm)")
-    g.add_argument("--max-joints", type=positive_int, default=MAX_JOINTS, metavar="N",
-                   help="refuse joint files with more joints than this (default %(default)s)")
+    g.add_argument(
+        "--mesh",
+        action="append",
+        type=Path,
+        default=[],
+        metavar="FILE",
+        help="workpiece mesh (STL/OBJ/PLY, mm); repeat for part, fixtures, clamps",
+    )
+    g.add_argument(
+        "--joints",
+        type=Path,
+        metavar="FILE",
+        help="weld joints: CSV with header id,x,y,z[,nx,ny,nz] or JSON",
+    )
+    g.add_argument(
+        "--demo",
+        metavar="SCENE",
+        choices=_scene_names(),
+        help="use a built-in scene instead of --mesh/--joints: " + ", ".join(_scene_names()),
+    )
+    g.add_argument(
+        "--units",
+        choices=tuple(UNITS),
+        default="mm",
+        help="units of the mesh and joint files, scaled to mm (default mm)",
+    )
+    g.add_argument(
+        "--max-joints",
+        type=positive_int,
+        default=MAX_JOINTS,
+        metavar="N",
+        help="refuse joint files with more joints than this (default %(default)s)",
+    )
     p.set_defaults(_mesh_required=mesh_required)
 
 
-def number_type(low: float, high: float, what: str, strict_low: bool = True
-                ) -> Callable[[str], float]:
+def number_type(
+    low: float, high: float, what: str, strict_low: bool = True
+) -> Callable[[str], float]:
     """An argparse type: a finite float in ``(low, high]`` (``[low, high]`` unless
     ``strict_low``), so NaN, infinities and absurd sizes stop at the command line."""
+
     def parse(text: str) -> float:
         try:
             v = float(text)
@@ -62,8 +86,9 @@ def number_type(low: float, high: float, what: str, strict_low: bool = True
         ok = math.isfinite(v) and (v > low if strict_low else v >= low) and v <= high
         if not ok:
             lo = f"({low:g}" if strict_low else f"[{low:g}"
-            raise argparse.ArgumentTypeError(f"{what} must be a finite number in {lo}, "
-                                             f"{high:g}], got {text!r}")
+            raise argparse.ArgumentTypeError(
+                f"{what} must be a finite number in {lo}, {high:g}], got {text!r}"
+            )
         return v
 
     return parse
@@ -71,6 +96,7 @@ def number_type(low: float, high: float, what: str, strict_low: bool = True
 
 def int_type(low: int, high: int, what: str) -> Callable[[str], int]:
     """An argparse type: an integer in ``[low, high]``."""
+
     def parse(text: str) -> int:
         try:
             v = int(text)
@@ -96,24 +122,45 @@ def _scene_names() -> tuple[str, ...]:
 def add_grid_args(p: argparse.ArgumentParser) -> None:
     d = GridParams()
     g = p.add_argument_group("grid model (paper section 3)")
-    g.add_argument("--cell", type=number_type(0, MAX_LENGTH, "--cell"), default=d.cell,
-                   help="cube side, mm (default %(default)s)")
-    g.add_argument("--clearance", type=number_type(0, MAX_LENGTH, "--clearance", False),
-                   default=d.clearance,
-                   help="cell centres closer than this to the metal are obstacles, mm "
-                   "(default %(default)s)")
-    g.add_argument("--rule", choices=RULES, default=d.rule,
-                   help="obstacle rule: 'distance' (true distance, default) or 'paper' "
-                   "(projection inside a triangle)")
-    g.add_argument("--bounds", type=parse_bounds, metavar="XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX",
-                   help="crop the grid to this box, mm (write --bounds=-10,... if it starts "
-                   "with a minus)")
-    g.add_argument("--max-memory", type=number_type(0, 2**30, "--max-memory"),
-                   default=d.max_memory_bytes / 2**30, metavar="GIB",
-                   help="refuse grids needing more memory than this (default %(default)s GiB)")
-    g.add_argument("--max-snap", type=int_type(0, MAX_SNAP, "--max-snap"),
-                   default=EnvironmentParams().max_snap, metavar="CELLS",
-                   help="largest joint-to-virtual-joint distance in cells (default %(default)s)")
+    g.add_argument(
+        "--cell",
+        type=number_type(0, MAX_LENGTH, "--cell"),
+        default=d.cell,
+        help="cube side, mm (default %(default)s)",
+    )
+    g.add_argument(
+        "--clearance",
+        type=number_type(0, MAX_LENGTH, "--clearance", False),
+        default=d.clearance,
+        help="cell centres closer than this to the metal are obstacles, mm (default %(default)s)",
+    )
+    g.add_argument(
+        "--rule",
+        choices=RULES,
+        default=d.rule,
+        help="obstacle rule: 'distance' (true distance, default) or 'paper' "
+        "(projection inside a triangle)",
+    )
+    g.add_argument(
+        "--bounds",
+        type=parse_bounds,
+        metavar="XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX",
+        help="crop the grid to this box, mm (write --bounds=-10,... if it starts with a minus)",
+    )
+    g.add_argument(
+        "--max-memory",
+        type=number_type(0, 2**30, "--max-memory"),
+        default=d.max_memory_bytes / 2**30,
+        metavar="GIB",
+        help="refuse grids needing more memory than this (default %(default)s GiB)",
+    )
+    g.add_argument(
+        "--max-snap",
+        type=int_type(0, MAX_SNAP, "--max-snap"),
+        default=EnvironmentParams().max_snap,
+        metavar="CELLS",
+        help="largest joint-to-virtual-joint distance in cells (default %(default)s)",
+    )
 
 
 def parse_bounds(text: str) -> tuple[float, ...]:
@@ -154,17 +201,24 @@ def load_inputs(args: argparse.Namespace) -> Inputs:
     units = getattr(args, "units", "mm")
     if args.demo and units != "mm":
         raise InputError("--units applies to --mesh/--joints; the built-in scenes are in mm")
-    joints = read_joints(joints_path, units=units,
-                         max_joints=getattr(args, "max_joints", MAX_JOINTS))
+    joints = read_joints(
+        joints_path, units=units, max_joints=getattr(args, "max_joints", MAX_JOINTS)
+    )
     workpiece = load_workpiece(list(meshes), units=units) if meshes else None
     check_extent(workpiece, np.array([j.position for j in joints]).reshape(-1, 3))
-    return Inputs(workpiece, joints, tuple(Path(m) for m in meshes), Path(joints_path), args.demo,
-                  units)
+    return Inputs(
+        workpiece, joints, tuple(Path(m) for m in meshes), Path(joints_path), args.demo, units
+    )
 
 
 def environment_params(args: argparse.Namespace) -> EnvironmentParams:
-    grid = GridParams(cell=args.cell, clearance=args.clearance, rule=args.rule, bounds=args.bounds,
-                      max_memory_bytes=int(args.max_memory * 2**30))
+    grid = GridParams(
+        cell=args.cell,
+        clearance=args.clearance,
+        rule=args.rule,
+        bounds=args.bounds,
+        max_memory_bytes=int(args.max_memory * 2**30),
+    )
     return EnvironmentParams(grid=grid, max_snap=args.max_snap)
 
 
@@ -190,8 +244,7 @@ def _json_default(o: Any) -> Any:
 
 
 #: Picture formats matplotlib writes (by suffix).
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff",
-                   ".webp")
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp")
 
 
 def check_figure_path(path: Path | str | None, flag: str) -> None:
@@ -201,8 +254,10 @@ def check_figure_path(path: Path | str | None, flag: str) -> None:
         return
     p = Path(path)
     if p.suffix.lower() not in FIGURE_SUFFIXES:
-        raise InputError(f"{flag} {p}: unknown picture format {p.suffix or '(none)'!r}; use "
-                         + ", ".join(FIGURE_SUFFIXES))
+        raise InputError(
+            f"{flag} {p}: unknown picture format {p.suffix or '(none)'!r}; use "
+            + ", ".join(FIGURE_SUFFIXES)
+        )
     if p.is_dir():
         raise InputError(f"{flag} {p}: is a folder, give a file name")
     parent = p.parent if str(p.parent) else Path(".")

@@ -14,15 +14,26 @@ EXECUTORS: tuple[str, ...] = ("process", "dask")
 
 def add_executor_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("execution")
-    g.add_argument("--executor", choices=EXECUTORS, default="process",
-                   help="'process' (default): a process pool on this machine; 'dask': a Dask "
-                   "cluster (needs pip install \"weldpath[dask]\")")
-    g.add_argument("--scheduler", metavar="ADDRESS",
-                   help="with --executor dask: a running scheduler, e.g. tcp://HOST:8786; "
-                   "without it a local cluster of --workers processes is started on 127.0.0.1")
-    g.add_argument("--retries", type=int, default=3, metavar="N",
-                   help="with --executor dask: re-run a failed task up to N times "
-                   "(default %(default)s)")
+    g.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="process",
+        help="'process' (default): a process pool on this machine; 'dask': a Dask "
+        'cluster (needs pip install "weldpath[dask]")',
+    )
+    g.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="with --executor dask: a running scheduler, e.g. tcp://HOST:8786; "
+        "without it a local cluster of --workers processes is started on 127.0.0.1",
+    )
+    g.add_argument(
+        "--retries",
+        type=int,
+        default=3,
+        metavar="N",
+        help="with --executor dask: re-run a failed task up to N times (default %(default)s)",
+    )
 
 
 @contextlib.contextmanager

@@ -35,8 +35,17 @@ from weldpath import __version__
 from weldpath.errors import NoPathError, PlanVerificationError, WeldpathError
 
 #: Sub-commands in help order; each is ``weldpath.cli.cmd_<name>`` with ``register`` and ``run``.
-COMMANDS: tuple[str, ...] = ("demo", "plan", "batch", "path", "check", "export", "grid",
-                              "scene", "experiment")
+COMMANDS: tuple[str, ...] = (
+    "demo",
+    "plan",
+    "batch",
+    "path",
+    "check",
+    "export",
+    "grid",
+    "scene",
+    "experiment",
+)
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_INPUT, EXIT_NO_PATH = 0, 1, 2, 3
 
@@ -53,8 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Collision-free path planning and weld sequencing for spot-welding robots.",
     )
     parser.add_argument("--version", action="version", version=f"weldpath {__version__}")
-    parser.add_argument("-v", "--verbose", action="count", default=0,
-                        help="more log output (-v info, -vv debug)")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0, help="more log output (-v info, -vv debug)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         module = importlib.import_module(f"weldpath.cli.cmd_{name}")
@@ -121,8 +131,10 @@ def _report_interrupt() -> int:
 def _exit_on_sigint() -> Iterator[None]:
     """While the sub-commands are imported, Ctrl-C exits at once (130, one line): there is
     nothing to clean up yet, and imported libraries (trimesh) catch BaseException."""
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    ):
         yield
         return
     old = signal.signal(signal.SIGINT, _early_exit)
@@ -140,9 +152,9 @@ def _interruptible() -> Iterator[Callable[[], bool]]:
     the cleanup leaves nothing half-written either. Only in the main thread with Python's default
     handler in place (so an embedding application keeps its own)."""
     state = {"hits": 0}
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) not in (signal.default_int_handler,
-                                                       _early_exit)):
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(
+        signal.SIGINT
+    ) not in (signal.default_int_handler, _early_exit):
         yield lambda: False
         return
 

@@ -33,7 +33,8 @@ def require_distributed() -> ModuleType:
     except ImportError as exc:
         raise MissingDependencyError(
             f"the Dask executor needs the optional dependency 'distributed' ({exc}); "
-            f"install it with: {INSTALL_HINT}") from None
+            f"install it with: {INSTALL_HINT}"
+        ) from None
     return distributed
 
 
@@ -55,5 +56,4 @@ def as_leg_executor(executor: Executor | None) -> Executor | None:
     return DaskLegExecutor.wrap(executor)
 
 
-__all__ = ["EXTRA", "INSTALL_HINT", "as_leg_executor", "is_dask_executor",
-           "require_distributed"]
+__all__ = ["EXTRA", "INSTALL_HINT", "as_leg_executor", "is_dask_executor", "require_distributed"]

@@ -25,9 +25,12 @@ def _quiet_dask_logs() -> None:
 
 
 @contextlib.contextmanager
-def dask_client(scheduler: str | None = None, n_workers: int | None = None,
-                threads_per_worker: int = 1, timeout: float = CONNECT_TIMEOUT_S
-                ) -> Iterator[Any]:
+def dask_client(
+    scheduler: str | None = None,
+    n_workers: int | None = None,
+    threads_per_worker: int = 1,
+    timeout: float = CONNECT_TIMEOUT_S,
+) -> Iterator[Any]:
     """A ``distributed.Client`` for the duration of the block.
 
     ``scheduler`` (``tcp://HOST:8786``): connect to a running cluster (closed again on exit,
@@ -44,11 +47,15 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None,
         try:
             client = distributed.Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise ClusterError(f"cannot connect to the Dask scheduler {scheduler}: {exc} "
-                               "(is `dask scheduler` running there, and the port open?)"
-                               ) from None
-        log.info("connected to Dask scheduler %s (%d workers)", scheduler,
-                 len(client.scheduler_info().get("workers", {})))
+            raise ClusterError(
+                f"cannot connect to the Dask scheduler {scheduler}: {exc} "
+                "(is `dask scheduler` running there, and the port open?)"
+            ) from None
+        log.info(
+            "connected to Dask scheduler %s (%d workers)",
+            scheduler,
+            len(client.scheduler_info().get("workers", {})),
+        )
         try:
             yield client
         finally:
@@ -57,12 +64,20 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None,
     workers = n_workers or os.cpu_count() or 1
     try:
         cluster = distributed.LocalCluster(
-            n_workers=workers, threads_per_worker=threads_per_worker, processes=True,
-            host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+            n_workers=workers,
+            threads_per_worker=threads_per_worker,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+        )
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise ClusterError(f"cannot start a local Dask cluster: {exc}") from None
-    log.info("started a local Dask cluster: %d workers x %d threads on 127.0.0.1", workers,
-             threads_per_worker)
+    log.info(
+        "started a local Dask cluster: %d workers x %d threads on 127.0.0.1",
+        workers,
+        threads_per_worker,
+    )
     try:
         with distributed.Client(cluster) as client:
             yield client

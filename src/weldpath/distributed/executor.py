@@ -42,7 +42,8 @@ class DaskLegExecutor(Executor):
     """
 
     _wrapped: ClassVar[weakref.WeakKeyDictionary[Any, DaskLegExecutor]] = (
-        weakref.WeakKeyDictionary())
+        weakref.WeakKeyDictionary()
+    )
 
     def __init__(self, client: Any, retries: int = DEFAULT_RETRIES) -> None:
         require_distributed()
@@ -87,8 +88,10 @@ class DaskLegExecutor(Executor):
             self._envs[key] = fut
             self.stats["scatters"] += 1
             weakref.finalize(env, self._envs.pop, key, None)
-            log.info("environment sent to %d Dask worker(s)",
-                     len(self.client.scheduler_info().get("workers", {})))
+            log.info(
+                "environment sent to %d Dask worker(s)",
+                len(self.client.scheduler_info().get("workers", {})),
+            )
         return fut
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:

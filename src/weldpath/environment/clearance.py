@@ -25,8 +25,9 @@ from weldpath.environment.geometry import point_triangle_dist2, segment_triangle
 
 
 @njit(cache=True)
-def _bucket_ranges(tris: np.ndarray, bmin: np.ndarray, bsize: float, dims: np.ndarray,
-                   radius: float) -> np.ndarray:
+def _bucket_ranges(
+    tris: np.ndarray, bmin: np.ndarray, bsize: float, dims: np.ndarray, radius: float
+) -> np.ndarray:
     out = np.empty((tris.shape[0], 6), dtype=np.int64)
     for t in range(tris.shape[0]):
         for ax in range(3):
@@ -60,10 +61,22 @@ def _build_buckets(ranges: np.ndarray, dims: np.ndarray) -> tuple[np.ndarray, np
 
 
 @njit(cache=True, inline="always")
-def _walk(p: np.ndarray, q: np.ndarray, stop2: float, best: float, tris: np.ndarray,
-          centres: np.ndarray, radii: np.ndarray, start: np.ndarray, items: np.ndarray,
-          bmin: np.ndarray, bsize: float, dims: np.ndarray, seen: np.ndarray,
-          stamp: np.ndarray) -> float:
+def _walk(
+    p: np.ndarray,
+    q: np.ndarray,
+    stop2: float,
+    best: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> float:
     """``min(best, d2)`` over the triangles of the buckets segment ``pq`` crosses; returns as
     soon as the running minimum drops below ``stop2``."""
     stamp[0] += 1
@@ -143,33 +156,80 @@ def _walk(p: np.ndarray, q: np.ndarray, stop2: float, best: float, tris: np.ndar
 
 
 @njit(cache=True)
-def segment_min_dist2(p: np.ndarray, q: np.ndarray, stop2: float, tris: np.ndarray,
-                      centres: np.ndarray, radii: np.ndarray, start: np.ndarray,
-                      items: np.ndarray, bmin: np.ndarray, bsize: float, dims: np.ndarray,
-                      cap2: float, seen: np.ndarray, stamp: np.ndarray) -> float:
+def segment_min_dist2(
+    p: np.ndarray,
+    q: np.ndarray,
+    stop2: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> float:
     """Smallest squared distance from segment ``pq`` to the triangles, capped at ``cap2``
     (the squared registration radius). Returns early once a value below ``stop2`` is found.
     The arguments after ``stop2`` are :meth:`ClearanceChecker.arrays`."""
-    return _walk(p, q, stop2, cap2, tris, centres, radii, start, items, bmin, bsize, dims,
-                 seen, stamp)
+    return _walk(
+        p, q, stop2, cap2, tris, centres, radii, start, items, bmin, bsize, dims, seen, stamp
+    )
 
 
 @njit(cache=True, inline="always")
-def segment_closer(p: np.ndarray, q: np.ndarray, thr2: float, tris: np.ndarray,
-                   centres: np.ndarray, radii: np.ndarray, start: np.ndarray,
-                   items: np.ndarray, bmin: np.ndarray, bsize: float, dims: np.ndarray,
-                   cap2: float, seen: np.ndarray, stamp: np.ndarray) -> float:
+def segment_closer(
+    p: np.ndarray,
+    q: np.ndarray,
+    thr2: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> float:
     """A value below ``thr2`` (the squared distance of the first triangle found closer than
     ``sqrt(thr2)``, an upper bound of the minimum) iff some triangle comes that close to segment
     ``pq``; ``min(thr2, cap2)`` otherwise. The cheapest question the walk answers: triangles are
     only tested against ``thr2``. Exact for ``thr2 <= cap2``."""
-    return _walk(p, q, thr2, min(thr2, cap2), tris, centres, radii, start, items, bmin, bsize,
-                 dims, seen, stamp)
+    return _walk(
+        p,
+        q,
+        thr2,
+        min(thr2, cap2),
+        tris,
+        centres,
+        radii,
+        start,
+        items,
+        bmin,
+        bsize,
+        dims,
+        seen,
+        stamp,
+    )
 
 
 @njit(cache=True)
-def point_min_dist2(p: np.ndarray, tris: np.ndarray, start: np.ndarray, items: np.ndarray,
-                    bmin: np.ndarray, bsize: float, dims: np.ndarray, cap2: float) -> float:
+def point_min_dist2(
+    p: np.ndarray,
+    tris: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+) -> float:
     """Smallest squared distance from point ``p`` to the triangles, capped at ``cap2``."""
     best = cap2
     b = 0
@@ -185,14 +245,39 @@ def point_min_dist2(p: np.ndarray, tris: np.ndarray, start: np.ndarray, items: n
 
 
 @njit(cache=True)
-def _polyline_min_dist2(pts: np.ndarray, stop2: float, tris: np.ndarray, centres: np.ndarray,
-                        radii: np.ndarray, start: np.ndarray, items: np.ndarray,
-                        bmin: np.ndarray, bsize: float, dims: np.ndarray, cap2: float,
-                        seen: np.ndarray, stamp: np.ndarray) -> np.ndarray:
+def _polyline_min_dist2(
+    pts: np.ndarray,
+    stop2: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> np.ndarray:
     out = np.empty(max(pts.shape[0] - 1, 0))
     for i in range(pts.shape[0] - 1):
-        out[i] = _walk(pts[i], pts[i + 1], stop2, cap2, tris, centres, radii, start, items,
-                       bmin, bsize, dims, seen, stamp)
+        out[i] = _walk(
+            pts[i],
+            pts[i + 1],
+            stop2,
+            cap2,
+            tris,
+            centres,
+            radii,
+            start,
+            items,
+            bmin,
+            bsize,
+            dims,
+            seen,
+            stamp,
+        )
     return out
 
 
@@ -220,17 +305,32 @@ class ClearanceChecker:
     _rebucketed: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @classmethod
-    def build(cls, triangles: np.ndarray, radius: float, bucket_size: float | None = None,
-              max_buckets: int = 4_000_000) -> ClearanceChecker:
+    def build(
+        cls,
+        triangles: np.ndarray,
+        radius: float,
+        bucket_size: float | None = None,
+        max_buckets: int = 4_000_000,
+    ) -> ClearanceChecker:
         """Bucket ``triangles`` (m, 3, 3) for queries up to ``radius`` mm (m may be 0: then
         every distance is ``radius``)."""
         tri = np.ascontiguousarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
         radius = float(max(radius, 1e-6))
         m = tri.shape[0]
         if m == 0:
-            return cls(tri, radius, np.zeros(3), 1.0, np.ones(3, dtype=np.int64),
-                       np.zeros(2, dtype=np.int64), np.zeros(0, dtype=np.int32), np.zeros((0, 3)),
-                       np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64))
+            return cls(
+                tri,
+                radius,
+                np.zeros(3),
+                1.0,
+                np.ones(3, dtype=np.int64),
+                np.zeros(2, dtype=np.int64),
+                np.zeros(0, dtype=np.int32),
+                np.zeros((0, 3)),
+                np.zeros(0),
+                np.zeros(0, dtype=np.int64),
+                np.zeros(1, dtype=np.int64),
+            )
         pts = tri.reshape(-1, 3)
         lo = pts.min(axis=0) - radius - 1e-6
         hi = pts.max(axis=0) + radius + 1e-6
@@ -247,8 +347,19 @@ class ClearanceChecker:
         tlo, thi = tri.min(axis=1), tri.max(axis=1)
         centres = np.ascontiguousarray((tlo + thi) / 2)
         radii = np.linalg.norm(tri - centres[:, None, :], axis=2).max(axis=1)
-        return cls(tri, radius, lo, bsize, dims, start, items, centres, radii,
-                   np.zeros(m, dtype=np.int64), np.zeros(1, dtype=np.int64))
+        return cls(
+            tri,
+            radius,
+            lo,
+            bsize,
+            dims,
+            start,
+            items,
+            centres,
+            radii,
+            np.zeros(m, dtype=np.int64),
+            np.zeros(1, dtype=np.int64),
+        )
 
     def for_radius(self, radius: float, bucket_size: float) -> ClearanceChecker:
         """The same triangles bucketed for queries up to ``radius`` in buckets of
@@ -263,28 +374,55 @@ class ClearanceChecker:
     def arrays(self) -> tuple:
         """Arguments after ``stop2`` of :func:`segment_min_dist2` (``tris, centres, radii,
         start, items, bmin, bsize, dims, cap2, seen, stamp``)."""
-        return (self.triangles, self.centres, self.radii, self.start, self.items, self.bmin,
-                self.bsize, self.dims, self.radius * self.radius, self.seen, self.stamp)
+        return (
+            self.triangles,
+            self.centres,
+            self.radii,
+            self.start,
+            self.items,
+            self.bmin,
+            self.bsize,
+            self.dims,
+            self.radius * self.radius,
+            self.seen,
+            self.stamp,
+        )
 
     def point_distance(self, points: np.ndarray) -> np.ndarray:
         """(n,) distance of each point (n, 3) to the mesh, capped at ``radius``."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         cap2 = self.radius * self.radius
-        return np.sqrt(np.array([point_min_dist2(p, self.triangles, self.start, self.items,
-                                                 self.bmin, self.bsize, self.dims, cap2)
-                                 for p in pts]))
+        return np.sqrt(
+            np.array(
+                [
+                    point_min_dist2(
+                        p,
+                        self.triangles,
+                        self.start,
+                        self.items,
+                        self.bmin,
+                        self.bsize,
+                        self.dims,
+                        cap2,
+                    )
+                    for p in pts
+                ]
+            )
+        )
 
     def segment_distance(self, a: np.ndarray, b: np.ndarray) -> float:
         """Exact distance from segment ``ab`` to the mesh, capped at ``radius``."""
-        d2 = segment_min_dist2(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64),
-                               -1.0, *self.arrays())
+        d2 = segment_min_dist2(
+            np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), -1.0, *self.arrays()
+        )
         return math.sqrt(d2)
 
     def segment_clear(self, a: np.ndarray, b: np.ndarray, clearance: float) -> bool:
         """True if every point of segment ``ab`` is at least ``clearance`` from the mesh."""
         c2 = clearance * clearance
-        d2 = segment_closer(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64),
-                            c2, *self.arrays())
+        d2 = segment_closer(
+            np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), c2, *self.arrays()
+        )
         return d2 >= c2
 
     def polyline_distances(self, points: np.ndarray) -> np.ndarray:

@@ -47,8 +47,14 @@ MAX_REGIONS = 255
 
 #: The 13 block-neighbour directions with a positive first non-zero component (each unordered
 #: block pair is scanned once).
-_DIRS = np.array([d for d in ((i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1)
-                              for k in (-1, 0, 1)) if d > (0, 0, 0)], dtype=np.int64)
+_DIRS = np.array(
+    [
+        d
+        for d in ((i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1))
+        if d > (0, 0, 0)
+    ],
+    dtype=np.int64,
+)
 
 
 @njit(cache=True)
@@ -88,11 +94,18 @@ def _label_blocks(flags: np.ndarray, block: int, labels: np.ndarray) -> np.ndarr
                                             vj += s
                                         else:
                                             vk += s
-                                        if vi < i0 or vj < j0 or vk < k0 or vi >= i1 or \
-                                                vj >= j1 or vk >= k1:
+                                        if (
+                                            vi < i0
+                                            or vj < j0
+                                            or vk < k0
+                                            or vi >= i1
+                                            or vj >= j1
+                                            or vk >= k1
+                                        ):
                                             continue
-                                        if labels[vi, vj, vk] != 0 or \
-                                                not cell_traversable(flags, vi, vj, vk):
+                                        if labels[vi, vj, vk] != 0 or not cell_traversable(
+                                            flags, vi, vj, vk
+                                        ):
                                             continue
                                         labels[vi, vj, vk] = lab
                                         stack[top, 0], stack[top, 1], stack[top, 2] = vi, vj, vk
@@ -102,8 +115,14 @@ def _label_blocks(flags: np.ndarray, block: int, labels: np.ndarray) -> np.ndarr
 
 
 @njit(cache=True)
-def _centroids(labels: np.ndarray, block: int, offsets: np.ndarray, n_regions: int,
-               origin: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+def _centroids(
+    labels: np.ndarray,
+    block: int,
+    offsets: np.ndarray,
+    n_regions: int,
+    origin: np.ndarray,
+    cell: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """(R, 3) centroid of each region and (R,) its number of cells."""
     nx, ny, nz = labels.shape
     by, bz = -(-ny // block), -(-nz // block)
@@ -127,8 +146,7 @@ def _centroids(labels: np.ndarray, block: int, offsets: np.ndarray, n_regions: i
 
 
 @njit(cache=True, inline="always")
-def region_at(labels: np.ndarray, offsets: np.ndarray, block: int, i: int, j: int, k: int
-              ) -> int:
+def region_at(labels: np.ndarray, offsets: np.ndarray, block: int, i: int, j: int, k: int) -> int:
     """Region of cell ``(i, j, k)``, -1 if it is not traversable."""
     lab = labels[i, j, k]
     if lab == 0:
@@ -139,8 +157,9 @@ def region_at(labels: np.ndarray, offsets: np.ndarray, block: int, i: int, j: in
 
 
 @njit(cache=True)
-def _edges(labels: np.ndarray, flags: np.ndarray, block: int, offsets: np.ndarray,
-           dirs: np.ndarray) -> np.ndarray:
+def _edges(
+    labels: np.ndarray, flags: np.ndarray, block: int, offsets: np.ndarray, dirs: np.ndarray
+) -> np.ndarray:
     """(m, 2) region pairs joined by a fine move across a block face, edge or corner, each
     unordered pair once."""
     nx, ny, nz = labels.shape
@@ -214,8 +233,9 @@ def _edges(labels: np.ndarray, flags: np.ndarray, block: int, offsets: np.ndarra
 
 
 @njit(cache=True, inline="always")
-def _push(heap_d: np.ndarray, heap_v: np.ndarray, size: int, d: float, v: int
-          ) -> tuple[np.ndarray, np.ndarray, int]:
+def _push(
+    heap_d: np.ndarray, heap_v: np.ndarray, size: int, d: float, v: int
+) -> tuple[np.ndarray, np.ndarray, int]:
     """Push ``(d, v)`` on the binary min-heap ``heap_d``/``heap_v`` of ``size`` entries,
     growing its arrays when full; returns the (possibly new) arrays and the new size."""
     if size == heap_d.shape[0]:
@@ -252,9 +272,16 @@ def _pop(heap_d: np.ndarray, heap_v: np.ndarray, size: int) -> tuple[float, int,
 
 
 @njit(cache=True)
-def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
-              sources: np.ndarray, source_dist: np.ndarray, targets: np.ndarray,
-              slack: float, out: np.ndarray) -> float:
+def _dijkstra(
+    indptr: np.ndarray,
+    indices: np.ndarray,
+    weights: np.ndarray,
+    sources: np.ndarray,
+    source_dist: np.ndarray,
+    targets: np.ndarray,
+    slack: float,
+    out: np.ndarray,
+) -> float:
     """Dijkstra from ``sources`` (with initial distances) over the CSR graph into ``out``
     (inf where not settled). Stops once every region in ``targets`` is settled and the
     frontier has passed ``slack`` beyond the farthest of them (all of the graph when
@@ -304,9 +331,18 @@ def _dijkstra(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
 
 
 @njit(cache=True)
-def _nearest_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
-                  sources: np.ndarray, member_ptr: np.ndarray, members: np.ndarray, k: int,
-                  slack: float, out: np.ndarray, frontier: np.ndarray) -> None:
+def _nearest_rows(
+    indptr: np.ndarray,
+    indices: np.ndarray,
+    weights: np.ndarray,
+    sources: np.ndarray,
+    member_ptr: np.ndarray,
+    members: np.ndarray,
+    k: int,
+    slack: float,
+    out: np.ndarray,
+    frontier: np.ndarray,
+) -> None:
     """One bounded Dijkstra per region of ``sources`` (S,): row ``s`` of ``out`` (S, n) gets the
     graph distance to the region of every one of the ``n`` points that the search settled
     (``inf`` elsewhere). A search stops ``slack`` mm after it has settled the regions of ``k``
@@ -381,8 +417,9 @@ class CoarseGraph:
     time_s: float = 0.0
 
     @classmethod
-    def build(cls, flags: np.ndarray, origin: np.ndarray, cell: float, block: int = 8
-              ) -> CoarseGraph:
+    def build(
+        cls, flags: np.ndarray, origin: np.ndarray, cell: float, block: int = 8
+    ) -> CoarseGraph:
         """The coarse level of the labelled grid ``flags`` (nx, ny, nz) uint8."""
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import connected_components
@@ -404,11 +441,28 @@ class CoarseGraph:
         adj.sort_indices()
         _, comp = connected_components(adj, directed=False)
         elapsed = time.perf_counter() - t0
-        log.info("coarse level: %d regions in %d blocks of %d^3 cells, %d edges, %.2f s",
-                 n, len(counts), block, len(pairs), elapsed)
-        return cls(block, labels, offsets, centroids, sizes, comp.astype(np.int64),
-                   adj.indptr.astype(np.int64), adj.indices.astype(np.int64),
-                   adj.data.astype(np.float64), org, float(cell), elapsed)
+        log.info(
+            "coarse level: %d regions in %d blocks of %d^3 cells, %d edges, %.2f s",
+            n,
+            len(counts),
+            block,
+            len(pairs),
+            elapsed,
+        )
+        return cls(
+            block,
+            labels,
+            offsets,
+            centroids,
+            sizes,
+            comp.astype(np.int64),
+            adj.indptr.astype(np.int64),
+            adj.indices.astype(np.int64),
+            adj.data.astype(np.float64),
+            org,
+            float(cell),
+            elapsed,
+        )
 
     @property
     def n_regions(self) -> int:
@@ -416,9 +470,21 @@ class CoarseGraph:
 
     @property
     def nbytes(self) -> int:
-        return int(sum(a.nbytes for a in (self.labels, self.offsets, self.centroids, self.sizes,
-                                          self.component, self.indptr, self.indices,
-                                          self.weights)))
+        return int(
+            sum(
+                a.nbytes
+                for a in (
+                    self.labels,
+                    self.offsets,
+                    self.centroids,
+                    self.sizes,
+                    self.component,
+                    self.indptr,
+                    self.indices,
+                    self.weights,
+                )
+            )
+        )
 
     def region_of(self, idx: np.ndarray) -> np.ndarray:
         """Region (...,) of cell indices ``idx`` (..., 3); -1 outside the grid or where the
@@ -434,23 +500,34 @@ class CoarseGraph:
         reg = self.offsets[flat] + lab - 1
         return np.where(inside & (lab > 0), reg, -1)
 
-    def distances(self, sources: np.ndarray, source_dist: np.ndarray | None = None,
-                  targets: np.ndarray | None = None, slack: float = math.inf
-                  ) -> tuple[np.ndarray, float]:
+    def distances(
+        self,
+        sources: np.ndarray,
+        source_dist: np.ndarray | None = None,
+        targets: np.ndarray | None = None,
+        slack: float = math.inf,
+    ) -> tuple[np.ndarray, float]:
         """Graph distances (R,) mm from the regions ``sources`` (inf where not settled) and
         the distance reached when the search stopped: all regions, or once every region of
         ``targets`` is settled and the frontier is ``slack`` mm past the farthest."""
         src = np.asarray(sources, dtype=np.int64).reshape(-1)
-        sd = (np.zeros(len(src)) if source_dist is None
-              else np.asarray(source_dist, dtype=np.float64).reshape(-1))
-        tg = (np.empty(0, dtype=np.int64) if targets is None
-              else np.asarray(targets, dtype=np.int64).reshape(-1))
+        sd = (
+            np.zeros(len(src))
+            if source_dist is None
+            else np.asarray(source_dist, dtype=np.float64).reshape(-1)
+        )
+        tg = (
+            np.empty(0, dtype=np.int64)
+            if targets is None
+            else np.asarray(targets, dtype=np.int64).reshape(-1)
+        )
         out = np.empty(self.n_regions)
         last = _dijkstra(self.indptr, self.indices, self.weights, src, sd, tg, float(slack), out)
         return out, float(last)
 
-    def nearest(self, regions: np.ndarray, k: int, slack: float
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def nearest(
+        self, regions: np.ndarray, k: int, slack: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Bounded one-to-many distances between points given by their ``regions`` (n,) (-1:
         not traversable): one Dijkstra per distinct region, each stopped ``slack`` mm after it
         has settled the regions of ``k`` points (see :func:`_nearest_rows`).
@@ -466,8 +543,18 @@ class CoarseGraph:
         np.cumsum(counts, out=ptr[1:])
         out = np.full((len(distinct), len(reg)), np.inf)
         frontier = np.empty(len(distinct))
-        _nearest_rows(self.indptr, self.indices, self.weights, distinct, ptr,
-                      order.astype(np.int64), int(k), float(slack), out, frontier)
+        _nearest_rows(
+            self.indptr,
+            self.indices,
+            self.weights,
+            distinct,
+            ptr,
+            order.astype(np.int64),
+            int(k),
+            float(slack),
+            out,
+            frontier,
+        )
         return distinct, out, frontier
 
     def connected(self, r1: int, r2: int) -> bool:

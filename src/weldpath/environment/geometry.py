@@ -90,8 +90,7 @@ def paper_rule_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarr
 
 
 @njit(cache=True)
-def segment_segment_dist2(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray
-                          ) -> float:
+def segment_segment_dist2(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
     """Squared distance between segments ``p1q1`` and ``p2q2`` (degenerate ones allowed)."""
     d1x, d1y, d1z = q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]
     d2x, d2y, d2z = q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2]
@@ -128,8 +127,9 @@ def segment_segment_dist2(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np
 
 
 @njit(cache=True)
-def segment_hits_triangle(p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray,
-                          c: np.ndarray) -> bool:
+def segment_hits_triangle(
+    p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> bool:
     """True if segment ``pq`` crosses the interior or boundary of triangle ``abc``
     (Moller-Trumbore with the ray parameter limited to [0, 1])."""
     dx, dy, dz = q[0] - p[0], q[1] - p[1], q[2] - p[2]

@@ -67,11 +67,14 @@ class GridParams:
             if isinstance(v, bool) or not isinstance(v, int | float):
                 raise ParameterError(f"{name} must be a number of mm, got {v!r}")
         if not (math.isfinite(self.cell) and MIN_CELL <= self.cell <= MAX_LENGTH):
-            raise ParameterError(f"cell must be a positive length in mm, from {MIN_CELL:g} to "
-                                 f"{MAX_LENGTH:g}, got {self.cell}")
+            raise ParameterError(
+                f"cell must be a positive length in mm, from {MIN_CELL:g} to "
+                f"{MAX_LENGTH:g}, got {self.cell}"
+            )
         if not (math.isfinite(self.clearance) and 0 <= self.clearance <= MAX_LENGTH):
-            raise ParameterError(f"clearance must be between 0 and {MAX_LENGTH:g} mm, got "
-                                 f"{self.clearance}")
+            raise ParameterError(
+                f"clearance must be between 0 and {MAX_LENGTH:g} mm, got {self.clearance}"
+            )
         m = self.max_memory_bytes
         if isinstance(m, bool) or not isinstance(m, int) or m < 1:
             raise ParameterError(f"max_memory_bytes must be a positive integer, got {m!r}")
@@ -83,8 +86,9 @@ class GridParams:
             try:
                 b = tuple(float(v) for v in self.bounds)
             except (TypeError, ValueError):
-                raise ParameterError("bounds must be six numbers xmin,ymin,zmin,xmax,ymax,zmax"
-                                     ) from None
+                raise ParameterError(
+                    "bounds must be six numbers xmin,ymin,zmin,xmax,ymax,zmax"
+                ) from None
             if len(b) != 6 or not all(math.isfinite(v) and abs(v) <= 1e7 for v in b):
                 raise ParameterError(
                     "bounds must be six finite numbers xmin,ymin,zmin,xmax,ymax,zmax"
@@ -195,7 +199,9 @@ def grid_frame(
         raise GridTooLargeError(
             f"grid of about {cells:.3g} cells ({' x '.join(f'{c:.3g}' for c in count)}) at "
             f"cell {params.cell:g} mm: far too large; use a larger cell or crop with --bounds",
-            int(min(cells * 6, 2**62)), params.max_memory_bytes)
+            int(min(cells * 6, 2**62)),
+            params.max_memory_bytes,
+        )
     shape = np.maximum(1, count.astype(np.int64))
     origin = first * params.cell
     return origin, (int(shape[0]), int(shape[1]), int(shape[2]))

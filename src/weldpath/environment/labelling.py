@@ -19,8 +19,15 @@ BLOCKED = np.uint8(OBSTACLE | SEALED)
 
 
 @njit(cache=True)
-def label_cells(triangles: np.ndarray, flags: np.ndarray, origin: np.ndarray, cell: float,
-                clearance: float, band: float, paper_rule: bool) -> None:
+def label_cells(
+    triangles: np.ndarray,
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    band: float,
+    paper_rule: bool,
+) -> None:
     """Set OBSTACLE and NEAR bits in ``flags`` (nx, ny, nz) uint8, in place.
 
     A cell centre is an obstacle when, for some triangle, ``paper_rule`` is False and the true

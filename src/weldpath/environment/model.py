@@ -54,11 +54,15 @@ class EnvironmentParams:
 
         snap = self.max_snap
         if isinstance(snap, bool) or not isinstance(snap, int) or not 0 <= snap <= MAX_SNAP:
-            raise ParameterError(f"max_snap must be an integer number of cells in 0..{MAX_SNAP}, "
-                                 f"got {snap!r}")
+            raise ParameterError(
+                f"max_snap must be an integer number of cells in 0..{MAX_SNAP}, got {snap!r}"
+            )
         f = self.far_warning_cells
-        if isinstance(f, bool) or not isinstance(f, int | float) or not (
-                math.isfinite(f) and f >= 0):
+        if (
+            isinstance(f, bool)
+            or not isinstance(f, int | float)
+            or not (math.isfinite(f) and f >= 0)
+        ):
             raise ParameterError(f"far_warning_cells must be a finite number >= 0, got {f!r}")
         if self.coarse_block < 0:
             raise ParameterError(f"coarse_block must be >= 0 (0 = off), got {self.coarse_block}")
@@ -110,25 +114,30 @@ class Environment:
 SHOWN_WARNINGS = 10
 
 
-def grid_plan(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, ...],
-              params: EnvironmentParams | None = None,
-              home: np.ndarray | None = None) -> tuple[tuple[int, int, int], int]:
+def grid_plan(
+    workpiece: Workpiece,
+    joints: list[Joint] | tuple[Joint, ...],
+    params: EnvironmentParams | None = None,
+    home: np.ndarray | None = None,
+) -> tuple[tuple[int, int, int], int]:
     """(shape, estimated peak bytes) of the grid :func:`build_environment` would build, without
     building it: to say how big a job is before the long work starts."""
     from weldpath.environment.grid import estimate_memory, grid_frame
 
     params = params or EnvironmentParams()
     extra = [] if home is None else [np.asarray(home, dtype=np.float64).reshape(1, 3)]
-    pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints)),
-                          *extra])
+    pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints)), *extra])
     _, shape = grid_frame(np.stack([pts.min(axis=0), pts.max(axis=0)]), params.grid)
     return shape, estimate_memory(shape)
 
 
-def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, ...],
-                      params: EnvironmentParams | None = None, skip_unreachable: bool = False,
-                      home: np.ndarray | tuple[float, float, float] | None = None
-                      ) -> Environment:
+def build_environment(
+    workpiece: Workpiece,
+    joints: list[Joint] | tuple[Joint, ...],
+    params: EnvironmentParams | None = None,
+    skip_unreachable: bool = False,
+    home: np.ndarray | tuple[float, float, float] | None = None,
+) -> Environment:
     """Grid model of the space around ``workpiece``, its exact clearance checker, and the
     virtual weld joint of every joint (paper section 3, steps 1-4).
 
@@ -144,8 +153,7 @@ def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, .
     gp = params.grid
     steps = progress.bar(3 if params.coarse_block > 0 else 2, "grid", "step")
     extra = [] if home is None else [np.asarray(home, dtype=np.float64).reshape(1, 3)]
-    pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints)),
-                          *extra])
+    pts = np.concatenate([workpiece.triangles.reshape(-1, 3), joints_array(list(joints)), *extra])
     bounds = np.stack([pts.min(axis=0), pts.max(axis=0)])
     grid = build_grid(workpiece.triangles, bounds, gp)
     steps.update(1)
@@ -160,32 +168,41 @@ def build_environment(workpiece: Workpiece, joints: list[Joint] | tuple[Joint, .
             n_far += 1
             if n_far > SHOWN_WARNINGS:
                 continue
-            msg = (f"joint {j.id} is {'more than ' if d >= radius - 1e-5 else ''}{d:.1f} mm from "
-                   f"every surface (over {params.far_warning_cells:g} cells): is it on the part?")
+            msg = (
+                f"joint {j.id} is {'more than ' if d >= radius - 1e-5 else ''}{d:.1f} mm from "
+                f"every surface (over {params.far_warning_cells:g} cells): is it on the part?"
+            )
             log.warning(msg)
             warnings.append(msg)
     if n_far > SHOWN_WARNINGS:
-        msg = (f"... and {n_far - SHOWN_WARNINGS} more joints (of {n_far}) far from every "
-               "surface")
+        msg = f"... and {n_far - SHOWN_WARNINGS} more joints (of {n_far}) far from every surface"
         log.warning(msg)
         warnings.append(msg)
     snapped = classify_joints(grid, joints, params.max_snap)
     lost = tuple(s for s in snapped if isinstance(s, Unreachable))
     if lost and not skip_unreachable:
-        raise UnreachableJointsError(lost, note=f"(max_snap {params.max_snap} cells = "
-                                     f"{params.max_snap * gp.cell:g} mm)")
+        raise UnreachableJointsError(
+            lost, note=f"(max_snap {params.max_snap} cells = {params.max_snap * gp.cell:g} mm)"
+        )
     if lost:
-        msg = (f"{len(lost)} joint(s) without a virtual joint are skipped: "
-               + ", ".join(u.id for u in lost[:20]) + (" ..." if len(lost) > 20 else ""))
+        msg = (
+            f"{len(lost)} joint(s) without a virtual joint are skipped: "
+            + ", ".join(u.id for u in lost[:20])
+            + (" ..." if len(lost) > 20 else "")
+        )
         log.warning(msg)
         warnings.append(msg)
     kept = tuple(j for j, s in zip(joints, snapped) if not isinstance(s, Unreachable))
     virtual = tuple(s for s in snapped if isinstance(s, VirtualJoint))
     steps.update(1)
-    coarse = (CoarseGraph.build(grid.flags, grid.origin, grid.cell, params.coarse_block)
-              if params.coarse_block > 0 else None)
+    coarse = (
+        CoarseGraph.build(grid.flags, grid.origin, grid.cell, params.coarse_block)
+        if params.coarse_block > 0
+        else None
+    )
     steps.update(1 if coarse is not None else 0)
     steps.close()
     elapsed = time.perf_counter() - t0
-    return Environment(grid, checker, kept, virtual, workpiece, params, elapsed,
-                       tuple(warnings), coarse, lost)
+    return Environment(
+        grid, checker, kept, virtual, workpiece, params, elapsed, tuple(warnings), coarse, lost
+    )

@@ -59,10 +59,22 @@ _TOUCH2 = 5e-324
 
 
 @njit(cache=True)
-def segment_acceptable(p: np.ndarray, q: np.ndarray, clearance: float, tris: np.ndarray,
-                       centres: np.ndarray, radii: np.ndarray, start: np.ndarray,
-                       items: np.ndarray, bmin: np.ndarray, bsize: float, dims: np.ndarray,
-                       cap2: float, seen: np.ndarray, stamp: np.ndarray) -> bool:
+def segment_acceptable(
+    p: np.ndarray,
+    q: np.ndarray,
+    clearance: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> bool:
     """The exact segment rule for ``pq``: min distance >= min(clearance, d(p), d(q)) - TOL, and
     the segment does not touch the mesh. The arguments after ``clearance`` are
     :meth:`ClearanceChecker.arrays`.
@@ -72,8 +84,9 @@ def segment_acceptable(p: np.ndarray, q: np.ndarray, clearance: float, tris: np.
     """
     lim = max(clearance - TOL, 0.0)
     lim2 = max(lim * lim, _TOUCH2)
-    d2 = segment_closer(p, q, lim2, tris, centres, radii, start, items, bmin, bsize, dims, cap2,
-                        seen, stamp)
+    d2 = segment_closer(
+        p, q, lim2, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
+    )
     if d2 >= lim2:
         return True
     # Closer than the clearance somewhere: allowed only down to the closer end's distance.
@@ -86,15 +99,16 @@ def segment_acceptable(p: np.ndarray, q: np.ndarray, clearance: float, tris: np.
     tlim2 = max(tlim * tlim, _TOUCH2)
     if d2 < tlim2:  # the early-exit value is an upper bound of the minimum
         return False
-    d2 = segment_closer(p, q, tlim2, tris, centres, radii, start, items, bmin, bsize, dims, cap2,
-                        seen, stamp)
+    d2 = segment_closer(
+        p, q, tlim2, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
+    )
     return d2 >= tlim2
 
 
-
 @njit(cache=True, inline="always")
-def cell_centre(out: np.ndarray, origin: np.ndarray, cell: float, i: int, j: int, k: int
-                ) -> np.ndarray:
+def cell_centre(
+    out: np.ndarray, origin: np.ndarray, cell: float, i: int, j: int, k: int
+) -> np.ndarray:
     """Write the centre of cell ``(i, j, k)`` into ``out`` (3,) and return it."""
     out[0] = origin[0] + i * cell
     out[1] = origin[1] + j * cell
@@ -127,8 +141,18 @@ def _move_cells(flags: np.ndarray, i: int, j: int, k: int, di: int, dj: int, dk:
 
 
 @njit(cache=True, inline="always")
-def _move_ends(p: np.ndarray, q: np.ndarray, origin: np.ndarray, cell: float, i: int, j: int,
-               k: int, di: int, dj: int, dk: int) -> None:
+def _move_ends(
+    p: np.ndarray,
+    q: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    i: int,
+    j: int,
+    k: int,
+    di: int,
+    dj: int,
+    dk: int,
+) -> None:
     """The move's segment: ``p`` the centre of cell ``(i, j, k)``, ``q = p + d * cell``."""
     cell_centre(p, origin, cell, i, j, k)
     q[0] = p[0] + di * cell
@@ -137,11 +161,29 @@ def _move_ends(p: np.ndarray, q: np.ndarray, origin: np.ndarray, cell: float, i:
 
 
 @njit(cache=True)
-def move_legal(flags: np.ndarray, i: int, j: int, k: int, di: int, dj: int, dk: int,
-               origin: np.ndarray, cell: float, clearance: float, tris: np.ndarray,
-               centres: np.ndarray, radii: np.ndarray, start: np.ndarray, items: np.ndarray,
-               bmin: np.ndarray, bsize: float, dims: np.ndarray, cap2: float, seen: np.ndarray,
-               stamp: np.ndarray) -> bool:
+def move_legal(
+    flags: np.ndarray,
+    i: int,
+    j: int,
+    k: int,
+    di: int,
+    dj: int,
+    dk: int,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> bool:
     """Grid move from cell ``(i, j, k)`` by ``(di, dj, dk)`` (each in -1..1): every cell of the
     move's bounding box traversable (no corner cutting) and, if either end is NEAR, the exact
     segment rule between the two cell centres."""
@@ -151,39 +193,83 @@ def move_legal(flags: np.ndarray, i: int, j: int, k: int, di: int, dj: int, dk: 
     p = np.empty(3)
     q = np.empty(3)
     _move_ends(p, q, origin, cell, i, j, k, di, dj, dk)
-    return segment_acceptable(p, q, clearance, tris, centres, radii, start, items, bmin, bsize,
-                              dims, cap2, seen, stamp)
+    return segment_acceptable(
+        p, q, clearance, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
+    )
 
 
 @njit(cache=True)
-def line_of_sight(flags: np.ndarray, ia: int, ja: int, ka: int, ib: int, jb: int, kb: int,
-                  origin: np.ndarray, cell: float, clearance: float, tris: np.ndarray,
-                  centres: np.ndarray, radii: np.ndarray, start: np.ndarray, items: np.ndarray,
-                  bmin: np.ndarray, bsize: float, dims: np.ndarray, cap2: float,
-                  seen: np.ndarray, stamp: np.ndarray) -> bool:
+def line_of_sight(
+    flags: np.ndarray,
+    ia: int,
+    ja: int,
+    ka: int,
+    ib: int,
+    jb: int,
+    kb: int,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> bool:
     """Line of sight between two cell centres: both cells traversable and the exact segment
     rule holds (no cell walk)."""
     if not (cell_traversable(flags, ia, ja, ka) and cell_traversable(flags, ib, jb, kb)):
         return False
     p = cell_centre(np.empty(3), origin, cell, ia, ja, ka)
     q = cell_centre(np.empty(3), origin, cell, ib, jb, kb)
-    return segment_acceptable(p, q, clearance, tris, centres, radii, start, items, bmin, bsize,
-                              dims, cap2, seen, stamp)
+    return segment_acceptable(
+        p, q, clearance, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
+    )
 
 
 @njit(cache=True)
-def polyline_acceptable(points: np.ndarray, clearance: float, tris: np.ndarray,
-                        centres: np.ndarray, radii: np.ndarray, start: np.ndarray,
-                        items: np.ndarray, bmin: np.ndarray, bsize: float, dims: np.ndarray,
-                        cap2: float, seen: np.ndarray, stamp: np.ndarray) -> np.ndarray:
+def polyline_acceptable(
+    points: np.ndarray,
+    clearance: float,
+    tris: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    start: np.ndarray,
+    items: np.ndarray,
+    bmin: np.ndarray,
+    bsize: float,
+    dims: np.ndarray,
+    cap2: float,
+    seen: np.ndarray,
+    stamp: np.ndarray,
+) -> np.ndarray:
     """(k-1,) bool: the segment rule for every segment of the polyline ``points`` (k, 3)."""
     n = max(points.shape[0] - 1, 0)
     out = np.empty(n, dtype=np.bool_)
     for s in range(n):
-        out[s] = segment_acceptable(points[s], points[s + 1], clearance, tris, centres, radii,
-                                    start, items, bmin, bsize, dims, cap2, seen, stamp)
+        out[s] = segment_acceptable(
+            points[s],
+            points[s + 1],
+            clearance,
+            tris,
+            centres,
+            radii,
+            start,
+            items,
+            bmin,
+            bsize,
+            dims,
+            cap2,
+            seen,
+            stamp,
+        )
     return out
-
 
 
 def empty_checker(radius: float = 1.0) -> ClearanceChecker:
@@ -192,8 +278,9 @@ def empty_checker(radius: float = 1.0) -> ClearanceChecker:
     return ClearanceChecker.build(np.zeros((0, 3, 3)), radius)
 
 
-def segments_acceptable(points: np.ndarray, clearance: float, checker: ClearanceChecker
-                        ) -> np.ndarray:
+def segments_acceptable(
+    points: np.ndarray, clearance: float, checker: ClearanceChecker
+) -> np.ndarray:
     """(k-1,) bool: the segment rule for each segment of the polyline ``points`` (k, 3) mm."""
     pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     return polyline_acceptable(pts, float(clearance), *checker.arrays())
@@ -209,8 +296,16 @@ def motion_index(checker: ClearanceChecker, clearance: float, cell: float) -> Cl
 # --------------------------------------------------------------------------- memoised grid moves
 #: The 26 grid moves (26, 3) int64 in lexicographic order, so the reverse of move ``d`` is
 #: ``25 - d``; the six axis moves are 4 (-x), 10 (-y), 12 (-z), 13 (+z), 15 (+y), 21 (+x).
-MOVES = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                  if (i, j, k) != (0, 0, 0)], dtype=np.int64)
+MOVES = np.array(
+    [
+        (i, j, k)
+        for i in (-1, 0, 1)
+        for j in (-1, 0, 1)
+        for k in (-1, 0, 1)
+        if (i, j, k) != (0, 0, 0)
+    ],
+    dtype=np.int64,
+)
 #: Memo bit of "move d known" is ``_KNOWN << d``; "move d legal" is bit d.
 _KNOWN = np.uint64(1) << np.uint64(32)
 
@@ -256,8 +351,12 @@ def slot_dims(shape: tuple[int, int, int]) -> tuple[int, int, int]:
 @njit(cache=True, inline="always")
 def cell_slot(i: int, j: int, k: int, by: int, bz: int) -> int:
     """Slot of cell ``(i, j, k)`` in the block-by-block layout (:func:`slot_dims`)."""
-    return (((((i >> 3) * by + (j >> 3)) * bz + (k >> 3)) << 9)
-            | ((i & 7) << 6) | ((j & 7) << 3) | (k & 7))
+    return (
+        ((((i >> 3) * by + (j >> 3)) * bz + (k >> 3)) << 9)
+        | ((i & 7) << 6)
+        | ((j & 7) << 3)
+        | (k & 7)
+    )
 
 
 @njit(cache=True, inline="always")
@@ -285,8 +384,18 @@ def memo_lookup(memo: np.ndarray, u: int, d: int) -> int:
 
 
 @njit(cache=True)
-def cell_moves(flags: np.ndarray, memo: np.ndarray, i: int, j: int, k: int, sel: np.uint64,
-               origin: np.ndarray, cell: float, clearance: float, mesh: tuple) -> np.uint64:
+def cell_moves(
+    flags: np.ndarray,
+    memo: np.ndarray,
+    i: int,
+    j: int,
+    k: int,
+    sel: np.uint64,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    mesh: tuple,
+) -> np.uint64:
     """Bit mask of the legal moves among ``sel`` (bit d: ``MOVES[d]``) out of cell
     ``(i, j, k)``: :func:`move_legal` for each, memoised in ``memo[cell slot]`` (bit 32 + d:
     decided, bit d: legal)."""
@@ -313,12 +422,26 @@ def cell_moves(flags: np.ndarray, memo: np.ndarray, i: int, j: int, k: int, sel:
 
 
 @njit(cache=True)
-def move_ok(flags: np.ndarray, memo: np.ndarray, i: int, j: int, k: int, d: int,
-            origin: np.ndarray, cell: float, clearance: float, mesh: tuple) -> bool:
+def move_ok(
+    flags: np.ndarray,
+    memo: np.ndarray,
+    i: int,
+    j: int,
+    k: int,
+    d: int,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    mesh: tuple,
+) -> bool:
     """:func:`move_legal` for move ``MOVES[d]`` out of cell ``(i, j, k)``, memoised in
     ``memo`` (:func:`move_memo`; ``mesh``: the checker's ``arrays()``)."""
-    return cell_moves(flags, memo, i, j, k, np.uint64(1) << np.uint64(d), origin, cell,
-                      clearance, mesh) != 0
+    return (
+        cell_moves(
+            flags, memo, i, j, k, np.uint64(1) << np.uint64(d), origin, cell, clearance, mesh
+        )
+        != 0
+    )
 
 
 _MEMOS: dict[int, tuple] = {}
@@ -328,8 +451,9 @@ _MEMOS: dict[int, tuple] = {}
 MEMO_EXPANSIONS = 4_000_000
 
 
-def move_memo(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
-              checker: ClearanceChecker) -> np.ndarray:
+def move_memo(
+    flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float, checker: ClearanceChecker
+) -> np.ndarray:
     """The uint64 move memo of :func:`move_ok` for grid ``flags``, one entry per cell slot
     (:func:`slot_dims`), kept as long as ``flags`` lives: the motion rule depends only on the
     environment, so every query and planner on it shares one memo. Zero pages are only made
@@ -364,8 +488,14 @@ def segment_acceptable_in(env: Environment, a: np.ndarray, b: np.ndarray) -> boo
     """The segment rule for world points ``a``, ``b`` (3,) mm in ``env`` (on its
     :func:`motion_index`)."""
     mesh = motion_index(env.checker, env.clearance, env.grid.cell).arrays()
-    return bool(segment_acceptable(np.asarray(a, dtype=np.float64),
-                                   np.asarray(b, dtype=np.float64), float(env.clearance), *mesh))
+    return bool(
+        segment_acceptable(
+            np.asarray(a, dtype=np.float64),
+            np.asarray(b, dtype=np.float64),
+            float(env.clearance),
+            *mesh,
+        )
+    )
 
 
 def traversable_index(grid: VoxelGrid, idx: np.ndarray) -> bool:
@@ -374,8 +504,9 @@ def traversable_index(grid: VoxelGrid, idx: np.ndarray) -> bool:
     return bool(cell_traversable(grid.flags, i, j, k))
 
 
-def join_endpoint(env: Environment, point: np.ndarray, tol: float
-                  ) -> tuple[np.ndarray, bool] | None:
+def join_endpoint(
+    env: Environment, point: np.ndarray, tol: float
+) -> tuple[np.ndarray, bool] | None:
     """The cell (3,) holding world point ``point`` (3,) mm and whether the point lies more than
     ``tol`` mm off its centre; None if the cell is not traversable or the segment joining an
     off-centre point to the centre fails the segment rule."""

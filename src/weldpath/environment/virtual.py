@@ -59,8 +59,9 @@ def _offsets(max_snap: int) -> np.ndarray:
     return np.stack(np.meshgrid(rng, rng, rng, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
-def classify_joints(grid: VoxelGrid, joints: list[Joint] | tuple[Joint, ...], max_snap: int = 3
-                    ) -> tuple[VirtualJoint | Unreachable, ...]:
+def classify_joints(
+    grid: VoxelGrid, joints: list[Joint] | tuple[Joint, ...], max_snap: int = 3
+) -> tuple[VirtualJoint | Unreachable, ...]:
     """For each joint, in order, its :class:`VirtualJoint` or an :class:`Unreachable` record.
 
     The virtual joint is the nearest traversable cell centre (free and not SEALED) within
@@ -81,19 +82,21 @@ def classify_joints(grid: VoxelGrid, joints: list[Joint] | tuple[Joint, ...], ma
     batch = max(1, min(BATCH, _BATCH_ENTRIES // len(offs)))
     out: list[VirtualJoint | Unreachable] = []
     for lo in range(0, len(js), batch):
-        out += _classify_batch(grid, js[lo: lo + batch], offs, max_snap)
+        out += _classify_batch(grid, js[lo : lo + batch], offs, max_snap)
     return tuple(out)
 
 
-def _classify_batch(grid: VoxelGrid, joints: list[Joint], offs: np.ndarray, max_snap: int
-                    ) -> list[VirtualJoint | Unreachable]:
+def _classify_batch(
+    grid: VoxelGrid, joints: list[Joint], offs: np.ndarray, max_snap: int
+) -> list[VirtualJoint | Unreachable]:
     """:func:`classify_joints` on one batch, vectorised over joints x offsets."""
     m = len(joints)
     if m == 0:
         return []
     pos = np.array([j.position for j in joints], dtype=np.float64).reshape(m, 3)
-    normal = np.array([j.normal if j.normal is not None else np.zeros(3) for j in joints],
-                      dtype=np.float64).reshape(m, 3)
+    normal = np.array(
+        [j.normal if j.normal is not None else np.zeros(3) for j in joints], dtype=np.float64
+    ).reshape(m, 3)
     has_normal = np.array([j.normal is not None for j in joints])
     centre = grid.world_to_index(pos)  # (m, 3)
     idx = centre[:, None, :] + offs[None, :, :]  # (m, K, 3)
@@ -115,8 +118,7 @@ def _classify_batch(grid: VoxelGrid, joints: list[Joint], offs: np.ndarray, max_
     for r, j in enumerate(joints):
         if ok[r].any():
             b = best[r]
-            out.append(VirtualJoint(j.id, idx[r, b].copy(), cpos[r, b].copy(),
-                                    float(dist[r, b])))
+            out.append(VirtualJoint(j.id, idx[r, b].copy(), cpos[r, b].copy(), float(dist[r, b])))
         elif not own_inside[r]:
             out.append(Unreachable(j.id, REASON_OUTSIDE))
         elif (free[r] & front[r]).any():
@@ -132,9 +134,11 @@ def _classify_batch(grid: VoxelGrid, joints: list[Joint], offs: np.ndarray, max_
 
 def unreachable_message(u: Unreachable, grid: VoxelGrid, max_snap: int) -> str:
     """One line for a joint without a virtual joint: its id, the reason and what to try."""
-    return (f"joint {u.id}: no virtual joint, {u.reason} (max_snap {max_snap} cells = "
-            f"{max_snap * grid.cell:g} mm); check its position and normal, or lower the "
-            "clearance / raise max_snap")
+    return (
+        f"joint {u.id}: no virtual joint, {u.reason} (max_snap {max_snap} cells = "
+        f"{max_snap * grid.cell:g} mm); check its position and normal, or lower the "
+        "clearance / raise max_snap"
+    )
 
 
 def snap_joint(grid: VoxelGrid, joint: Joint, max_snap: int = 3) -> VirtualJoint:
@@ -149,8 +153,9 @@ def snap_joint(grid: VoxelGrid, joint: Joint, max_snap: int = 3) -> VirtualJoint
     return res
 
 
-def snap_joints(grid: VoxelGrid, joints: list[Joint] | tuple[Joint, ...], max_snap: int = 3
-                ) -> tuple[VirtualJoint, ...]:
+def snap_joints(
+    grid: VoxelGrid, joints: list[Joint] | tuple[Joint, ...], max_snap: int = 3
+) -> tuple[VirtualJoint, ...]:
     """Snap every joint; the first failure raises :class:`JointError` naming the joint (use
     :func:`classify_joints` to get every failure)."""
     out = []

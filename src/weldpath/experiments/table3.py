@@ -33,9 +33,21 @@ log = logging.getLogger(__name__)
 #: Paper sizes (N = M) of Table 3.
 PAPER_SIZES: tuple[int, ...] = (5, 10, 20, 30, 40, 50, 60)
 #: Columns of ``table3.csv`` (the paper's, plus the runs that found a path).
-COLUMNS: tuple[str, ...] = ("N", "M", "method", "length_mean", "length_sd", "length_min",
-                            "length_max", "time_mean", "time_sd", "time_min", "time_max", "runs",
-                            "found")
+COLUMNS: tuple[str, ...] = (
+    "N",
+    "M",
+    "method",
+    "length_mean",
+    "length_sd",
+    "length_min",
+    "length_max",
+    "time_mean",
+    "time_sd",
+    "time_min",
+    "time_max",
+    "runs",
+    "found",
+)
 
 
 @dataclass(frozen=True)
@@ -98,8 +110,14 @@ def run_table3(env: Environment, config: Table3Config, progress: bool = False) -
     warm_up(env, a, b)
     from tqdm import tqdm
 
-    bar = tqdm(total=len(config.sizes) * config.runs, unit="run", desc="table3",
-               file=sys.stderr, disable=not progress, leave=False)
+    bar = tqdm(
+        total=len(config.sizes) * config.runs,
+        unit="run",
+        desc="table3",
+        file=sys.stderr,
+        disable=not progress,
+        leave=False,
+    )
     records = []
     try:
         for size in config.sizes:
@@ -109,17 +127,29 @@ def run_table3(env: Environment, config: Table3Config, progress: bool = False) -
                 raw = plan_aco(env, a, b, params, rng)
                 so = shortcut_result(env, raw) if raw.found else raw
                 so_len = so.length if raw.found else math.inf
-                records.append(RunRecord(int(size), r, raw.length, raw.time_s, so_len, so.time_s,
-                                         raw.stats.get("dead_ants", 0.0), raw.history,
-                                         raw.waypoints, so.waypoints))
+                records.append(
+                    RunRecord(
+                        int(size),
+                        r,
+                        raw.length,
+                        raw.time_s,
+                        so_len,
+                        so.time_s,
+                        raw.stats.get("dead_ants", 0.0),
+                        raw.history,
+                        raw.waypoints,
+                        so.waypoints,
+                    )
+                )
                 bar.set_postfix_str(f"N=M={size} ACO {raw.length:.0f} SO {so_len:.1f}")
                 bar.update()
     finally:
         bar.close()
     rows = summarise(records, config.sizes)
     joints = {j.id: j.position.copy() for j in env.joints if j.id in (config.start, config.goal)}
-    return Table3Result(config, tuple(records), tuple(rows), a.copy(), b.copy(), env.workpiece,
-                        joints)
+    return Table3Result(
+        config, tuple(records), tuple(rows), a.copy(), b.copy(), env.workpiece, joints
+    )
 
 
 def _stats(values: Sequence[float]) -> tuple[float, float, float, float]:
@@ -131,8 +161,9 @@ def _stats(values: Sequence[float]) -> tuple[float, float, float, float]:
     return statistics.fmean(v), sd, min(v), max(v)
 
 
-def summarise(records: Sequence[RunRecord], sizes: Sequence[int]
-              ) -> list[dict[str, float | int | str]]:
+def summarise(
+    records: Sequence[RunRecord], sizes: Sequence[int]
+) -> list[dict[str, float | int | str]]:
     """One row per size and method with the paper's columns (lengths mm, times s)."""
     rows: list[dict[str, float | int | str]] = []
     for size in sizes:
@@ -143,10 +174,23 @@ def summarise(records: Sequence[RunRecord], sizes: Sequence[int]
         ):
             lm, ls, lmin, lmax = _stats(lengths)
             tm, ts, tmin, tmax = _stats(times)
-            rows.append({"N": int(size), "M": int(size), "method": method, "length_mean": lm,
-                         "length_sd": ls, "length_min": lmin, "length_max": lmax,
-                         "time_mean": tm, "time_sd": ts, "time_min": tmin, "time_max": tmax,
-                         "runs": len(rec), "found": sum(math.isfinite(x) for x in lengths)})
+            rows.append(
+                {
+                    "N": int(size),
+                    "M": int(size),
+                    "method": method,
+                    "length_mean": lm,
+                    "length_sd": ls,
+                    "length_min": lmin,
+                    "length_max": lmax,
+                    "time_mean": tm,
+                    "time_sd": ts,
+                    "time_min": tmin,
+                    "time_max": tmax,
+                    "runs": len(rec),
+                    "found": sum(math.isfinite(x) for x in lengths),
+                }
+            )
     return rows
 
 
@@ -160,8 +204,9 @@ def table3_csv(rows: Sequence[dict[str, float | int | str]]) -> str:
     """CSV text with :data:`COLUMNS` (full precision, ``nan`` where no run found a path)."""
     out = [",".join(COLUMNS)]
     for row in rows:
-        out.append(",".join(repr(row[c]) if isinstance(row[c], float) else str(row[c])
-                            for c in COLUMNS))
+        out.append(
+            ",".join(repr(row[c]) if isinstance(row[c], float) else str(row[c]) for c in COLUMNS)
+        )
     return "\n".join(out) + "\n"
 
 
@@ -169,18 +214,22 @@ def table3_markdown(result: Table3Result) -> str:
     """The table laid out like the paper's Table 3, with what was run above it."""
     cfg = result.config
     p = cfg.base
-    head = (f"Joints {cfg.start} -> {cfg.goal}, {cfg.runs} runs per size, seed {cfg.seed}; "
-            f"alpha={p.alpha:g}, beta={p.beta:g}, rho={p.rho:g}, Q={p.q:g}, "
-            f"initial pheromone {p.initial_pheromone:g} (Table 2), pheromone on "
-            f"{'moves' if p.pheromone == 'edge' else 'cells'}; N = iterations, M = ants. "
-            "Lengths in mm, times in s (SO-ACO time = ACO time + shortcut time). "
-            "SD is the sample standard deviation.\n\n")
-    lines = ["| N | M | Method | L mean | L SD | L min | L max | t mean | t SD | t min | t max "
-             "| found |", "|" + "---|" * 12]
+    head = (
+        f"Joints {cfg.start} -> {cfg.goal}, {cfg.runs} runs per size, seed {cfg.seed}; "
+        f"alpha={p.alpha:g}, beta={p.beta:g}, rho={p.rho:g}, Q={p.q:g}, "
+        f"initial pheromone {p.initial_pheromone:g} (Table 2), pheromone on "
+        f"{'moves' if p.pheromone == 'edge' else 'cells'}; N = iterations, M = ants. "
+        "Lengths in mm, times in s (SO-ACO time = ACO time + shortcut time). "
+        "SD is the sample standard deviation.\n\n"
+    )
+    lines = [
+        "| N | M | Method | L mean | L SD | L min | L max | t mean | t SD | t min | t max "
+        "| found |",
+        "|" + "---|" * 12,
+    ]
     for row in result.rows:
         cells = [row["N"], row["M"], row["method"]]
-        cells += [_fmt(row[c], 3) for c in ("length_mean", "length_sd", "length_min",
-                                             "length_max")]
+        cells += [_fmt(row[c], 3) for c in ("length_mean", "length_sd", "length_min", "length_max")]
         cells += [_fmt(row[c], 4) for c in ("time_mean", "time_sd", "time_min", "time_max")]
         cells.append(f"{row['found']}/{row['runs']}")
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
@@ -204,9 +253,11 @@ def convergence_series(result: Table3Result) -> tuple[int, dict[str, list[float]
     size = rec.size
     best = rec.history.get("best", [])
     so_far = np.minimum.accumulate(np.asarray(best, dtype=np.float64)).tolist() if best else []
-    return size, {"best ant of the iteration": list(best),
-                  "mean of the ants that arrived": list(rec.history.get("mean", [])),
-                  "best so far": so_far}
+    return size, {
+        "best ant of the iteration": list(best),
+        "mean of the ants that arrived": list(rec.history.get("mean", [])),
+        "best so far": so_far,
+    }
 
 
 def write_table3(result: Table3Result, out: str | Path) -> dict[str, Path]:
@@ -217,24 +268,37 @@ def write_table3(result: Table3Result, out: str | Path) -> dict[str, Path]:
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out / "table3.csv", "md": out / "table3.md", "png": out / "convergence.png",
-             "paths": out / "paths.png"}
+    paths = {
+        "csv": out / "table3.csv",
+        "md": out / "table3.md",
+        "png": out / "convergence.png",
+        "paths": out / "paths.png",
+    }
     atomic_write_text(paths["csv"], table3_csv(result.rows))
     atomic_write_text(paths["md"], table3_markdown(result))
     size, series = convergence_series(result)
     cfg = result.config
-    plot_convergence(series, paths["png"],
-                     title=f"ACO convergence, joints {cfg.start} -> {cfg.goal}, N = M = {size} "
-                     f"(run 0, seed {cfg.seed})", ylabel="ant path length (mm)")
+    plot_convergence(
+        series,
+        paths["png"],
+        title=f"ACO convergence, joints {cfg.start} -> {cfg.goal}, N = M = {size} "
+        f"(run 0, seed {cfg.seed})",
+        ylabel="ant path length (mm)",
+    )
     rec = figure_run(result)
     routes = {}
     if rec.aco_waypoints.size:
-        routes = {f"ACO {rec.aco_length:.0f} mm (Fig. 6)": rec.aco_waypoints,
-                  f"SO-ACO {rec.so_length:.2f} mm (Fig. 9)": rec.so_waypoints}
+        routes = {
+            f"ACO {rec.aco_length:.0f} mm (Fig. 6)": rec.aco_waypoints,
+            f"SO-ACO {rec.so_length:.2f} mm (Fig. 9)": rec.so_waypoints,
+        }
     ends = {"start (virtual)": result.start_position, "goal (virtual)": result.goal_position}
-    plot_local_paths(result.workpiece, routes or {"no path": np.stack(list(ends.values()))},
-                     result.joints or ends, paths["paths"],
-                     title=f"Joints {cfg.start} -> {cfg.goal}, N = M = {rec.size}, run 0, "
-                     f"seed {cfg.seed}")
+    plot_local_paths(
+        result.workpiece,
+        routes or {"no path": np.stack(list(ends.values()))},
+        result.joints or ends,
+        paths["paths"],
+        title=f"Joints {cfg.start} -> {cfg.goal}, N = M = {rec.size}, run 0, seed {cfg.seed}",
+    )
     log.info("table3 written to %s", out)
     return paths

@@ -55,21 +55,22 @@ class Joint:
         return out
 
 
-def _number(text: Any, what: str, path: str, line: int | None, joint_id: str | None,
-            scale: float = 1.0) -> float:
+def _number(
+    text: Any, what: str, path: str, line: int | None, joint_id: str | None, scale: float = 1.0
+) -> float:
     if isinstance(text, bool) or not isinstance(text, str | int | float):
         raise JointError(f"{what} is not a number: {_short(text)}", joint_id, path, line)
     try:
         value = float(text)
     except (TypeError, ValueError, OverflowError):
-        raise JointError(f"{what} is not a number: {_short(text)}", joint_id, path,
-                         line) from None
+        raise JointError(f"{what} is not a number: {_short(text)}", joint_id, path, line) from None
     if not math.isfinite(value):
         raise JointError(f"{what} is not finite ({_short(text)})", joint_id, path, line)
     value *= scale
     if abs(value) > MAX_COORD:
-        raise JointError(f"{what} = {value:g} mm is beyond +-{MAX_COORD:g} mm", joint_id, path,
-                         line)
+        raise JointError(
+            f"{what} = {value:g} mm is beyond +-{MAX_COORD:g} mm", joint_id, path, line
+        )
     return value
 
 
@@ -81,13 +82,15 @@ def _short(v: Any) -> str:
 def _make_joint(raw: dict[str, Any], path: str, line: int | None, scale: float = 1.0) -> Joint:
     jid = raw.get("id")
     if isinstance(jid, bool) or not isinstance(jid, str | int | type(None)):
-        raise JointError(f"joint id must be a string or an integer, got {_short(jid)}", None,
-                         path, line)
+        raise JointError(
+            f"joint id must be a string or an integer, got {_short(jid)}", None, path, line
+        )
     if jid is None or str(jid).strip() == "":
         raise JointError("joint has no id", None, path, line)
     jid = str(jid)  # kept exactly as written
-    pos = np.array([_number(raw.get(k), f"joint {jid}: {k}", path, line, jid, scale)
-                    for k in "xyz"])
+    pos = np.array(
+        [_number(raw.get(k), f"joint {jid}: {k}", path, line, jid, scale) for k in "xyz"]
+    )
     normal = None
     present = [raw.get(k) not in (None, "") for k in _NORMAL]
     if any(present):
@@ -103,12 +106,14 @@ def _make_joint(raw: dict[str, Any], path: str, line: int | None, scale: float =
     if any(present):
         if not all(present):
             raise JointError(f"joint {jid}: give all of ax,ay,az or none", jid, path, line)
-        r = np.array([_number(raw.get(k), f"joint {jid}: {k}", path, line, jid)
-                      for k in _REFERENCE])
+        r = np.array(
+            [_number(raw.get(k), f"joint {jid}: {k}", path, line, jid) for k in _REFERENCE]
+        )
         norm = float(np.linalg.norm(r))
         if norm < 1e-9:
-            raise JointError(f"joint {jid}: reference direction ax,ay,az is the zero vector",
-                             jid, path, line)
+            raise JointError(
+                f"joint {jid}: reference direction ax,ay,az is the zero vector", jid, path, line
+            )
         reference = r / norm
     return Joint(jid, pos, normal, reference)
 
@@ -128,13 +133,15 @@ def _read_csv(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, in
     header = [h.strip().lower() for h in rows[start]]
     dup = sorted({h for h in header if header.count(h) > 1 and h})
     if dup:
-        raise InputError(f"header names column {', '.join(dup)} more than once", path=str(path),
-                         line=start + 1)
+        raise InputError(
+            f"header names column {', '.join(dup)} more than once", path=str(path), line=start + 1
+        )
     missing = [k for k in _REQUIRED if k not in header]
     if missing:
         raise InputError(
             f"header must contain id,x,y,z (optionally nx,ny,nz); missing {','.join(missing)}",
-            path=str(path), line=start + 1,
+            path=str(path),
+            line=start + 1,
         )
     out = []
     for i in range(start + 1, len(rows)):
@@ -144,7 +151,8 @@ def _read_csv(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, in
         if len(row) != len(header):
             raise InputError(
                 f"expected {len(header)} fields ({','.join(header)}), found {len(row)}",
-                path=str(path), line=line,
+                path=str(path),
+                line=line,
             )
         out.append((_make_joint(dict(zip(header, row)), str(path), line, scale), line))
     return out
@@ -160,8 +168,11 @@ def _limited_rows(reader: Any, max_joints: int, path: Path) -> list[list[str]]:
         if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
             data += 1
             if data > max_joints + 1:
-                raise InputError(f"more than {max_joints:,} joints: refused (raise the limit "
-                                 "with --max-joints, or split the job)", path=str(path))
+                raise InputError(
+                    f"more than {max_joints:,} joints: refused (raise the limit "
+                    "with --max-joints, or split the job)",
+                    path=str(path),
+                )
     return rows
 
 
@@ -179,8 +190,11 @@ def _read_json(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, i
     if not isinstance(data, list):
         raise InputError('JSON must be a list of joints or {"joints": [...]}', path=str(path))
     if len(data) > max_joints:
-        raise InputError(f"{len(data):,} joints, more than {max_joints:,}: refused (raise the "
-                         "limit with --max-joints, or split the job)", path=str(path))
+        raise InputError(
+            f"{len(data):,} joints, more than {max_joints:,}: refused (raise the "
+            "limit with --max-joints, or split the job)",
+            path=str(path),
+        )
     out = []
     for k, item in enumerate(data):
         if not isinstance(item, dict):
@@ -189,30 +203,44 @@ def _read_json(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, i
         if "position" in raw:
             pos = raw.pop("position")
             if not isinstance(pos, list) or len(pos) != 3:
-                raise JointError(f"joint #{k + 1}: position must be [x, y, z]",
-                                 str(raw.get("id")), str(path))
+                raise JointError(
+                    f"joint #{k + 1}: position must be [x, y, z]", str(raw.get("id")), str(path)
+                )
             raw.update(zip("xyz", pos))
         if "normal" in raw and raw["normal"] is not None:
             nrm = raw.pop("normal")
             if not isinstance(nrm, list) or len(nrm) != 3:
-                raise JointError(f"joint #{k + 1}: normal must be [nx, ny, nz]",
-                                 str(raw.get("id")), str(path))
+                raise JointError(
+                    f"joint #{k + 1}: normal must be [nx, ny, nz]", str(raw.get("id")), str(path)
+                )
             raw.update(zip(_NORMAL, nrm))
         if "approach_x" in raw and raw["approach_x"] is not None:
             ref = raw.pop("approach_x")
             if not isinstance(ref, list) or len(ref) != 3:
-                raise JointError(f"joint #{k + 1}: approach_x must be [ax, ay, az]",
-                                 str(raw.get("id")), str(path))
+                raise JointError(
+                    f"joint #{k + 1}: approach_x must be [ax, ay, az]",
+                    str(raw.get("id")),
+                    str(path),
+                )
             raw.update(zip(_REFERENCE, ref))
-        if "id" in raw and raw["id"] is not None and (
-                isinstance(raw["id"], bool) or not isinstance(raw["id"], str | int)):
-            raise JointError(f"joint #{k + 1}: id must be a string or an integer, got "
-                             f"{_short(raw['id'])}", None, str(path))
+        if (
+            "id" in raw
+            and raw["id"] is not None
+            and (isinstance(raw["id"], bool) or not isinstance(raw["id"], str | int))
+        ):
+            raise JointError(
+                f"joint #{k + 1}: id must be a string or an integer, got {_short(raw['id'])}",
+                None,
+                str(path),
+            )
         for key in ("x", "y", "z", *_NORMAL, *_REFERENCE):
             v = raw.get(key)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
-                raise JointError(f"joint #{k + 1}: {key} must be a number, got {_short(v)}",
-                                 str(raw.get("id")), str(path))
+                raise JointError(
+                    f"joint #{k + 1}: {key} must be a number, got {_short(v)}",
+                    str(raw.get("id")),
+                    str(path),
+                )
         out.append((_make_joint(raw, str(path), None, scale), None))
     return out
 
@@ -228,8 +256,12 @@ def check_units(units: str) -> float:
     return UNITS[units]
 
 
-def read_joints(path: str | os.PathLike[str], min_joints: int = 2, units: str = "mm",
-                max_joints: int = MAX_JOINTS) -> list[Joint]:
+def read_joints(
+    path: str | os.PathLike[str],
+    min_joints: int = 2,
+    units: str = "mm",
+    max_joints: int = MAX_JOINTS,
+) -> list[Joint]:
     """Read weld joints from ``path`` (``.csv`` or ``.json``), checking ids and coordinates.
 
     ``units``: the unit of the file's coordinates (scaled to mm); ``max_joints``: a file with
@@ -239,14 +271,19 @@ def read_joints(path: str | os.PathLike[str], min_joints: int = 2, units: str = 
     if not p.exists():
         raise InputError("joint file not found", path=str(p))
     if not p.is_file():
-        raise InputError("not a regular file (a folder or a device?): give a CSV or JSON "
-                         "joint file", path=str(p))
+        raise InputError(
+            "not a regular file (a folder or a device?): give a CSV or JSON joint file", path=str(p)
+        )
     try:
         if p.stat().st_size > MAX_FILE_BYTES:
-            raise InputError(f"joint file is larger than {MAX_FILE_BYTES >> 20} MiB: refused",
-                             path=str(p))
-        entries = (_read_json(p, scale, max_joints) if p.suffix.lower() == ".json"
-                   else _read_csv(p, scale, max_joints))
+            raise InputError(
+                f"joint file is larger than {MAX_FILE_BYTES >> 20} MiB: refused", path=str(p)
+            )
+        entries = (
+            _read_json(p, scale, max_joints)
+            if p.suffix.lower() == ".json"
+            else _read_csv(p, scale, max_joints)
+        )
     except UnicodeDecodeError:
         raise InputError("joint file is not UTF-8 text", path=str(p)) from None
     except OSError as exc:
@@ -259,8 +296,11 @@ def read_joints(path: str | os.PathLike[str], min_joints: int = 2, units: str = 
             raise JointError(f"duplicate joint id {joint.id!r}{where}", joint.id, str(p), line)
         seen[joint.id] = line
     if len(entries) > max_joints:
-        raise InputError(f"{len(entries):,} joints, more than {max_joints:,}: refused (raise "
-                         "the limit with --max-joints, or split the job)", path=str(p))
+        raise InputError(
+            f"{len(entries):,} joints, more than {max_joints:,}: refused (raise "
+            "the limit with --max-joints, or split the job)",
+            path=str(p),
+        )
     if len(entries) < min_joints:
         raise InputError(f"need at least {min_joints} joints, found {len(entries)}", path=str(p))
     return [j for j, _ in entries]

@@ -98,8 +98,9 @@ def _load_triangles(path: Path, scale: float = 1.0) -> np.ndarray:
     try:
         loaded = trimesh.load(str(path), force="mesh", process=False)
     except ImportError:  # trimesh reaches for an optional codec on bytes it cannot parse
-        raise InputError(f"cannot read mesh: not a valid {path.suffix.lstrip('.').upper()} "
-                         "file", path=str(path)) from None
+        raise InputError(
+            f"cannot read mesh: not a valid {path.suffix.lstrip('.').upper()} file", path=str(path)
+        ) from None
     except Exception as exc:  # trimesh raises many types for corrupt files
         raise InputError(f"cannot read mesh: {_short(exc)}", path=str(path)) from None
     try:
@@ -113,8 +114,7 @@ def _load_triangles(path: Path, scale: float = 1.0) -> np.ndarray:
         raise InputError("mesh has NaN or infinite vertex coordinates", path=str(path))
     tri = tri * scale
     if np.abs(tri).max() > MAX_COORD:
-        raise InputError(f"mesh has vertex coordinates beyond +-{MAX_COORD:g} mm",
-                         path=str(path))
+        raise InputError(f"mesh has vertex coordinates beyond +-{MAX_COORD:g} mm", path=str(path))
     # Drop degenerate (zero-area) triangles: they carry no surface and upset projections.
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     keep = area2 > 1e-12
@@ -130,8 +130,9 @@ def _short(exc: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
-def load_workpiece(paths: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...],
-                   units: str = "mm") -> Workpiece:
+def load_workpiece(
+    paths: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...], units: str = "mm"
+) -> Workpiece:
     """Read and merge the workpiece meshes (part, fixtures, clamps), scaled from ``units``
     (``mm``, ``m`` or ``in``) to mm."""
     from weldpath.inputs.joints import check_units
@@ -171,6 +172,8 @@ def check_extent(workpiece: Workpiece | None, positions: np.ndarray | None = Non
         pts = np.concatenate([pts, np.asarray(positions, dtype=np.float64).reshape(-1, 3)])
     extent = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
     if extent < METRES_SUSPECT_EXTENT:
-        raise InputError(f"the job is only {extent:.3g} mm across: the meshes and joints look "
-                         "like metres (weldpath works in mm); read them with --units m (or "
-                         "--units in), or scale them to mm")
+        raise InputError(
+            f"the job is only {extent:.3g} mm across: the meshes and joints look "
+            "like metres (weldpath works in mm); read them with --units m (or "
+            "--units in), or scale them to mm"
+        )

@@ -41,7 +41,6 @@ def code_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
-
 def canonical(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p, q = np.asarray(p, dtype=np.float64), np.asarray(q, dtype=np.float64)
     return (p, q) if tuple(p) <= tuple(q) else (q, p)
@@ -71,8 +70,9 @@ def jsonable(obj: Any) -> Any:
     return obj
 
 
-def context_key(env: Environment, planner: str, planner_params: Any, seed: int,
-                straight_first: bool) -> str:
+def context_key(
+    env: Environment, planner: str, planner_params: Any, seed: int, straight_first: bool
+) -> str:
     """Hash of everything a leg depends on besides its end points: the triangles, the grid
     (parameters, frame and labels), the planner and its parameters, the seed (stochastic
     planners only), the straight-first option and the planning code's fingerprint."""
@@ -84,9 +84,14 @@ def context_key(env: Environment, planner: str, planner_params: Any, seed: int,
     h.update(np.ascontiguousarray(g.flags).tobytes())
     h.update(np.asarray(g.origin, dtype=np.float64).tobytes())
     spec = PLANNERS[planner]
-    meta = {"grid": jsonable(env.params.grid), "shape": list(g.shape), "planner": planner,
-            "params": jsonable(planner_params), "straight_first": bool(straight_first),
-            "seed": int(seed) if spec.stochastic else None}
+    meta = {
+        "grid": jsonable(env.params.grid),
+        "shape": list(g.shape),
+        "planner": planner,
+        "params": jsonable(planner_params),
+        "straight_first": bool(straight_first),
+        "seed": int(seed) if spec.stochastic else None,
+    }
     h.update(json.dumps(meta, sort_keys=True, default=str).encode())
     return h.hexdigest()[:32]
 
@@ -98,8 +103,7 @@ class LegCache:
     ``waypoints`` (K, 3) and ``source`` (m,); it only grows, and is written atomically.
     """
 
-    def __init__(self, path: Path,
-                 legs: dict[bytes, tuple[np.ndarray, np.ndarray, Leg]]) -> None:
+    def __init__(self, path: Path, legs: dict[bytes, tuple[np.ndarray, np.ndarray, Leg]]) -> None:
         self.path = path
         self.legs = legs
 
@@ -110,16 +114,21 @@ class LegCache:
         if path.exists():
             try:
                 with np.load(path, allow_pickle=False) as z:
-                    a, b, length, off, wp, src = (z[k] for k in (
-                        "a", "b", "length", "offsets", "waypoints", "source"))
+                    a, b, length, off, wp, src = (
+                        z[k] for k in ("a", "b", "length", "offsets", "waypoints", "source")
+                    )
                 for k in range(len(length)):
                     if str(src[k]) not in SOURCES:
                         raise ValueError(f"unknown leg source {src[k]!r}")
-                    leg = Leg(float(length[k]), wp[off[k]:off[k + 1]].copy(), str(src[k]))
+                    leg = Leg(float(length[k]), wp[off[k] : off[k + 1]].copy(), str(src[k]))
                     legs[leg_key(a[k], b[k])] = (a[k], b[k], leg)
             except Exception as exc:  # any unreadable file is only a lost cache
-                log.warning("ignoring unreadable leg cache %s (%s: %s); it will be rebuilt",
-                            path, type(exc).__name__, exc)
+                log.warning(
+                    "ignoring unreadable leg cache %s (%s: %s); it will be rebuilt",
+                    path,
+                    type(exc).__name__,
+                    exc,
+                )
                 legs = {}
         return cls(path, legs)
 
@@ -138,12 +147,14 @@ class LegCache:
         rows = list(self.legs.values())
         wps = [r[2].waypoints.reshape(-1, 3) for r in rows]
         off = np.concatenate([[0], np.cumsum([len(w) for w in wps])]).astype(np.int64)
-        data = {"a": np.array([r[0] for r in rows]).reshape(-1, 3),
-                "b": np.array([r[1] for r in rows]).reshape(-1, 3),
-                "length": np.array([r[2].length for r in rows], dtype=np.float64),
-                "offsets": off,
-                "waypoints": np.concatenate(wps) if wps else np.empty((0, 3)),
-                "source": np.array([r[2].source for r in rows], dtype="U8")}
+        data = {
+            "a": np.array([r[0] for r in rows]).reshape(-1, 3),
+            "b": np.array([r[1] for r in rows]).reshape(-1, 3),
+            "length": np.array([r[2].length for r in rows], dtype=np.float64),
+            "offsets": off,
+            "waypoints": np.concatenate(wps) if wps else np.empty((0, 3)),
+            "source": np.array([r[2].source for r in rows], dtype="U8"),
+        }
         try:
             with atomic_path(self.path) as tmp, open(tmp, "wb") as fh:
                 np.savez(fh, **data)

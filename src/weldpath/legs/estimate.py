@@ -29,8 +29,9 @@ log = logging.getLogger(__name__)
 ESTIMATED_NEIGHBOURS = 24
 
 
-def coarse_estimates(env: Environment, points: np.ndarray, k: int = ESTIMATED_NEIGHBOURS
-                     ) -> np.ndarray | None:
+def coarse_estimates(
+    env: Environment, points: np.ndarray, k: int = ESTIMATED_NEIGHBOURS
+) -> np.ndarray | None:
     """(n, n) estimated collision-free distance between ``points`` (n, 3) mm, or None when
     ``env`` has no coarse level.
 
@@ -65,8 +66,12 @@ def coarse_estimates(env: Environment, points: np.ndarray, k: int = ESTIMATED_NE
     est[np.not_equal.outer(comp, comp)] = np.inf
     np.maximum(est, cdist(pts, pts), out=est)  # (cdist: no (n, n, 3) temporary)
     np.fill_diagonal(est, 0.0)
-    log.info("coarse leg estimates for %d points (%d regions) in %.2f s", n, len(distinct),
-             time.perf_counter() - t0)
+    log.info(
+        "coarse leg estimates for %d points (%d regions) in %.2f s",
+        n,
+        len(distinct),
+        time.perf_counter() - t0,
+    )
     return est
 
 

@@ -28,10 +28,17 @@ from weldpath.legs.planning import plan_legs
 log = logging.getLogger(__name__)
 
 
-def refine_legs(env: Environment | None, legs: LegMatrix,
-                used_pairs: Callable[[LegMatrix], list[Pair]], planner: str,
-                planner_params: Any, seed: int, params: LegParams,
-                executor: Executor | None = None, progress: bool = False) -> LegMatrix:
+def refine_legs(
+    env: Environment | None,
+    legs: LegMatrix,
+    used_pairs: Callable[[LegMatrix], list[Pair]],
+    planner: str,
+    planner_params: Any,
+    seed: int,
+    params: LegParams,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> LegMatrix:
     """Plan the legs an order actually uses until all of them are planned.
 
     ``used_pairs(legs)`` sequences on the current matrix and returns the pairs the order uses.
@@ -42,8 +49,21 @@ def refine_legs(env: Environment | None, legs: LegMatrix,
         if not todo:
             return legs
         log.info("lazy round %d: %d legs of the order are not planned yet", rounds, len(todo))
-        legs = plan_legs(env, legs.points, legs.ids, planner, planner_params, seed, params,
-                         pairs=todo, base=legs, executor=executor, progress=progress,
-                         label=f"legs, round {rounds + 1}")
-    raise ParameterError(f"lazy leg planning did not settle in {params.max_rounds} rounds; "
-                         "raise legs.max_rounds or use legs mode 'all'")
+        legs = plan_legs(
+            env,
+            legs.points,
+            legs.ids,
+            planner,
+            planner_params,
+            seed,
+            params,
+            pairs=todo,
+            base=legs,
+            executor=executor,
+            progress=progress,
+            label=f"legs, round {rounds + 1}",
+        )
+    raise ParameterError(
+        f"lazy leg planning did not settle in {params.max_rounds} rounds; "
+        "raise legs.max_rounds or use legs mode 'all'"
+    )

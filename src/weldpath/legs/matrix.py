@@ -124,12 +124,18 @@ class LegMatrix:
         def moved(d: dict) -> dict:
             return {(new[a], new[b]): v for (a, b), v in d.items() if a in new and b in new}
 
-        return LegMatrix(tuple(self.ids[i] for i in keep), self.points[list(keep)].copy(),
-                         self.dist[sel].copy(), self.exact[sel].copy(), moved(self.paths),
-                         moved(self.sources), dict(self.stats),
-                         None if self.estimate is None else self.estimate[sel].copy(),
-                         {(new[a], new[b]) for a, b in self.capped if a in new and b in new},
-                         list(self.rounds))
+        return LegMatrix(
+            tuple(self.ids[i] for i in keep),
+            self.points[list(keep)].copy(),
+            self.dist[sel].copy(),
+            self.exact[sel].copy(),
+            moved(self.paths),
+            moved(self.sources),
+            dict(self.stats),
+            None if self.estimate is None else self.estimate[sel].copy(),
+            {(new[a], new[b]) for a, b in self.capped if a in new and b in new},
+            list(self.rounds),
+        )
 
     def sequencing_matrix(self, lower_bounds: bool, planned_only: bool = False) -> np.ndarray:
         """The (n, n) matrix a sequencer works on: planned lengths, ``inf`` for capped pairs,

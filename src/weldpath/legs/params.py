@@ -84,15 +84,24 @@ class LegParams:
             if v is not None and (isinstance(v, bool) or not isinstance(v, int)):
                 raise ParameterError(f"legs {name} must be an integer, got {v!r}")
         if self.cache_dir is not None and not isinstance(self.cache_dir, str | os.PathLike):
-            raise ParameterError(f"legs cache_dir must be a folder path (a string), got "
-                                 f"{self.cache_dir!r}")
+            raise ParameterError(
+                f"legs cache_dir must be a folder path (a string), got {self.cache_dir!r}"
+            )
         if self.mode not in LEG_MODES:
-            raise ParameterError(f"legs mode must be one of {', '.join(LEG_MODES)}, "
-                                 f"got {self.mode!r}")
-        if self.neighbours < 1 or self.all_pairs_below < 2 or self.max_rounds < 1 or \
-                self.explore_rounds < 1 or self.bound_rounds < 0:
-            raise ParameterError("legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1, "
-                                 "explore_rounds >= 1, bound_rounds >= 0")
+            raise ParameterError(
+                f"legs mode must be one of {', '.join(LEG_MODES)}, got {self.mode!r}"
+            )
+        if (
+            self.neighbours < 1
+            or self.all_pairs_below < 2
+            or self.max_rounds < 1
+            or self.explore_rounds < 1
+            or self.bound_rounds < 0
+        ):
+            raise ParameterError(
+                "legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1, "
+                "explore_rounds >= 1, bound_rounds >= 0"
+            )
         if self.workers is not None and self.workers < 1:
             raise ParameterError(f"workers must be >= 1, got {self.workers}")
         if self.batch_size is not None and self.batch_size < 1:
@@ -101,5 +110,6 @@ class LegParams:
     def lazy(self, n: int, exact: bool = False) -> bool:
         """True if ``n`` joints are planned in the lazy neighbours mode; ``exact``: the
         sequencer will prove its order optimal."""
-        return self.mode == "neighbours" or (self.mode == "auto" and (
-            exact or n >= self.all_pairs_below))
+        return self.mode == "neighbours" or (
+            self.mode == "auto" and (exact or n >= self.all_pairs_below)
+        )

@@ -47,7 +47,7 @@ def leg_rng(seed: int, a: np.ndarray, b: np.ndarray) -> np.random.Generator:
     """The generator of the leg between ``a`` and ``b``: spawned from the plan seed and the
     two end points, so it is the same however the legs are batched or the joints ordered."""
     digest = hashlib.sha256(np.concatenate([a, b]).astype(np.float64).tobytes()).digest()
-    words = [int.from_bytes(digest[k:k + 4], "little") for k in range(0, 16, 4)]
+    words = [int.from_bytes(digest[k : k + 4], "little") for k in range(0, 16, 4)]
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=tuple(words)))
 
 
@@ -60,8 +60,15 @@ def straight_is_clear(env: Environment, a: np.ndarray, b: np.ndarray) -> bool:
     return segment_acceptable_in(env, a, b)
 
 
-def plan_leg(env: Environment | None, a: np.ndarray, b: np.ndarray, planner: str,
-             planner_params: Any, seed: int, straight_first: bool = True) -> Leg:
+def plan_leg(
+    env: Environment | None,
+    a: np.ndarray,
+    b: np.ndarray,
+    planner: str,
+    planner_params: Any,
+    seed: int,
+    straight_first: bool = True,
+) -> Leg:
     """One leg from ``a`` to ``b``: the straight segment if it keeps the clearance (and
     ``straight_first``), else the planner's path ("capped" when its search budget ran out).
     Without an environment: straight."""
@@ -79,11 +86,20 @@ def plan_leg(env: Environment | None, a: np.ndarray, b: np.ndarray, planner: str
     return Leg(float(res.length), pts, "planner", res.iterations, time.perf_counter() - t0)
 
 
-def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], planner: str,
-              planner_params: Any, seed: int, params: LegParams,
-              pairs: Iterable[Pair] | None = None, base: LegMatrix | None = None,
-              executor: Executor | None = None, progress: bool = False,
-              label: str = "legs") -> LegMatrix:
+def plan_legs(
+    env: Environment | None,
+    points: np.ndarray,
+    ids: Sequence[str],
+    planner: str,
+    planner_params: Any,
+    seed: int,
+    params: LegParams,
+    pairs: Iterable[Pair] | None = None,
+    base: LegMatrix | None = None,
+    executor: Executor | None = None,
+    progress: bool = False,
+    label: str = "legs",
+) -> LegMatrix:
     """Plan the legs between ``points`` (n, 3): all pairs, or only ``pairs`` on top of ``base``.
 
     Without an environment (no mesh) every leg is the straight segment. Cached legs are read
@@ -97,19 +113,27 @@ def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], p
     legs = base if base is not None else straight_matrix(points, ids)
     if env is None:  # no mesh: every leg is its straight segment, all of them at once
         legs.exact[:] = True
-        legs.stats.update(legs=legs.n * (legs.n - 1) // 2, cached=0, planned=0, no_path=0.0,
-                          straight=legs.n * (legs.n - 1) // 2, planner_time_s=0.0,
-                          time_s=time.perf_counter() - t0)
+        legs.stats.update(
+            legs=legs.n * (legs.n - 1) // 2,
+            cached=0,
+            planned=0,
+            no_path=0.0,
+            straight=legs.n * (legs.n - 1) // 2,
+            planner_time_s=0.0,
+            time_s=time.perf_counter() - t0,
+        )
         return legs
     n = legs.n
-    wanted = legs.unplanned(pairs if pairs is not None else
-                            ((i, j) for i in range(n) for j in range(i + 1, n)))
+    wanted = legs.unplanned(
+        pairs if pairs is not None else ((i, j) for i in range(n) for j in range(i + 1, n))
+    )
     keys = [canonical(legs.points[i], legs.points[j]) for i, j in wanted]
     cache = None
     if params.cache and wanted:
-        cache = LegCache.open(cache_dir(params.cache_dir),
-                              context_key(env, planner, planner_params, seed,
-                                          params.straight_first))
+        cache = LegCache.open(
+            cache_dir(params.cache_dir),
+            context_key(env, planner, planner_params, seed, params.straight_first),
+        )
     found: dict[bytes, Leg] = {}
     todo: list[Ends] = []
     dropped = 0
@@ -119,8 +143,11 @@ def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], p
         if hit is not None and (why := leg_problem(env, a, b, hit)) is not None:
             dropped += 1  # a cache that cannot lie: a failing entry is planned again
             if dropped <= 10:
-                log.warning("leg cache %s: dropping a leg that fails the leg rule (%s); "
-                            "planning it again", cache.path if cache else "", why)
+                log.warning(
+                    "leg cache %s: dropping a leg that fails the leg rule (%s); planning it again",
+                    cache.path if cache else "",
+                    why,
+                )
             hit = None
         if hit is not None:
             found[key] = hit
@@ -134,8 +161,9 @@ def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], p
     done: list[tuple[np.ndarray, np.ndarray, Leg]] = []
     salvaged: list[tuple[np.ndarray, np.ndarray, Leg]] = []
     try:
-        for (a, b), leg in zip(todo, _run(env, todo, task, params, executor, progress, label,
-                                          salvaged)):
+        for (a, b), leg in zip(
+            todo, _run(env, todo, task, params, executor, progress, label, salvaged)
+        ):
             found[leg_key(a, b)] = leg
             done.append((a, b, leg))
     finally:  # interrupted or not, what was planned is kept
@@ -148,20 +176,39 @@ def plan_legs(env: Environment | None, points: np.ndarray, ids: Sequence[str], p
     for _, _, leg in done:
         counts[leg.source] += 1
     st = legs.stats
-    for name, value in (("legs", len(wanted)), ("cached", n_cached),
-                        ("straight", counts["straight"]), ("planned", counts["planner"]),
-                        ("capped", counts["capped"]),
-                        ("planner_time_s", sum(leg.time_s for _, _, leg in done)),
-                        ("time_s", time.perf_counter() - t0)):
+    for name, value in (
+        ("legs", len(wanted)),
+        ("cached", n_cached),
+        ("straight", counts["straight"]),
+        ("planned", counts["planner"]),
+        ("capped", counts["capped"]),
+        ("planner_time_s", sum(leg.time_s for _, _, leg in done)),
+        ("time_s", time.perf_counter() - t0),
+    ):
         st[name] = st.get(name, 0) + value
     st["no_path"] = float(len(legs.missing_pairs()) - len(legs.capped))
-    legs.rounds.append({"label": label, "legs": len(wanted), "cached": n_cached,
-                        "straight": counts["straight"], "planned": counts["planner"],
-                        "no_path": counts["none"], "capped": counts["capped"],
-                        "time_s": time.perf_counter() - t0})
-    log.info("%s: %d needed, %d from cache, %d straight, %d planned, %d without path, "
-             "%d capped", label, len(wanted), n_cached, counts["straight"], counts["planner"],
-             counts["none"], counts["capped"])
+    legs.rounds.append(
+        {
+            "label": label,
+            "legs": len(wanted),
+            "cached": n_cached,
+            "straight": counts["straight"],
+            "planned": counts["planner"],
+            "no_path": counts["none"],
+            "capped": counts["capped"],
+            "time_s": time.perf_counter() - t0,
+        }
+    )
+    log.info(
+        "%s: %d needed, %d from cache, %d straight, %d planned, %d without path, %d capped",
+        label,
+        len(wanted),
+        n_cached,
+        counts["straight"],
+        counts["planner"],
+        counts["none"],
+        counts["capped"],
+    )
     return legs
 
 
@@ -187,13 +234,21 @@ def _pool_context() -> Any:
     """``fork`` where the platform has it (the environment is then shared, not copied),
     else the platform's default (spawn on macOS and Windows)."""
     methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods and sys.platform != "darwin"
-                                       else None)
+    return multiprocessing.get_context(
+        "fork" if "fork" in methods and sys.platform != "darwin" else None
+    )
 
 
-def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
-         executor: Executor | None, progress: bool, label: str,
-         salvaged: list[tuple[np.ndarray, np.ndarray, Leg]] | None = None) -> Iterator[Leg]:
+def _run(
+    env: Environment,
+    todo: list[Ends],
+    task: tuple,
+    params: LegParams,
+    executor: Executor | None,
+    progress: bool,
+    label: str,
+    salvaged: list[tuple[np.ndarray, np.ndarray, Leg]] | None = None,
+) -> Iterator[Leg]:
     """Plan ``todo`` serially or in batches on a pool; yields the legs in input order.
 
     On an interruption the pool's pending batches are cancelled and its workers stopped
@@ -203,8 +258,14 @@ def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
 
     from weldpath.distributed import as_leg_executor
 
-    bar = tqdm(total=len(todo), unit="leg", desc=label, file=sys.stderr, leave=False,
-               disable=not (progress and sys.stderr.isatty()))
+    bar = tqdm(
+        total=len(todo),
+        unit="leg",
+        desc=label,
+        file=sys.stderr,
+        leave=False,
+        disable=not (progress and sys.stderr.isatty()),
+    )
     executor = as_leg_executor(executor)  # a Dask executor ships the environment once
     workers = getattr(executor, "workers", None) or params.workers or os.cpu_count() or 1
     try:
@@ -214,11 +275,14 @@ def _run(env: Environment, todo: list[Ends], task: tuple, params: LegParams,
                 bar.update(1)
             return
         size = params.batch_size or max(1, min(256, math.ceil(len(todo) / (4 * workers))))
-        batches = [todo[k:k + size] for k in range(0, len(todo), size)]
+        batches = [todo[k : k + size] for k in range(0, len(todo), size)]
         own = executor is None
         pool = executor or ProcessPoolExecutor(
-            max_workers=min(workers, len(batches)), mp_context=_pool_context(),
-            initializer=_init_worker, initargs=(env,))
+            max_workers=min(workers, len(batches)),
+            mp_context=_pool_context(),
+            initializer=_init_worker,
+            initargs=(env,),
+        )
         futures: list[Future] = []
         taken = 0
         try:
@@ -253,8 +317,9 @@ def _environment_for(executor: Executor, env: Environment) -> Any:
     return ship(env) if ship is not None else env
 
 
-def _finished(batches: list[list[Ends]], futures: list[Future]
-              ) -> list[tuple[np.ndarray, np.ndarray, Leg]]:
+def _finished(
+    batches: list[list[Ends]], futures: list[Future]
+) -> list[tuple[np.ndarray, np.ndarray, Leg]]:
     """The legs of those ``futures`` that finished without error (their ``batches``)."""
     out = []
     for batch, fut in zip(batches, futures):

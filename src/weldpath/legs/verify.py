@@ -37,7 +37,7 @@ def leg_problem(env: Environment, a: np.ndarray, b: np.ndarray, leg: Leg) -> str
     wp = np.ascontiguousarray(wp, dtype=np.float64)
     if not np.isfinite(wp).all():
         return "non-finite waypoint"
-    if (np.linalg.norm(wp[0] - a) > TOL or np.linalg.norm(wp[-1] - b) > TOL):
+    if np.linalg.norm(wp[0] - a) > TOL or np.linalg.norm(wp[-1] - b) > TOL:
         return "does not run between its end points"
     real = float(np.linalg.norm(np.diff(wp, axis=0), axis=1).sum())
     if not (math.isfinite(leg.length) and abs(leg.length - real) <= TOL * max(1.0, real)):
@@ -47,6 +47,8 @@ def leg_problem(env: Environment, a: np.ndarray, b: np.ndarray, leg: Leg) -> str
     bad, _, _ = leg_violations(wp, (None, None), geo, env.checker)
     if bad:
         v = bad[0]
-        return (f"segment {v.segment} comes {v.distance:.6f} mm from the mesh (needs "
-                f"{v.required:.6f} mm)")
+        return (
+            f"segment {v.segment} comes {v.distance:.6f} mm from the mesh (needs "
+            f"{v.required:.6f} mm)"
+        )
     return None

@@ -105,8 +105,10 @@ class AcoParams:
 
     def __post_init__(self) -> None:
         if self.pheromone not in PHEROMONE_PLACES:
-            raise ParameterError(f"ACO pheromone must be one of {', '.join(PHEROMONE_PLACES)}, "
-                                 f"got {self.pheromone!r}")
+            raise ParameterError(
+                f"ACO pheromone must be one of {', '.join(PHEROMONE_PLACES)}, "
+                f"got {self.pheromone!r}"
+            )
         for name in ("alpha", "beta", "q", "initial_pheromone", "rho"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v)):
@@ -114,8 +116,9 @@ class AcoParams:
         if self.alpha < 0 or self.beta < 0:
             raise ParameterError("ACO alpha and beta must be >= 0")
         if not 0.0 < self.rho <= 1.0:
-            raise ParameterError(f"ACO rho (fraction of pheromone kept) must be in (0, 1], "
-                                 f"got {self.rho}")
+            raise ParameterError(
+                f"ACO rho (fraction of pheromone kept) must be in (0, 1], got {self.rho}"
+            )
         if self.q <= 0 or self.initial_pheromone <= 0:
             raise ParameterError("ACO q and initial_pheromone must be > 0")
         for name in ("iterations", "ants", "max_steps"):
@@ -124,8 +127,13 @@ class AcoParams:
                 raise ParameterError(f"ACO {name} must be an integer >= 1, got {v!r}")
 
 
-def plan_aco(env: Environment, start: np.ndarray, goal: np.ndarray, params: AcoParams,
-             rng: np.random.Generator) -> PathResult:
+def plan_aco(
+    env: Environment,
+    start: np.ndarray,
+    goal: np.ndarray,
+    params: AcoParams,
+    rng: np.random.Generator,
+) -> PathResult:
     """The paper's ACO between two points (normally virtual joints, i.e. cell centres).
 
     Returns the shortest route found (cell centres, plus ``start``/``goal`` if they are off
@@ -145,29 +153,69 @@ def plan_aco(env: Environment, start: np.ndarray, goal: np.ndarray, params: AcoP
     s_flat, g_flat = (int(np.ravel_multi_index(tuple(e[0]), grid.shape)) for e in (s, g))
     if s_flat == g_flat:
         pts = np.stack([start, goal])
-        return PathResult(PathStatus.FOUND, pts, polyline_length(pts), time.perf_counter() - t0,
-                          "aco", 0, {"best": [], "mean": [], "dead": []})
+        return PathResult(
+            PathStatus.FOUND,
+            pts,
+            polyline_length(pts),
+            time.perf_counter() - t0,
+            "aco",
+            0,
+            {"best": [], "mean": [], "dead": []},
+        )
     flags = np.ascontiguousarray(grid.flags, dtype=np.uint8)
     route, best, h_best, h_mean, h_dead, n_exact, n_capped = colony(
-        flags, grid.origin, float(grid.cell), float(env.clearance), s_flat, g_flat,
-        float(params.alpha), float(params.beta), float(params.rho), float(params.q),
-        int(params.iterations), int(params.ants), float(params.initial_pheromone),
-        int(params.max_steps), params.pheromone == "edge", rng,
+        flags,
+        grid.origin,
+        float(grid.cell),
+        float(env.clearance),
+        s_flat,
+        g_flat,
+        float(params.alpha),
+        float(params.beta),
+        float(params.rho),
+        float(params.q),
+        int(params.iterations),
+        int(params.ants),
+        float(params.initial_pheromone),
+        int(params.max_steps),
+        params.pheromone == "edge",
+        rng,
         motion_index(env.checker, env.clearance, grid.cell).arrays(),
-        move_memo(flags, grid.origin, grid.cell, env.clearance, env.checker))
+        move_memo(flags, grid.origin, grid.cell, env.clearance, env.checker),
+    )
     history = {"best": h_best.tolist(), "mean": h_mean.tolist(), "dead": h_dead.tolist()}
-    stats = {"exact_move_tests": float(n_exact), "capped_ants": float(n_capped),
-             "dead_ants": float(h_dead.sum()), "grid_length": float(best)}
+    stats = {
+        "exact_move_tests": float(n_exact),
+        "capped_ants": float(n_capped),
+        "dead_ants": float(h_dead.sum()),
+        "grid_length": float(best),
+    }
     elapsed = time.perf_counter() - t0
     if not math.isfinite(best):
         log.info("aco: no ant reached the goal in %d iterations", params.iterations)
-        return PathResult(PathStatus.NO_PATH, np.empty((0, 3)), math.inf, elapsed, "aco",
-                          int(params.iterations), history, stats)
+        return PathResult(
+            PathStatus.NO_PATH,
+            np.empty((0, 3)),
+            math.inf,
+            elapsed,
+            "aco",
+            int(params.iterations),
+            history,
+            stats,
+        )
     idx = np.stack(np.unravel_index(route, grid.shape), axis=1)
     pts = grid.index_to_world(idx)
     if s[1]:
         pts = np.vstack([start, pts])
     if g[1]:
         pts = np.vstack([pts, goal])
-    return PathResult(PathStatus.FOUND, pts, polyline_length(pts), elapsed, "aco",
-                      int(params.iterations), history, stats)
+    return PathResult(
+        PathStatus.FOUND,
+        pts,
+        polyline_length(pts),
+        elapsed,
+        "aco",
+        int(params.iterations),
+        history,
+        stats,
+    )

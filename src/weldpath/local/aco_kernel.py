@@ -22,9 +22,13 @@ from weldpath.environment.motion import (
 )
 
 #: Index into ``motion.MOVES`` of the six axis directions +x, -x, +y, -y, +z, -z.
-_AXIS_MOVE = np.array([int(np.flatnonzero((m == MOVES).all(axis=1))[0])
-                       for m in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1),
-                                 (0, 0, -1))], dtype=np.int64)
+_AXIS_MOVE = np.array(
+    [
+        int(np.flatnonzero((m == MOVES).all(axis=1))[0])
+        for m in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
+    ],
+    dtype=np.int64,
+)
 
 
 @njit(cache=True, inline="always")
@@ -57,8 +61,16 @@ def _tau(pages: np.ndarray, page_of: np.ndarray, bg: float, c: int, slot: int, k
 
 
 @njit(cache=True)
-def _deposit(pages: np.ndarray, page_of: np.ndarray, n_pages: int, bg: float, c: int,
-             slot: int, k: int, amount: float) -> tuple[np.ndarray, int]:
+def _deposit(
+    pages: np.ndarray,
+    page_of: np.ndarray,
+    n_pages: int,
+    bg: float,
+    c: int,
+    slot: int,
+    k: int,
+    amount: float,
+) -> tuple[np.ndarray, int]:
     """Add ``amount`` to slot ``slot`` of cell ``c``, allocating (and growing) pages as needed.
     Returns the page array (it may be reallocated) and the pages in use."""
     pg = c >> PAGE_SHIFT
@@ -77,10 +89,26 @@ def _deposit(pages: np.ndarray, page_of: np.ndarray, n_pages: int, bg: float, c:
 
 
 @njit(cache=True)
-def colony(grid: np.ndarray, origin: np.ndarray, cell: float, clearance: float, start: int,
-           goal: int, alpha: float, beta: float, rho: float, q: float, iterations: int,
-           ants: int, tau0: float, max_steps: int, on_edges: bool, rng: np.random.Generator,
-           mesh: tuple, memo: np.ndarray) -> tuple:
+def colony(
+    grid: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    start: int,
+    goal: int,
+    alpha: float,
+    beta: float,
+    rho: float,
+    q: float,
+    iterations: int,
+    ants: int,
+    tau0: float,
+    max_steps: int,
+    on_edges: bool,
+    rng: np.random.Generator,
+    mesh: tuple,
+    memo: np.ndarray,
+) -> tuple:
     """Run N iterations of M ants (steps 3-12). ``grid`` is the flags array (nx, ny, nz),
     ``mesh`` the checker's ``arrays()`` and ``memo`` the environment's move memo
     (:func:`weldpath.environment.motion.move_memo`). Pheromone is per directed move
@@ -161,8 +189,11 @@ def colony(grid: np.ndarray, origin: np.ndarray, cell: float, clearance: float, 
                         legal = memo_lookup(memo, cell_slot(ci, cj, ck, by, bz), e)
                         if legal < 0:
                             n_exact += 1
-                            legal = 1 if move_ok(grid, memo, ci, cj, ck, e, origin, cell,
-                                                 clearance, mesh) else 0
+                            legal = (
+                                1
+                                if move_ok(grid, memo, ci, cj, ck, e, origin, cell, clearance, mesh)
+                                else 0
+                            )
                         if not legal:
                             continue
                     if v == goal:  # eta = 1/0: the food is next door
@@ -216,7 +247,7 @@ def colony(grid: np.ndarray, origin: np.ndarray, cell: float, clearance: float, 
                     h_best[it] = lk
                 if lk < best_len:
                     best_len = lk
-                    best_route = routes[r_off[k]:r_off[k + 1]].copy()
+                    best_route = routes[r_off[k] : r_off[k + 1]].copy()
         h_dead[it] = ants - arrived
         if arrived:
             h_mean[it] = total_len / arrived
@@ -229,11 +260,11 @@ def colony(grid: np.ndarray, origin: np.ndarray, cell: float, clearance: float, 
                 for p in range(r_off[k], r_off[k + 1]):
                     if on_edges:
                         if p + 1 < r_off[k + 1]:
-                            pages, n_pages = _deposit(pages, page_of, n_pages, bg, routes[p],
-                                                      moves[p + 1], 6, dep)
+                            pages, n_pages = _deposit(
+                                pages, page_of, n_pages, bg, routes[p], moves[p + 1], 6, dep
+                            )
                     else:
-                        pages, n_pages = _deposit(pages, page_of, n_pages, bg, routes[p], 0, 1,
-                                                  dep)
+                        pages, n_pages = _deposit(pages, page_of, n_pages, bg, routes[p], 0, 1, dep)
         if scale < 1e-100:
             pages[:n_pages] *= scale
             bg *= scale

@@ -67,17 +67,23 @@ class PathResult:
         return self.status is PathStatus.FOUND
 
     @staticmethod
-    def failed(status: PathStatus, planner: str, time_s: float = 0.0, **stats: float
-               ) -> PathResult:
-        return PathResult(status, np.empty((0, 3)), float("inf"), time_s, planner,
-                          stats=dict(stats))
+    def failed(status: PathStatus, planner: str, time_s: float = 0.0, **stats: float) -> PathResult:
+        return PathResult(
+            status, np.empty((0, 3)), float("inf"), time_s, planner, stats=dict(stats)
+        )
 
 
 class PlannerFunction(Protocol):
     """What every local planner implements."""
 
-    def __call__(self, env: Environment, start: np.ndarray, goal: np.ndarray, params: Any,
-                 rng: np.random.Generator) -> PathResult: ...
+    def __call__(
+        self,
+        env: Environment,
+        start: np.ndarray,
+        goal: np.ndarray,
+        params: Any,
+        rng: np.random.Generator,
+    ) -> PathResult: ...
 
 
 @dataclass(frozen=True)
@@ -105,10 +111,11 @@ class PlannerSpec:
         names = {f.name for f in fields(self.params_type)}
         unknown = sorted(set(overrides) - names)
         if unknown:
-            raise ParameterError(f"unknown parameter(s) {', '.join(unknown)} for planner "
-                                 f"{self.name!r}; valid: {', '.join(sorted(names))}")
-        return replace(self.params_type(), **{k: v for k, v in overrides.items()
-                                              if v is not None})
+            raise ParameterError(
+                f"unknown parameter(s) {', '.join(unknown)} for planner "
+                f"{self.name!r}; valid: {', '.join(sorted(names))}"
+            )
+        return replace(self.params_type(), **{k: v for k, v in overrides.items() if v is not None})
 
 
 def endpoint_status(env: Environment, start: np.ndarray, goal: np.ndarray) -> PathStatus | None:

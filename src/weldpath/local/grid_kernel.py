@@ -129,12 +129,30 @@ def _guided(h: float, i: int, j: int, k: int, guide: tuple) -> float:
 
 
 @njit(cache=True)
-def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float, mesh: tuple,
-           memo: np.ndarray, s_idx: np.ndarray, t_idx: np.ndarray, mode: int, dsel: np.ndarray,
-           weight: float, max_expansions: int, g: np.ndarray, f: np.ndarray,
-           parent: np.ndarray, seen: np.ndarray, closed: np.ndarray, heap: np.ndarray,
-           hpos: np.ndarray, stamp: int, guide: tuple, use_guide: bool
-           ) -> tuple[int, int, int, float]:
+def search(
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    mesh: tuple,
+    memo: np.ndarray,
+    s_idx: np.ndarray,
+    t_idx: np.ndarray,
+    mode: int,
+    dsel: np.ndarray,
+    weight: float,
+    max_expansions: int,
+    g: np.ndarray,
+    f: np.ndarray,
+    parent: np.ndarray,
+    seen: np.ndarray,
+    closed: np.ndarray,
+    heap: np.ndarray,
+    hpos: np.ndarray,
+    stamp: int,
+    guide: tuple,
+    use_guide: bool,
+) -> tuple[int, int, int, float]:
     """Best-first search from cell ``s_idx`` to ``t_idx`` over the moves ``MOVES[dsel]``;
     returns (outcome, expansions, line-of-sight tests, smallest f left open). The path is left
     in ``parent`` (cell slots, :func:`weldpath.environment.motion.cell_slot`; the start is its
@@ -179,10 +197,22 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
             pi, pj, pk = slot_cell(pu, by, bz)
             los += 1
             # (motion.line_of_sight without its end-cell test: both cells are traversable)
-            if not segment_acceptable(cell_centre(p0, origin, cell, pi, pj, pk),
-                                      cell_centre(p1, origin, cell, ui, uj, uk), clearance,
-                                      tris, centres, radii, bstart, items, bmin, bsize, dims,
-                                      cap2, seen_t, stamp_t):
+            if not segment_acceptable(
+                cell_centre(p0, origin, cell, pi, pj, pk),
+                cell_centre(p1, origin, cell, ui, uj, uk),
+                clearance,
+                tris,
+                centres,
+                radii,
+                bstart,
+                items,
+                bmin,
+                bsize,
+                dims,
+                cap2,
+                seen_t,
+                stamp_t,
+            ):
                 # no line of sight: best expanded grid neighbour (one exists, since u was
                 # reached by a legal move from an expanded cell)
                 best = np.inf
@@ -199,8 +229,13 @@ def search(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
                     if cand < best:
                         legal = memo_lookup(memo, v, d)  # decided when v was expanded
                         if legal < 0:
-                            legal = 1 if move_ok(flags, memo, vi, vj, vk, d, origin, cell,
-                                                 clearance, mesh) else 0
+                            legal = (
+                                1
+                                if move_ok(
+                                    flags, memo, vi, vj, vk, d, origin, cell, clearance, mesh
+                                )
+                                else 0
+                            )
                         if legal:
                             best = cand
                             bp = v
@@ -313,4 +348,3 @@ def workspace(n: int) -> _Workspace:
     while len(cache) > _MAX_WORKSPACES:
         cache.popitem(last=False)
     return ws
-

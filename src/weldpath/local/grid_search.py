@@ -57,9 +57,23 @@ from weldpath.local.grid_kernel import (
 from weldpath.local.shortcut import ShortcutParams, shortcut_waypoints
 from weldpath.local.tighten import TightenParams, tighten_waypoints
 
-__all__ = ["ASTAR6", "ASTAR26", "FOUND", "LAZY_THETA", "MODE_NAMES", "NO_PATH", "STOPPED",
-           "AStarParams", "AnyAngleParams", "GridSearchResult", "plan_astar6", "plan_astar26",
-           "plan_grid", "plan_lazy_theta", "search_grid"]
+__all__ = [
+    "ASTAR6",
+    "ASTAR26",
+    "FOUND",
+    "LAZY_THETA",
+    "MODE_NAMES",
+    "NO_PATH",
+    "STOPPED",
+    "AStarParams",
+    "AnyAngleParams",
+    "GridSearchResult",
+    "plan_astar6",
+    "plan_astar26",
+    "plan_grid",
+    "plan_lazy_theta",
+    "search_grid",
+]
 
 
 @dataclass(frozen=True)
@@ -145,8 +159,7 @@ class AnyAngleParams:
 PROBE_EXPANSIONS = 20_000
 
 #: The ``guide`` argument of the kernel when the search is not guided (never read).
-_NO_GUIDE = (np.zeros((1, 1, 1), dtype=np.uint8), np.zeros(1, dtype=np.int64), 1,
-             np.zeros(1), 0.0)
+_NO_GUIDE = (np.zeros((1, 1, 1), dtype=np.uint8), np.zeros(1, dtype=np.int64), 1, np.zeros(1), 0.0)
 
 
 @dataclass(frozen=True)
@@ -160,10 +173,19 @@ class GridSearchResult:
     los_tests: int
 
 
-def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: float,
-                checker: ClearanceChecker, start_idx: np.ndarray, goal_idx: np.ndarray,
-                mode: int, max_expansions: int = 0, weight: float = 1.0,
-                coarse: CoarseGraph | None = None) -> GridSearchResult:
+def search_grid(
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    clearance: float,
+    checker: ClearanceChecker,
+    start_idx: np.ndarray,
+    goal_idx: np.ndarray,
+    mode: int,
+    max_expansions: int = 0,
+    weight: float = 1.0,
+    coarse: CoarseGraph | None = None,
+) -> GridSearchResult:
     """Search a bare labelled grid (``flags`` (nx, ny, nz) uint8 as in ``labelling``) between
     two cell indices. ``mode`` is ASTAR6, ASTAR26 or LAZY_THETA; ``weight`` > 1 inflates the
     heuristic (the path cost is then within ``weight`` times the optimum of the search).
@@ -190,8 +212,9 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
         if not coarse.joins(s, t):
             return GridSearchResult(PathStatus.NO_PATH, np.empty((0, 3), dtype=np.int64), 0, 0)
         rs, rt = (int(r) for r in coarse.region_of(np.stack([s, t])))
-        gdist, floor = coarse.distances(np.array([rt]), targets=np.array([rs]),
-                                        slack=2.0 * coarse.block * cell)
+        gdist, floor = coarse.distances(
+            np.array([rt]), targets=np.array([rs]), slack=2.0 * coarse.block * cell
+        )
         guide = (coarse.labels, coarse.offsets, coarse.block, gdist, floor)
     by, bz, slots = slot_dims(flags.shape)
     ws = workspace(slots)
@@ -199,9 +222,29 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
     memo = move_memo(flags, origin, cell, clearance, checker)
     mesh = motion_index(checker, clearance, cell).arrays()
     outcome, expansions, los, _ = search(
-        flags, np.asarray(origin, dtype=np.float64), float(cell), float(clearance), mesh, memo, s,
-        t, mode, move_set(mode), float(weight), int(max_expansions), ws.g, ws.f,
-        ws.parent, ws.seen, ws.closed, ws.heap, ws.hpos, stamp, guide, coarse is not None)
+        flags,
+        np.asarray(origin, dtype=np.float64),
+        float(cell),
+        float(clearance),
+        mesh,
+        memo,
+        s,
+        t,
+        mode,
+        move_set(mode),
+        float(weight),
+        int(max_expansions),
+        ws.g,
+        ws.f,
+        ws.parent,
+        ws.seen,
+        ws.closed,
+        ws.heap,
+        ws.hpos,
+        stamp,
+        guide,
+        coarse is not None,
+    )
     ws.expansions += expansions
     memo_used(flags, expansions)
     if outcome != FOUND:
@@ -212,10 +255,18 @@ def search_grid(flags: np.ndarray, origin: np.ndarray, cell: float, clearance: f
     return GridSearchResult(PathStatus.FOUND, trace(ws.parent, sf, tf, by, bz), expansions, los)
 
 
-def plan_grid(env: Environment, start: np.ndarray, goal: np.ndarray, mode: int,
-              max_expansions: int = 0, shortcut: ShortcutParams | None = None,
-              tighten: TightenParams | None = None, weight: float = 1.0,
-              straight_first: bool = False, guided: bool = False) -> PathResult:
+def plan_grid(
+    env: Environment,
+    start: np.ndarray,
+    goal: np.ndarray,
+    mode: int,
+    max_expansions: int = 0,
+    shortcut: ShortcutParams | None = None,
+    tighten: TightenParams | None = None,
+    weight: float = 1.0,
+    straight_first: bool = False,
+    guided: bool = False,
+) -> PathResult:
     """Grid search in ``env`` between world positions ``start`` and ``goal`` (3,) mm, optionally
     followed by the secondary optimisation and tightening. ``start == goal`` gives FOUND with
     the two identical waypoints ``[start, goal]`` and length 0. With ``straight_first`` an
@@ -228,11 +279,21 @@ def plan_grid(env: Environment, start: np.ndarray, goal: np.ndarray, mode: int,
     b = np.asarray(goal, dtype=np.float64).reshape(3)
     ia, ib = grid.world_to_index(a), grid.world_to_index(b)
     tol = 1e-9 * max(1.0, grid.cell)
-    if straight_first and traversable_index(grid, ia) and traversable_index(grid, ib) and \
-            segment_acceptable_in(env, a, b):
+    if (
+        straight_first
+        and traversable_index(grid, ia)
+        and traversable_index(grid, ib)
+        and segment_acceptable_in(env, a, b)
+    ):
         pts = np.stack([a, b])
-        return PathResult(PathStatus.FOUND, pts, polyline_length(pts), time.perf_counter() - t0,
-                          name, stats={"expansions": 0.0, "los_tests": 1.0, "straight": 1.0})
+        return PathResult(
+            PathStatus.FOUND,
+            pts,
+            polyline_length(pts),
+            time.perf_counter() - t0,
+            name,
+            stats={"expansions": 0.0, "los_tests": 1.0, "straight": 1.0},
+        )
     res = _search(env, ia, ib, mode, max_expansions, weight, guided)
     stats = {"expansions": float(res.expansions), "los_tests": float(res.los_tests)}
     if res.status is PathStatus.FOUND:  # the cells are traversable: only the joins can fail
@@ -255,19 +316,43 @@ def plan_grid(env: Environment, start: np.ndarray, goal: np.ndarray, mode: int,
         tr = tighten_waypoints(pts, env.clearance, env.checker, tighten, grid.cell)
         pts = tr.waypoints
         stats.update(tr.stats())
-    return PathResult(PathStatus.FOUND, pts, polyline_length(pts), time.perf_counter() - t0,
-                      name, iterations=res.expansions, stats=stats)
+    return PathResult(
+        PathStatus.FOUND,
+        pts,
+        polyline_length(pts),
+        time.perf_counter() - t0,
+        name,
+        iterations=res.expansions,
+        stats=stats,
+    )
 
 
-def _search(env: Environment, ia: np.ndarray, ib: np.ndarray, mode: int, max_expansions: int,
-            weight: float, guided: bool) -> GridSearchResult:
+def _search(
+    env: Environment,
+    ia: np.ndarray,
+    ib: np.ndarray,
+    mode: int,
+    max_expansions: int,
+    weight: float,
+    guided: bool,
+) -> GridSearchResult:
     """The grid search of :func:`plan_grid`. ``guided`` (with a coarse level): NO_PATH at once
     between unconnected regions; else a plain search with a budget of
     :data:`PROBE_EXPANSIONS`, which settles local legs exactly as an unguided search does, and
     only if that runs out the search guided by the coarse level, for the long detours."""
     grid, coarse = env.grid, env.coarse
-    run = functools.partial(search_grid, grid.flags, grid.origin, grid.cell, env.clearance,
-                            env.checker, ia, ib, mode, weight=weight)
+    run = functools.partial(
+        search_grid,
+        grid.flags,
+        grid.origin,
+        grid.cell,
+        env.clearance,
+        env.checker,
+        ia,
+        ib,
+        mode,
+        weight=weight,
+    )
     if not guided or coarse is None:
         return run(max_expansions)
     if not coarse.joins(ia, ib):
@@ -277,9 +362,12 @@ def _search(env: Environment, ia: np.ndarray, ib: np.ndarray, mode: int, max_exp
     if res.status is not PathStatus.STOPPED or probe == max_expansions:
         return res
     guided_res = run(max_expansions, coarse=coarse)
-    return GridSearchResult(guided_res.status, guided_res.cells,
-                            res.expansions + guided_res.expansions,
-                            res.los_tests + guided_res.los_tests)
+    return GridSearchResult(
+        guided_res.status,
+        guided_res.cells,
+        res.expansions + guided_res.expansions,
+        res.los_tests + guided_res.los_tests,
+    )
 
 
 def _attach(pts: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
@@ -297,30 +385,71 @@ def _attach(pts: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) -> np.nda
     return np.concatenate(out) if len(out) > 1 else pts
 
 
-def plan_astar6(env: Environment, start: np.ndarray, goal: np.ndarray, params: AStarParams,
-                rng: np.random.Generator) -> PathResult:
+def plan_astar6(
+    env: Environment,
+    start: np.ndarray,
+    goal: np.ndarray,
+    params: AStarParams,
+    rng: np.random.Generator,
+) -> PathResult:
     """A* on the 6-connected grid (paper section 4.2 step 6 move set): the exact optimum of the
     graph the paper's ACO searches."""
-    return plan_grid(env, start, goal, ASTAR6, params.max_expansions,
-                     ShortcutParams() if params.shortcut else None)
+    return plan_grid(
+        env,
+        start,
+        goal,
+        ASTAR6,
+        params.max_expansions,
+        ShortcutParams() if params.shortcut else None,
+    )
 
 
-def plan_astar26(env: Environment, start: np.ndarray, goal: np.ndarray, params: AStarParams,
-                 rng: np.random.Generator) -> PathResult:
+def plan_astar26(
+    env: Environment,
+    start: np.ndarray,
+    goal: np.ndarray,
+    params: AStarParams,
+    rng: np.random.Generator,
+) -> PathResult:
     """A* on the 26-connected grid without corner cutting: exact 26-connected optimum."""
-    return plan_grid(env, start, goal, ASTAR26, params.max_expansions,
-                     ShortcutParams() if params.shortcut else None)
+    return plan_grid(
+        env,
+        start,
+        goal,
+        ASTAR26,
+        params.max_expansions,
+        ShortcutParams() if params.shortcut else None,
+    )
 
 
-def plan_lazy_theta(env: Environment, start: np.ndarray, goal: np.ndarray,
-                    params: AnyAngleParams, rng: np.random.Generator) -> PathResult:
+def plan_lazy_theta(
+    env: Environment,
+    start: np.ndarray,
+    goal: np.ndarray,
+    params: AnyAngleParams,
+    rng: np.random.Generator,
+) -> PathResult:
     """Lazy Theta* with exact line of sight, the secondary optimisation (re-sampled first,
     since a Lazy Theta* path has no shortcut between its own vertices), then tightening."""
     sc = tt = None
     if params.shortcut:
-        sc = ShortcutParams(max_passes=params.max_passes, step=params.resample * env.grid.cell,
-                            resample_first=True, both_directions=True)
+        sc = ShortcutParams(
+            max_passes=params.max_passes,
+            step=params.resample * env.grid.cell,
+            resample_first=True,
+            both_directions=True,
+        )
         if params.tighten_rounds > 0:
             tt = TightenParams(max_rounds=params.tighten_rounds)
-    return plan_grid(env, start, goal, LAZY_THETA, params.max_expansions, sc, tt, params.weight,
-                     params.straight_first, params.guided)
+    return plan_grid(
+        env,
+        start,
+        goal,
+        LAZY_THETA,
+        params.max_expansions,
+        sc,
+        tt,
+        params.weight,
+        params.straight_first,
+        params.guided,
+    )

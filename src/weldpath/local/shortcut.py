@@ -104,9 +104,13 @@ class ShortcutResult:
 
     def stats(self) -> dict[str, float]:
         """Scalar statistics for :attr:`PathResult.stats`."""
-        return {"shortcut_passes": float(self.passes), "shortcut_los_tests": float(self.los_tests),
-                "shortcut_failed_segments": float(self.failed_segments),
-                "shortcut_time_s": self.time_s, "raw_length": self.input_length}
+        return {
+            "shortcut_passes": float(self.passes),
+            "shortcut_los_tests": float(self.los_tests),
+            "shortcut_failed_segments": float(self.failed_segments),
+            "shortcut_time_s": self.time_s,
+            "raw_length": self.input_length,
+        }
 
 
 @njit(cache=True)
@@ -133,8 +137,9 @@ def _greedy_pass(route: np.ndarray, clearance: float, mesh: tuple) -> tuple[np.n
 
 
 @njit(cache=True)
-def _resample(route: np.ndarray, step: float, clearance: float, mesh: tuple
-              ) -> tuple[np.ndarray, int]:
+def _resample(
+    route: np.ndarray, step: float, clearance: float, mesh: tuple
+) -> tuple[np.ndarray, int]:
     """Step 9: split segments longer than ``step`` into equal pieces.
 
     Pieces of an acceptable segment whose ends keep the clearance are acceptable (their minimum
@@ -189,8 +194,13 @@ def _resample(route: np.ndarray, step: float, clearance: float, mesh: tuple
     return out, tests
 
 
-def shortcut_waypoints(waypoints: np.ndarray, clearance: float, checker: ClearanceChecker,
-                       step: float, params: ShortcutParams | None = None) -> ShortcutResult:
+def shortcut_waypoints(
+    waypoints: np.ndarray,
+    clearance: float,
+    checker: ClearanceChecker,
+    step: float,
+    params: ShortcutParams | None = None,
+) -> ShortcutResult:
     """Secondary optimisation of ``waypoints`` (k, 3) mm against ``checker`` (lower-level form
     of :func:`shortcut_path`, also usable on a bare grid with an empty checker)."""
     params = params or ShortcutParams()
@@ -202,8 +212,9 @@ def shortcut_waypoints(waypoints: np.ndarray, clearance: float, checker: Clearan
     in_len = polyline_length(pts)
     if len(pts) < 3:
         failed = int(np.count_nonzero(~polyline_acceptable(pts, clearance, *mesh)))
-        return ShortcutResult(pts.copy(), in_len, in_len, 0, len(pts) - 1, failed,
-                              time.perf_counter() - t0)
+        return ShortcutResult(
+            pts.copy(), in_len, in_len, 0, len(pts) - 1, failed, time.perf_counter() - t0
+        )
     tests = 0
     route = pts
     if params.resample_first:
@@ -239,12 +250,14 @@ def shortcut_waypoints(waypoints: np.ndarray, clearance: float, checker: Clearan
     result[0], result[-1] = pts[0], pts[-1]
     ok = polyline_acceptable(result, clearance, *mesh)
     tests += len(ok)
-    return ShortcutResult(result, out_len, in_len, passes, tests, int(np.count_nonzero(~ok)),
-                          time.perf_counter() - t0)
+    return ShortcutResult(
+        result, out_len, in_len, passes, tests, int(np.count_nonzero(~ok)), time.perf_counter() - t0
+    )
 
 
-def shortcut_path(env: Environment, waypoints: np.ndarray, params: ShortcutParams | None = None
-                  ) -> ShortcutResult:
+def shortcut_path(
+    env: Environment, waypoints: np.ndarray, params: ShortcutParams | None = None
+) -> ShortcutResult:
     """The paper's secondary optimisation (section 4.3) of any planner's path ``waypoints``
     (k, 3) mm in ``env``: shorter or equal, same endpoints, every segment acceptable."""
     return shortcut_waypoints(waypoints, env.clearance, env.checker, env.grid.cell, params)

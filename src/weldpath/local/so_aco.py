@@ -16,8 +16,13 @@ from weldpath.local.base import PathResult, PathStatus
 from weldpath.local.shortcut import shortcut_path
 
 
-def plan_so_aco(env: Environment, start: np.ndarray, goal: np.ndarray, params: AcoParams,
-                rng: np.random.Generator) -> PathResult:
+def plan_so_aco(
+    env: Environment,
+    start: np.ndarray,
+    goal: np.ndarray,
+    params: AcoParams,
+    rng: np.random.Generator,
+) -> PathResult:
     """ACO (same parameters, Table 2) then the secondary optimisation of its best route.
 
     ``stats`` keeps the ACO length (``aco_length``) and time (``aco_time_s``) beside the
@@ -25,8 +30,16 @@ def plan_so_aco(env: Environment, start: np.ndarray, goal: np.ndarray, params: A
     """
     raw = plan_aco(env, start, goal, params, rng)
     if not raw.found:
-        return PathResult(raw.status, raw.waypoints, raw.length, raw.time_s, "so-aco",
-                          raw.iterations, raw.history, dict(raw.stats))
+        return PathResult(
+            raw.status,
+            raw.waypoints,
+            raw.length,
+            raw.time_s,
+            "so-aco",
+            raw.iterations,
+            raw.history,
+            dict(raw.stats),
+        )
     return shortcut_result(env, raw)
 
 
@@ -35,5 +48,13 @@ def shortcut_result(env: Environment, raw: PathResult) -> PathResult:
     shortcut the very run it reports for ACO)."""
     sc = shortcut_path(env, raw.waypoints)
     stats = {**raw.stats, **sc.stats(), "aco_length": raw.length, "aco_time_s": raw.time_s}
-    return PathResult(PathStatus.FOUND, sc.waypoints, sc.length, raw.time_s + sc.time_s, "so-aco",
-                      raw.iterations, raw.history, stats)
+    return PathResult(
+        PathStatus.FOUND,
+        sc.waypoints,
+        sc.length,
+        raw.time_s + sc.time_s,
+        "so-aco",
+        raw.iterations,
+        raw.history,
+        stats,
+    )

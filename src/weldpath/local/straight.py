@@ -20,8 +20,13 @@ class StraightParams:
     """No parameters: the segment either keeps the clearance or it does not."""
 
 
-def plan_straight(env: Environment, start: np.ndarray, goal: np.ndarray, params: StraightParams,
-                  rng: np.random.Generator) -> PathResult:
+def plan_straight(
+    env: Environment,
+    start: np.ndarray,
+    goal: np.ndarray,
+    params: StraightParams,
+    rng: np.random.Generator,
+) -> PathResult:
     t0 = time.perf_counter()
     a, b = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
     bad = endpoint_status(env, a, b)
@@ -29,6 +34,7 @@ def plan_straight(env: Environment, start: np.ndarray, goal: np.ndarray, params:
         return PathResult.failed(bad, "straight", time.perf_counter() - t0)
     if env.checker.segment_clear(a, b, env.clearance):
         pts = np.stack([a, b])
-        return PathResult(PathStatus.FOUND, pts, polyline_length(pts),
-                          time.perf_counter() - t0, "straight")
+        return PathResult(
+            PathStatus.FOUND, pts, polyline_length(pts), time.perf_counter() - t0, "straight"
+        )
     return PathResult.failed(PathStatus.NO_PATH, "straight", time.perf_counter() - t0)

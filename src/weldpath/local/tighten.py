@@ -67,8 +67,9 @@ class TightenParams:
 
 
 @njit(cache=True)
-def _cut_corners(route: np.ndarray, bisection: int, min_cos: float, clearance: float,
-                 mesh: tuple) -> tuple[np.ndarray, int]:
+def _cut_corners(
+    route: np.ndarray, bisection: int, min_cos: float, clearance: float, mesh: tuple
+) -> tuple[np.ndarray, int]:
     """One sweep of corner cutting over the interior vertices of ``route`` (k, 3) (``mesh``: the
     checker's :meth:`~weldpath.environment.ClearanceChecker.arrays`)."""
     k = route.shape[0]
@@ -89,8 +90,11 @@ def _cut_corners(route: np.ndarray, bisection: int, min_cos: float, clearance: f
             m += 1
             continue
         # turning angle at v: cos = (v - a) . (b - v) / (|va| |vb|)
-        cos_turn = ((v[0] - a[0]) * (b[0] - v[0]) + (v[1] - a[1]) * (b[1] - v[1])
-                    + (v[2] - a[2]) * (b[2] - v[2])) / (la * lb)
+        cos_turn = (
+            (v[0] - a[0]) * (b[0] - v[0])
+            + (v[1] - a[1]) * (b[1] - v[1])
+            + (v[2] - a[2]) * (b[2] - v[2])
+        ) / (la * lb)
         if cos_turn >= min_cos:
             out[m] = v
             m += 1
@@ -140,12 +144,21 @@ class TightenResult:
     time_s: float
 
     def stats(self) -> dict[str, float]:
-        return {"tighten_rounds": float(self.rounds), "tighten_los_tests": float(self.los_tests),
-                "tighten_time_s": self.time_s, "tighten_gain": self.input_length - self.length}
+        return {
+            "tighten_rounds": float(self.rounds),
+            "tighten_los_tests": float(self.los_tests),
+            "tighten_time_s": self.time_s,
+            "tighten_gain": self.input_length - self.length,
+        }
 
 
-def tighten_waypoints(waypoints: np.ndarray, clearance: float, checker: ClearanceChecker,
-                      params: TightenParams | None = None, cell: float = 5.0) -> TightenResult:
+def tighten_waypoints(
+    waypoints: np.ndarray,
+    clearance: float,
+    checker: ClearanceChecker,
+    params: TightenParams | None = None,
+    cell: float = 5.0,
+) -> TightenResult:
     """Tighten ``waypoints`` (k, 3) mm whose segments pass the segment rule. Segments that
     fail it are never introduced: every new segment is tested, the others are sub-segments of
     acceptable ones. ``cell`` only sizes the lookup buckets."""

@@ -72,8 +72,7 @@ class StagedFolder:
         self._done = False
 
     @classmethod
-    def prepare(cls, target: str | os.PathLike[str], names: tuple[str, ...] = ()
-                ) -> StagedFolder:
+    def prepare(cls, target: str | os.PathLike[str], names: tuple[str, ...] = ()) -> StagedFolder:
         from weldpath.errors import InputError
 
         dest = Path(target)
@@ -84,8 +83,9 @@ class StagedFolder:
             parent.mkdir(parents=True, exist_ok=True)
             staging = Path(tempfile.mkdtemp(prefix=f".{dest.name or 'out'}.tmp-", dir=parent))
         except OSError as exc:
-            raise InputError(f"cannot write the output folder {dest}: "
-                             f"{exc.strerror or exc}") from None
+            raise InputError(
+                f"cannot write the output folder {dest}: {exc.strerror or exc}"
+            ) from None
         if dest.is_dir() and not os.access(dest, os.W_OK | os.X_OK):
             _remove_tree(staging)
             raise InputError(f"cannot write into the output folder {dest}: permission denied")
@@ -127,8 +127,9 @@ def _sigint_blocked() -> Iterator[None]:
     import signal
     import threading
 
-    can = hasattr(signal, "pthread_sigmask") and threading.current_thread() is \
-        threading.main_thread()
+    can = (
+        hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread()
+    )
     if can:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:

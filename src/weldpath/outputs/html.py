@@ -86,6 +86,7 @@ def route_path(plan: Plan) -> np.ndarray:
 
 # -- figures -------------------------------------------------------------------------------
 
+
 def _f32(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float32)
 
@@ -100,18 +101,36 @@ def view_figure(plan: Plan, workpiece: Workpiece | None, title: str) -> Any:
             tri = workpiece.triangles[workpiece.mesh_index == k].reshape(-1, 3)
             verts, inverse = np.unique(np.round(tri, 4), axis=0, return_inverse=True)
             faces = inverse.reshape(-1, 3).astype(np.int32)
-            traces.append(go.Mesh3d(
-                x=_f32(verts[:, 0]), y=_f32(verts[:, 1]), z=_f32(verts[:, 2]),
-                i=faces[:, 0], j=faces[:, 1], k=faces[:, 2],
-                color=MESH_COLOURS[k % len(MESH_COLOURS)], opacity=0.55, flatshading=True,
-                name=Path(str(src.path)).stem, showlegend=True, hoverinfo="name"))
+            traces.append(
+                go.Mesh3d(
+                    x=_f32(verts[:, 0]),
+                    y=_f32(verts[:, 1]),
+                    z=_f32(verts[:, 2]),
+                    i=faces[:, 0],
+                    j=faces[:, 1],
+                    k=faces[:, 2],
+                    color=MESH_COLOURS[k % len(MESH_COLOURS)],
+                    opacity=0.55,
+                    flatshading=True,
+                    name=Path(str(src.path)).stem,
+                    showlegend=True,
+                    hoverinfo="name",
+                )
+            )
     pts = route_path(plan)
     if len(pts):
         along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-        traces.append(go.Scatter3d(
-            x=_f32(pts[:, 0]), y=_f32(pts[:, 1]), z=_f32(pts[:, 2]), mode="lines",
-            name="torch path", line={"width": 5, "color": _f32(along), "colorscale": "Plasma"},
-            hovertemplate="%{x:.1f}, %{y:.1f}, %{z:.1f} mm<extra>path</extra>"))
+        traces.append(
+            go.Scatter3d(
+                x=_f32(pts[:, 0]),
+                y=_f32(pts[:, 1]),
+                z=_f32(pts[:, 2]),
+                mode="lines",
+                name="torch path",
+                line={"width": 5, "color": _f32(along), "colorscale": "Plasma"},
+                hovertemplate="%{x:.1f}, %{y:.1f}, %{z:.1f} mm<extra>path</extra>",
+            )
+        )
     order = {jid: k + 1 for k, jid in enumerate(plan.sequence)}
     reasons = {u.id: u.reason for u in plan.unreachable}
     welded = [j for j in plan.joints if j.id not in reasons and j.virtual is not None]
@@ -122,51 +141,104 @@ def view_figure(plan: Plan, workpiece: Workpiece | None, title: str) -> Any:
         seg = np.full((3 * len(moves), 3), np.nan)
         seg[0::3] = [j.approach for j in moves]
         seg[1::3] = [j.position for j in moves]
-        traces.append(go.Scatter3d(
-            x=_f32(seg[:, 0]), y=_f32(seg[:, 1]), z=_f32(seg[:, 2]), mode="lines",
-            name="approach and retract", line={"width": 3, "color": "#1f77b4"},
-            connectgaps=False, hoverinfo="skip"))
+        traces.append(
+            go.Scatter3d(
+                x=_f32(seg[:, 0]),
+                y=_f32(seg[:, 1]),
+                z=_f32(seg[:, 2]),
+                mode="lines",
+                name="approach and retract",
+                line={"width": 3, "color": "#1f77b4"},
+                connectgaps=False,
+                hoverinfo="skip",
+            )
+        )
     labels = [f"{j.id} (#{order.get(j.id, '?')})" for j in welded]
     big = len(welded) > LABEL_MAX
-    traces.append(go.Scatter3d(
-        x=_f32(pos[:, 0]), y=_f32(pos[:, 1]), z=_f32(pos[:, 2]),
-        mode="markers" if big else "markers+text", name="weld joints",
-        text=None if big else labels, textposition="top center",
-        textfont={"size": 11, "color": "#7a0000"},
-        marker={"size": 2.5 if big else 4, "color": "#d62728"}, hovertext=labels,
-        hoverinfo="text"))
-    traces.append(go.Scatter3d(
-        x=_f32(virt[:, 0]), y=_f32(virt[:, 1]), z=_f32(virt[:, 2]), mode="markers",
-        name="virtual joints", marker={"size": 2.5, "color": "#111111", "symbol": "diamond"},
-        visible="legendonly"))
+    traces.append(
+        go.Scatter3d(
+            x=_f32(pos[:, 0]),
+            y=_f32(pos[:, 1]),
+            z=_f32(pos[:, 2]),
+            mode="markers" if big else "markers+text",
+            name="weld joints",
+            text=None if big else labels,
+            textposition="top center",
+            textfont={"size": 11, "color": "#7a0000"},
+            marker={"size": 2.5 if big else 4, "color": "#d62728"},
+            hovertext=labels,
+            hoverinfo="text",
+        )
+    )
+    traces.append(
+        go.Scatter3d(
+            x=_f32(virt[:, 0]),
+            y=_f32(virt[:, 1]),
+            z=_f32(virt[:, 2]),
+            mode="markers",
+            name="virtual joints",
+            marker={"size": 2.5, "color": "#111111", "symbol": "diamond"},
+            visible="legendonly",
+        )
+    )
     skipped = [j for j in plan.joints if j.id in reasons]
     if skipped:
         up = np.array([j.position for j in skipped]).reshape(-1, 3)
         text = [f"{j.id}: unreachable, {reasons[j.id]}" for j in skipped]
         few = len(skipped) <= LABEL_MAX
-        traces.append(go.Scatter3d(
-            x=_f32(up[:, 0]), y=_f32(up[:, 1]), z=_f32(up[:, 2]),
-            mode="markers+text" if few else "markers",
-            name=f"unreachable joints ({len(skipped)}, not welded)",
-            text=[j.id for j in skipped] if few else None, textposition="top center",
-            textfont={"size": 11, "color": UNREACHABLE_COLOUR},
-            marker={"size": 6 if few else 3, "color": UNREACHABLE_COLOUR, "symbol": "x"},
-            hovertext=text, hoverinfo="text"))
+        traces.append(
+            go.Scatter3d(
+                x=_f32(up[:, 0]),
+                y=_f32(up[:, 1]),
+                z=_f32(up[:, 2]),
+                mode="markers+text" if few else "markers",
+                name=f"unreachable joints ({len(skipped)}, not welded)",
+                text=[j.id for j in skipped] if few else None,
+                textposition="top center",
+                textfont={"size": 11, "color": UNREACHABLE_COLOUR},
+                marker={"size": 6 if few else 3, "color": UNREACHABLE_COLOUR, "symbol": "x"},
+                hovertext=text,
+                hoverinfo="text",
+            )
+        )
     first = plan.joint(plan.sequence[0]).stop if plan.sequence else None
     if first is not None:
-        traces.append(go.Scatter3d(x=[first[0]], y=[first[1]], z=[first[2]], mode="markers",
-                                   name="start",
-                                   marker={"size": 8, "color": "#2ca02c", "symbol": "diamond"}))
+        traces.append(
+            go.Scatter3d(
+                x=[first[0]],
+                y=[first[1]],
+                z=[first[2]],
+                mode="markers",
+                name="start",
+                marker={"size": 8, "color": "#2ca02c", "symbol": "diamond"},
+            )
+        )
     if plan.home is not None:
         h = plan.home
-        traces.append(go.Scatter3d(x=[h[0]], y=[h[1]], z=[h[2]], mode="markers", name="home",
-                                   marker={"size": 7, "color": "black", "symbol": "square"}))
+        traces.append(
+            go.Scatter3d(
+                x=[h[0]],
+                y=[h[1]],
+                z=[h[2]],
+                mode="markers",
+                name="home",
+                marker={"size": 7, "color": "black", "symbol": "square"},
+            )
+        )
     fig = go.Figure(traces)
     fig.update_layout(
-        title=title, uirevision="keep",
-        scene={"aspectmode": "data", "xaxis_title": "X (mm)", "yaxis_title": "Y (mm)",
-               "zaxis_title": "Z (mm)", "camera": {"eye": torch_side_eye(pos, virt)}},
-        legend={"itemsizing": "constant"}, margin={"l": 0, "r": 0, "t": 40, "b": 0})
+        title=title,
+        uirevision="keep",
+        scene={
+            "aspectmode": "data",
+            "xaxis_title": "X (mm)",
+            "yaxis_title": "Y (mm)",
+            "zaxis_title": "Z (mm)",
+            "camera": {"eye": torch_side_eye(pos, virt)},
+        },
+        legend={"itemsizing": "constant"},
+        margin={"l": 0, "r": 0, "t": 40, "b": 0},
+    )
     return fig
 
 
@@ -183,16 +255,30 @@ def convergence_figure(series: Mapping[str, Sequence[float]], unit: str) -> Any:
     """A plotly line chart of each series (best value per iteration)."""
     import plotly.graph_objects as go
 
-    fig = go.Figure([go.Scatter(x=np.arange(1, len(v) + 1), y=np.asarray(v, dtype=np.float64),
-                                mode="lines", name=name) for name, v in series.items()])
+    fig = go.Figure(
+        [
+            go.Scatter(
+                x=np.arange(1, len(v) + 1),
+                y=np.asarray(v, dtype=np.float64),
+                mode="lines",
+                name=name,
+            )
+            for name, v in series.items()
+        ]
+    )
     label = "leg motion time (s)" if unit == "s" else "route length (mm)"
-    fig.update_layout(xaxis_title="iteration", yaxis_title=label, height=360,
-                      margin={"l": 60, "r": 20, "t": 20, "b": 50},
-                      legend={"orientation": "h", "y": 1.1})
+    fig.update_layout(
+        xaxis_title="iteration",
+        yaxis_title=label,
+        height=360,
+        margin={"l": 60, "r": 20, "t": 20, "b": 50},
+        legend={"orientation": "h", "y": 1.1},
+    )
     return fig
 
 
 # -- HTML ----------------------------------------------------------------------------------
+
 
 def _num(v: Any, fmt: str, unit: str = "") -> str:
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
@@ -209,14 +295,24 @@ def summary_rows(plan: Plan) -> list[tuple[str, str]]:
     e = html.escape
     rows: list[tuple[str, str]] = []
     n = len(plan.sequence)
-    rows.append(("route", f"{n} welds, {len(plan.legs)} legs"
-                 + (", closed tour" if plan.closed else "")
-                 + (", from and back to home" if plan.home is not None else "")))
+    rows.append(
+        (
+            "route",
+            f"{n} welds, {len(plan.legs)} legs"
+            + (", closed tour" if plan.closed else "")
+            + (", from and back to home" if plan.home is not None else ""),
+        )
+    )
     rows.append(("length", _num(plan.total_length, ".2f", " mm")))
     c = plan.cycle_time
     if c is not None:
-        rows.append(("cycle time", f"<b>{c.total:.2f} s</b>: legs {c.legs:.2f} s, approach and "
-                     f"retract {c.approach:.2f} s, weld {c.weld:.2f} s, gun {c.gun:.2f} s"))
+        rows.append(
+            (
+                "cycle time",
+                f"<b>{c.total:.2f} s</b>: legs {c.legs:.2f} s, approach and "
+                f"retract {c.approach:.2f} s, weld {c.weld:.2f} s, gun {c.gun:.2f} s",
+            )
+        )
     o = plan.objective
     if o is not None:
         unit = o.unit
@@ -225,41 +321,75 @@ def summary_rows(plan: Plan) -> list[tuple[str, str]]:
         if o.optimal:
             bound = "proven optimal for these legs (gap 0 %)"
         elif o.gap is not None:
-            bound = (f"lower bound {_num(o.lower_bound, fmt, ' ' + unit)}, "
-                     f"<b>gap {100 * o.gap:.2f} %</b> to the bound")
+            bound = (
+                f"lower bound {_num(o.lower_bound, fmt, ' ' + unit)}, "
+                f"<b>gap {100 * o.gap:.2f} %</b> to the bound"
+            )
         else:
             bound = "no lower bound"
-        rows.append(("objective", f"{e(o.name)} ({what}): {_num(o.total, fmt, ' ' + unit)}; "
-                     + bound))
+        rows.append(
+            ("objective", f"{e(o.name)} ({what}): {_num(o.total, fmt, ' ' + unit)}; " + bound)
+        )
         if o.name == "time" and c is not None and o.lower_bound is not None:
-            rows.append(("cycle time bound", f"{o.lower_bound + c.total - c.legs:.2f} s "
-                         "(no order of these legs is faster)"))
+            rows.append(
+                (
+                    "cycle time bound",
+                    f"{o.lower_bound + c.total - c.legs:.2f} s (no order of these legs is faster)",
+                )
+            )
     elif plan.lower_bound is not None:
         gap = plan.gap
-        rows.append(("lower bound", f"{plan.lower_bound:.2f} mm"
-                     + ("" if gap is None else f", gap {100 * gap:.2f} %")))
+        rows.append(
+            (
+                "lower bound",
+                f"{plan.lower_bound:.2f} mm" + ("" if gap is None else f", gap {100 * gap:.2f} %"),
+            )
+        )
     if plan.unreachable:
-        listed = ", ".join(f"{e(u.id)} ({e(u.reason)})"
-                           for u in plan.unreachable[:UNREACHABLE_SHOWN])
+        listed = ", ".join(
+            f"{e(u.id)} ({e(u.reason)})" for u in plan.unreachable[:UNREACHABLE_SHOWN]
+        )
         more = len(plan.unreachable) - UNREACHABLE_SHOWN
-        rows.append(("unreachable", f"<b>{len(plan.unreachable)} joints not welded</b>: "
-                     + listed + (f" ... and {more} more" if more > 0 else "")))
+        rows.append(
+            (
+                "unreachable",
+                f"<b>{len(plan.unreachable)} joints not welded</b>: "
+                + listed
+                + (f" ... and {more} more" if more > 0 else ""),
+            )
+        )
     else:
         rows.append(("unreachable", "none: every joint is welded"))
     legs = plan.statistics.get("legs", {}) if isinstance(plan.statistics, dict) else {}
     if legs:
-        rows.append(("legs found", f"{int(legs.get('straight', 0))} straight, "
-                     f"{int(legs.get('planned', 0))} planned, "
-                     f"{int(legs.get('cached', 0))} from cache"))
+        rows.append(
+            (
+                "legs found",
+                f"{int(legs.get('straight', 0))} straight, "
+                f"{int(legs.get('planned', 0))} planned, "
+                f"{int(legs.get('cached', 0))} from cache",
+            )
+        )
     pr = plan.parameters
-    keys = ("local", "sequencer", "objective", "approach", "cell", "clearance", "rule", "seed",
-            "straight_first")
+    keys = (
+        "local",
+        "sequencer",
+        "objective",
+        "approach",
+        "cell",
+        "clearance",
+        "rule",
+        "seed",
+        "straight_first",
+    )
     par = ", ".join(f"{k} {e(str(pr[k]))}" for k in keys if k in pr and pr[k] is not None)
     robot = pr.get("config", {}).get("robot", {}) if isinstance(pr.get("config"), dict) else {}
     if robot:
-        par += "; robot " + ", ".join(f"{k} {e(str(robot[k]))}" for k in
-                                      ("speed", "accel", "jerk", "blend", "weld") if
-                                      robot.get(k) is not None)
+        par += "; robot " + ", ".join(
+            f"{k} {e(str(robot[k]))}"
+            for k in ("speed", "accel", "jerk", "blend", "weld")
+            if robot.get(k) is not None
+        )
     rows.append(("parameters", par or "–"))
     if plan.meshes:
         rows.append(("meshes", ", ".join(e(Path(m.path).name) for m in plan.meshes)))
@@ -274,10 +404,12 @@ def leg_table(plan: Plan) -> str:
     out = []
     for k, leg in enumerate(plan.legs, start=1):
         cls = "leg" if leg.planner == "straight" else "leg planned"
-        out.append(f'<tr class="{cls}"><td>{k}</td><td>{e(leg.from_id)}</td>'
-                   f"<td>{e(leg.to_id)}</td><td>{leg.length:.2f}</td>"
-                   f"<td>{_num(leg.time_s, '.3f')}</td><td>{e(leg.planner)}</td>"
-                   f"<td>{_num(leg.min_clearance, '.2f')}</td></tr>")
+        out.append(
+            f'<tr class="{cls}"><td>{k}</td><td>{e(leg.from_id)}</td>'
+            f"<td>{e(leg.to_id)}</td><td>{leg.length:.2f}</td>"
+            f"<td>{_num(leg.time_s, '.3f')}</td><td>{e(leg.planner)}</td>"
+            f"<td>{_num(leg.min_clearance, '.2f')}</td></tr>"
+        )
     return "\n".join(out)
 
 
@@ -324,12 +456,17 @@ def _json_script(fig_id: str, fig: Any) -> str:
     import plotly.io as pio
 
     text = pio.to_json(fig, validate=False, pretty=False, engine="json")
-    return (f'<script type="application/json" id="{fig_id}">'
-            + text.replace("</", "<\\/") + "</script>")
+    return (
+        f'<script type="application/json" id="{fig_id}">' + text.replace("</", "<\\/") + "</script>"
+    )
 
 
-def report_html(plan: Plan, workpiece: Workpiece | None, title: str = "weldpath plan",
-                convergence: Mapping[str, Sequence[float]] | None = None) -> str:
+def report_html(
+    plan: Plan,
+    workpiece: Workpiece | None,
+    title: str = "weldpath plan",
+    convergence: Mapping[str, Sequence[float]] | None = None,
+) -> str:
     """The report page of ``plan`` as one string (see the module docstring)."""
     from plotly.offline import get_plotlyjs
 
@@ -341,43 +478,64 @@ def report_html(plan: Plan, workpiece: Workpiece | None, title: str = "weldpath 
     series = dict(convergence) if convergence else convergence_series(plan)
     if series:
         conv_block = '<div id="convergence"></div>' + _json_script(
-            "fig-convergence", convergence_figure(series, unit))
+            "fig-convergence", convergence_figure(series, unit)
+        )
     else:
-        name = plan.statistics.get("sequencer", {}).get("name", "the sequencer") \
-            if isinstance(plan.statistics, dict) else "the sequencer"
-        conv_block = (f'<p class="note" id="convergence-note">{e(str(name))} has no iteration '
-                      "history (an exact or constructive sequencer): nothing to converge. "
-                      "The summary gives the gap to the lower bound.</p>")
-    heads = "".join(f"<th>{h}</th>" for h in ("#", "from", "to", "length (mm)", "time (s)",
-                                              "planner", "min clearance (mm)"))
+        name = (
+            plan.statistics.get("sequencer", {}).get("name", "the sequencer")
+            if isinstance(plan.statistics, dict)
+            else "the sequencer"
+        )
+        conv_block = (
+            f'<p class="note" id="convergence-note">{e(str(name))} has no iteration '
+            "history (an exact or constructive sequencer): nothing to converge. "
+            "The summary gives the gap to the lower bound.</p>"
+        )
+    heads = "".join(
+        f"<th>{h}</th>"
+        for h in ("#", "from", "to", "length (mm)", "time (s)", "planner", "min clearance (mm)")
+    )
     parts = [
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>{e(title)}</title>", f"<script>{_HOOK}</script>", f"<style>{_STYLE}</style>",
+        f"<title>{e(title)}</title>",
+        f"<script>{_HOOK}</script>",
+        f"<style>{_STYLE}</style>",
         f'<script type="text/javascript">{get_plotlyjs()}</script>',
         '</head><body data-report="loading">',
         f"<h1>{e(title)}</h1>",
         f'<p class="note">{len(plan.sequence)} welds, {length}{cycle}. Written by weldpath; '
         "works offline (plotly.js is in this file).</p>",
-        '<h2>Summary</h2><table class="summary" id="summary">', _rows(summary_rows(plan)),
+        '<h2>Summary</h2><table class="summary" id="summary">',
+        _rows(summary_rows(plan)),
         "</table>",
-        '<h2>3D view</h2><div id="view3d"></div>', _json_script("fig-view", view),
+        '<h2>3D view</h2><div id="view3d"></div>',
+        _json_script("fig-view", view),
         f"<h2>Legs ({len(plan.legs)})</h2>",
-        '<div class="scroll"><table class="legs" id="legs"><thead><tr>', heads,
-        "</tr></thead><tbody>", leg_table(plan), "</tbody></table></div>",
-        "<h2>Convergence</h2>", conv_block,
-        f"<script>{_BOOT}</script>", "</body></html>",
+        '<div class="scroll"><table class="legs" id="legs"><thead><tr>',
+        heads,
+        "</tr></thead><tbody>",
+        leg_table(plan),
+        "</tbody></table></div>",
+        "<h2>Convergence</h2>",
+        conv_block,
+        f"<script>{_BOOT}</script>",
+        "</body></html>",
     ]
     return "\n".join(parts) + "\n"
 
 
-def write_plan_html(plan: Plan, workpiece: Workpiece | None, path: str | os.PathLike[str],
-                    title: str = "weldpath plan",
-                    convergence: Mapping[str, Sequence[float]] | None = None) -> Path:
+def write_plan_html(
+    plan: Plan,
+    workpiece: Workpiece | None,
+    path: str | os.PathLike[str],
+    title: str = "weldpath plan",
+    convergence: Mapping[str, Sequence[float]] | None = None,
+) -> Path:
     """Write the report of ``plan`` to ``path`` atomically (about 5 MB: plotly.js is
     embedded). ``convergence``: series to chart instead of the plan's own history."""
     text = report_html(plan, workpiece, title, convergence)
     dest = atomic_write_text(Path(path), text)
     log.info("report %s: %.1f MB", dest, len(text.encode("utf-8")) / 2**20)
     return Path(dest)
-

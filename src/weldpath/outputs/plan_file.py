@@ -51,10 +51,17 @@ def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> 
         "unreachable": [{"id": u.id, "reason": u.reason} for u in plan.unreachable],
         "closed": plan.closed,
         "home": _vec(plan.home) if plan.home is not None else None,
-        "legs": [{"from": leg.from_id, "to": leg.to_id, "length": leg.length,
-                  "planner": leg.planner, "min_clearance": _clean(leg.min_clearance),
-                  "waypoints": np.asarray(leg.waypoints, dtype=float).tolist()}
-                 for leg in plan.legs],
+        "legs": [
+            {
+                "from": leg.from_id,
+                "to": leg.to_id,
+                "length": leg.length,
+                "planner": leg.planner,
+                "min_clearance": _clean(leg.min_clearance),
+                "waypoints": np.asarray(leg.waypoints, dtype=float).tolist(),
+            }
+            for leg in plan.legs
+        ],
         "total_length": plan.total_length,
         "lower_bound": _clean(plan.lower_bound),
         "gap": _clean(plan.gap),
@@ -66,8 +73,9 @@ def plan_to_dict(plan: Plan, base_dir: str | os.PathLike[str] | None = None) -> 
     return out
 
 
-def write_plan(plan: Plan, path: str | os.PathLike[str],
-               base_dir: str | os.PathLike[str] | None = None) -> Path:
+def write_plan(
+    plan: Plan, path: str | os.PathLike[str], base_dir: str | os.PathLike[str] | None = None
+) -> Path:
     """Write ``plan`` to ``path`` atomically (an error leaves no half-written file). Paths in
     it are relative to ``base_dir`` (default: the file's folder; a staged write gives the
     folder the file will be moved to)."""
@@ -98,8 +106,14 @@ def read_plan(path: str | os.PathLike[str]) -> Plan:
         return plan_from_dict(data, p.parent)
     except PlanFileError as exc:
         raise PlanFileError(f"{p}: {exc}") from None
-    except (TypeError, ValueError, KeyError, AttributeError, IndexError,
-            RecursionError) as exc:  # a shape no field check anticipated: still the file's fault
+    except (
+        TypeError,
+        ValueError,
+        KeyError,
+        AttributeError,
+        IndexError,
+        RecursionError,
+    ) as exc:  # a shape no field check anticipated: still the file's fault
         raise PlanFileError(f"{p}: malformed plan file ({type(exc).__name__}: {exc})") from None
 
 
@@ -127,22 +141,26 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         where = f"workpiece.meshes[{k}]."
         if not isinstance(m, dict):
             raise PlanFileError(f"{where[:-1]}: expected an object")
-        meshes.append(MeshRef(_absolute(_get(m, "path", str, where), base_dir),
-                              _get(m, "sha256", str, where)))
+        meshes.append(
+            MeshRef(_absolute(_get(m, "path", str, where), base_dir), _get(m, "sha256", str, where))
+        )
     work_sha = work.get("sha256")
     if work_sha is not None and not isinstance(work_sha, str):
         raise PlanFileError("workpiece.sha256: expected a string")
     input_units = work.get("units", "mm")
     if input_units not in UNITS:
-        raise PlanFileError(f"workpiece.units: expected one of {', '.join(UNITS)}, got "
-                            f"{input_units!r}")
+        raise PlanFileError(
+            f"workpiece.units: expected one of {', '.join(UNITS)}, got {input_units!r}"
+        )
     joints_file = None
     jf = work.get("joints")
     if jf is not None:
         if not isinstance(jf, dict):
             raise PlanFileError("workpiece.joints: expected an object")
-        joints_file = MeshRef(_absolute(_get(jf, "path", str, "workpiece.joints."), base_dir),
-                              _get(jf, "sha256", str, "workpiece.joints."))
+        joints_file = MeshRef(
+            _absolute(_get(jf, "path", str, "workpiece.joints."), base_dir),
+            _get(jf, "sha256", str, "workpiece.joints."),
+        )
     joints_sha = data.get("joints_sha256")
     if joints_sha is not None and not isinstance(joints_sha, str):
         raise PlanFileError("joints_sha256: expected a string")
@@ -156,14 +174,18 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
             raise PlanFileError(f"{where}virtual: missing")
         virtual = j["virtual"]
         approach = j.get("approach")
-        joints.append(PlanJoint(_id(j, "id", where),
-                                _point(j.get("position"), where + "position"),
-                                None if virtual is None else _point(virtual, where + "virtual"),
-                                None if normal is None else _point(normal, where + "normal"),
-                                None if approach is None else _point(approach,
-                                                                     where + "approach")))
-    sequence = tuple(_id({"id": s}, "id", f"sequence[{k}].")
-                     for k, s in enumerate(_get(data, "sequence", list)))
+        joints.append(
+            PlanJoint(
+                _id(j, "id", where),
+                _point(j.get("position"), where + "position"),
+                None if virtual is None else _point(virtual, where + "virtual"),
+                None if normal is None else _point(normal, where + "normal"),
+                None if approach is None else _point(approach, where + "approach"),
+            )
+        )
+    sequence = tuple(
+        _id({"id": s}, "id", f"sequence[{k}].") for k, s in enumerate(_get(data, "sequence", list))
+    )
     unreachable = []
     raw = data.get("unreachable", [])  # optional: files written before it existed lack it
     if not isinstance(raw, list):
@@ -172,8 +194,7 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         where = f"unreachable[{k}]."
         if not isinstance(u, dict):
             raise PlanFileError(f"unreachable[{k}]: expected an object")
-        unreachable.append(Unreachable(_id(u, "id", where),
-                                       _get(u, "reason", str, where)))
+        unreachable.append(Unreachable(_id(u, "id", where), _get(u, "reason", str, where)))
     legs = []
     for k, leg in enumerate(_get(data, "legs", list)):
         where = f"legs[{k}]."
@@ -181,10 +202,16 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
             raise PlanFileError(f"legs[{k}]: expected an object")
         wp = _points(leg.get("waypoints"), where + "waypoints")
         clear = leg.get("min_clearance")
-        legs.append(Leg(_id(leg, "from", where), _id(leg, "to", where),
-                        _number(leg.get("length"), where + "length"), wp,
-                        str(leg.get("planner", "")),
-                        None if clear is None else _number(clear, where + "min_clearance")))
+        legs.append(
+            Leg(
+                _id(leg, "from", where),
+                _id(leg, "to", where),
+                _number(leg.get("length"), where + "length"),
+                wp,
+                str(leg.get("planner", "")),
+                None if clear is None else _number(clear, where + "min_clearance"),
+            )
+        )
     legs = _read_leg_times(data, legs)
     home = data.get("home")
     bound = data.get("lower_bound")
@@ -204,8 +231,11 @@ def plan_from_dict(data: Any, base_dir: str | os.PathLike[str] | None = None) ->
         meshes=tuple(meshes),
         home=None if home is None else _point(home, "home"),
         units=units,
-        times={str(k): float(v) for k, v in _get(data, "times", dict).items()
-               if isinstance(v, int | float)},
+        times={
+            str(k): float(v)
+            for k, v in _get(data, "times", dict).items()
+            if isinstance(v, int | float)
+        },
         statistics=_get(data, "statistics", dict),
         schema=schema,
         unreachable=tuple(unreachable),
@@ -231,17 +261,29 @@ def _add_robot_fields(out: dict[str, Any], plan: Plan) -> None:
         if leg.time_s is not None:
             d["time_s"] = float(leg.time_s)
     if plan.poses:
-        out["poses"] = [{"id": p.id, "position": _vec(p.position),
-                         "quaternion": _vec(p.quaternion), "rotation": float(p.rotation),
-                         "normal": _vec(p.normal), "normal_source": p.normal_source}
-                        for p in plan.poses]
+        out["poses"] = [
+            {
+                "id": p.id,
+                "position": _vec(p.position),
+                "quaternion": _vec(p.quaternion),
+                "rotation": float(p.rotation),
+                "normal": _vec(p.normal),
+                "normal_source": p.normal_source,
+            }
+            for p in plan.poses
+        ]
     if plan.cycle_time is not None:
         out["cycle_time"] = {k: float(getattr(plan.cycle_time, k)) for k in _CYCLE_KEYS}
     if plan.objective is not None:
         o = plan.objective
-        out["objective"] = {"name": o.name, "unit": o.unit, "total": float(o.total),
-                            "lower_bound": _clean(o.lower_bound), "gap": _clean(o.gap),
-                            "optimal": o.optimal}
+        out["objective"] = {
+            "name": o.name,
+            "unit": o.unit,
+            "total": float(o.total),
+            "lower_bound": _clean(o.lower_bound),
+            "gap": _clean(o.gap),
+            "optimal": o.optimal,
+        }
 
 
 def _read_leg_times(data: dict[str, Any], legs: list[Leg]) -> list[Leg]:
@@ -250,8 +292,9 @@ def _read_leg_times(data: dict[str, Any], legs: list[Leg]) -> list[Leg]:
     out = []
     for k, (leg, raw) in enumerate(zip(legs, data["legs"])):
         t = raw.get("time_s")
-        out.append(leg if t is None else
-                   dataclasses.replace(leg, time_s=_number(t, f"legs[{k}].time_s")))
+        out.append(
+            leg if t is None else dataclasses.replace(leg, time_s=_number(t, f"legs[{k}].time_s"))
+        )
     return out
 
 
@@ -276,10 +319,16 @@ def _read_poses(data: dict[str, Any]) -> tuple[WeldPose, ...]:
         quat = np.array([_number(c, where + "quaternion") for c in q])
         if not abs(float(np.linalg.norm(quat)) - 1.0) < 1e-6:
             raise PlanFileError(f"{where}quaternion: not a unit quaternion")
-        poses.append(WeldPose(pid, _point(p.get("position"), where + "position"), quat,
-                              _number(p.get("rotation"), where + "rotation"),
-                              _point(p.get("normal"), where + "normal"),
-                              str(p.get("normal_source", "joint"))))
+        poses.append(
+            WeldPose(
+                pid,
+                _point(p.get("position"), where + "position"),
+                quat,
+                _number(p.get("rotation"), where + "rotation"),
+                _point(p.get("normal"), where + "normal"),
+                str(p.get("normal_source", "joint")),
+            )
+        )
     return tuple(poses)
 
 
@@ -304,12 +353,17 @@ def _read_objective(data: dict[str, Any]) -> Objective | None:
     bound, optimal = raw.get("lower_bound"), raw.get("optimal")
     if optimal is not None and not isinstance(optimal, bool):
         raise PlanFileError(f"objective.optimal: expected true, false or null, got {optimal!r}")
-    return Objective(name, _get(raw, "unit", str, "objective."),
-                     _number(raw.get("total"), "objective.total"),
-                     None if bound is None else _number(bound, "objective.lower_bound"), optimal)
+    return Objective(
+        name,
+        _get(raw, "unit", str, "objective."),
+        _number(raw.get("total"), "objective.total"),
+        None if bound is None else _number(bound, "objective.lower_bound"),
+        optimal,
+    )
 
 
 # -- helpers -------------------------------------------------------------------------------
+
 
 def _get(d: dict[str, Any], key: str, kind: type | tuple[type, ...], prefix: str = "") -> Any:
     if key not in d:
@@ -322,8 +376,14 @@ def _get(d: dict[str, Any], key: str, kind: type | tuple[type, ...], prefix: str
     return v
 
 
-_TYPE_NAMES = {dict: "an object", list: "a list", str: "a string", bool: "true/false",
-               int: "a number", float: "a number"}
+_TYPE_NAMES = {
+    dict: "an object",
+    list: "a list",
+    str: "a string",
+    bool: "true/false",
+    int: "a number",
+    float: "a number",
+}
 
 
 def _number(v: Any, where: str) -> float:
@@ -357,13 +417,16 @@ def _short(v: Any) -> str:
 
 
 def _workpiece(plan: Plan, base_dir: str | os.PathLike[str] | None) -> dict[str, Any]:
-    out: dict[str, Any] = {"meshes": [{"path": _relative(m.path, base_dir), "sha256": m.sha256}
-                                      for m in plan.meshes],
-                           "sha256": plan.workpiece_sha256 or meshes_digest(plan.meshes),
-                           "units": plan.input_units}
+    out: dict[str, Any] = {
+        "meshes": [{"path": _relative(m.path, base_dir), "sha256": m.sha256} for m in plan.meshes],
+        "sha256": plan.workpiece_sha256 or meshes_digest(plan.meshes),
+        "units": plan.input_units,
+    }
     if plan.joints_file is not None:
-        out["joints"] = {"path": _relative(plan.joints_file.path, base_dir),
-                         "sha256": plan.joints_file.sha256}
+        out["joints"] = {
+            "path": _relative(plan.joints_file.path, base_dir),
+            "sha256": plan.joints_file.sha256,
+        }
     return out
 
 
@@ -376,8 +439,9 @@ def _point(v: Any, where: str) -> np.ndarray:
 def _points(v: Any, where: str) -> np.ndarray:
     if not isinstance(v, list):
         raise PlanFileError(f"{where}: expected a list of [x, y, z]")
-    return np.array([_point(p, f"{where}[{k}]") for k, p in enumerate(v)],
-                    dtype=np.float64).reshape(-1, 3)
+    return np.array(
+        [_point(p, f"{where}[{k}]") for k, p in enumerate(v)], dtype=np.float64
+    ).reshape(-1, 3)
 
 
 def _vec(v: np.ndarray) -> list[float]:
@@ -385,8 +449,11 @@ def _vec(v: np.ndarray) -> list[float]:
 
 
 def _joint(j: PlanJoint) -> dict[str, Any]:
-    out: dict[str, Any] = {"id": j.id, "position": _vec(j.position),
-                           "virtual": None if j.virtual is None else _vec(j.virtual)}
+    out: dict[str, Any] = {
+        "id": j.id,
+        "position": _vec(j.position),
+        "virtual": None if j.virtual is None else _vec(j.virtual),
+    }
     if j.normal is not None:
         out["normal"] = _vec(j.normal)
     if j.approach is not None:

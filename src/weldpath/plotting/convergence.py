@@ -14,9 +14,13 @@ from weldpath.plotting.style import save
 SERIES_COLORS = ("#1f4fd1", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
 
 
-def plot_convergence(series: Mapping[str, Sequence[float]], path: str | os.PathLike[str],
-                     title: str = "", xlabel: str = "iteration", ylabel: str = "path length (mm)",
-                     ) -> None:
+def plot_convergence(
+    series: Mapping[str, Sequence[float]],
+    path: str | os.PathLike[str],
+    title: str = "",
+    xlabel: str = "iteration",
+    ylabel: str = "path length (mm)",
+) -> None:
     """Draw each series against its 1-based iteration number and save to ``path`` atomically.
 
     Non-finite values (``inf`` when no ant arrived in an iteration, ``nan``) are left out as
@@ -34,8 +38,9 @@ def plot_convergence(series: Mapping[str, Sequence[float]], path: str | os.PathL
         if np.isfinite(y).any():
             plotted = True
         color = SERIES_COLORS[n % len(SERIES_COLORS)]
-        ax.plot(x, y, color=color, lw=1.6, label=label,
-                marker="o" if y.size <= 60 else None, ms=2.5)
+        ax.plot(
+            x, y, color=color, lw=1.6, label=label, marker="o" if y.size <= 60 else None, ms=2.5
+        )
     if not plotted:
         ax.text(0.5, 0.5, "no finite values", transform=ax.transAxes, ha="center", va="center")
     ax.set_xlabel(xlabel)

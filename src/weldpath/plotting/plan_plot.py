@@ -34,9 +34,13 @@ PATH_CMAP = "plasma"
 UNREACHABLE_COLOR = "#ff7f0e"  #: joints skipped as unreachable (as in the HTML view)
 
 
-def save_plan_figure(plan: Plan, workpiece: Workpiece | None, path: str | os.PathLike[str],
-                     views: tuple[tuple[float, float], ...] = VIEWS,
-                     mesh_names: tuple[str, ...] = ()) -> None:
+def save_plan_figure(
+    plan: Plan,
+    workpiece: Workpiece | None,
+    path: str | os.PathLike[str],
+    views: tuple[tuple[float, float], ...] = VIEWS,
+    mesh_names: tuple[str, ...] = (),
+) -> None:
     """Write the two-view figure of ``plan`` over ``workpiece`` (``None``: no mesh) to ``path``."""
     fig, axes = new_figure(len(views), width=7.0 * len(views), height=6.6)
     pts = plan.path_points()
@@ -54,31 +58,63 @@ def save_plan_figure(plan: Plan, workpiece: Workpiece | None, path: str | os.Pat
             ax.set_zticks([])
             ax.set_zlabel("")
     gap = f", gap {100 * plan.gap:.2f} %" if plan.gap is not None else ""
-    bound = "optimal" if plan.optimal else (f"lower bound {plan.lower_bound:.2f} mm"
-                                             if plan.lower_bound is not None else "")
+    bound = (
+        "optimal"
+        if plan.optimal
+        else (f"lower bound {plan.lower_bound:.2f} mm" if plan.lower_bound is not None else "")
+    )
     seq = "-".join(plan.sequence)
     if len(seq) > 110:
         seq = seq[:107] + "..."
-    fig.suptitle(f"Collision-free weld route: {plan.total_length:.2f} mm ({bound}{gap})\n"
-                 f"{'home-' if plan.home is not None else ''}{seq}"
-                 f"{'-home' if plan.home is not None else ''}", fontsize=10)
-    handles = [Line2D([], [], color=colormaps[PATH_CMAP](0.1), lw=2, label="torch path "
-                      "(dark: first leg, light: last)"),
-               Line2D([], [], color=JOINT_COLOR, marker="o", lw=0, label="weld joint: id #order"),
-               Line2D([], [], color="#2ca02c", marker="*", ms=11, lw=0, label="start")]
+    fig.suptitle(
+        f"Collision-free weld route: {plan.total_length:.2f} mm ({bound}{gap})\n"
+        f"{'home-' if plan.home is not None else ''}{seq}"
+        f"{'-home' if plan.home is not None else ''}",
+        fontsize=10,
+    )
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=colormaps[PATH_CMAP](0.1),
+            lw=2,
+            label="torch path (dark: first leg, light: last)",
+        ),
+        Line2D([], [], color=JOINT_COLOR, marker="o", lw=0, label="weld joint: id #order"),
+        Line2D([], [], color="#2ca02c", marker="*", ms=11, lw=0, label="start"),
+    ]
     if plan.home is not None:
         handles.append(Line2D([], [], color="black", marker="s", lw=0, label="home"))
     if plan.unreachable:
-        handles.append(Line2D([], [], color=UNREACHABLE_COLOR, marker="x", lw=0,
-                              label=f"unreachable, not welded ({len(plan.unreachable)})"))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=UNREACHABLE_COLOR,
+                marker="x",
+                lw=0,
+                label=f"unreachable, not welded ({len(plan.unreachable)})",
+            )
+        )
     if workpiece is not None:
-        names = mesh_names or tuple(os.path.splitext(os.path.basename(str(s.path)))[0]
-                                    for s in workpiece.sources)
+        names = mesh_names or tuple(
+            os.path.splitext(os.path.basename(str(s.path)))[0] for s in workpiece.sources
+        )
         for i, name in enumerate(names[: len(MESH_FACES)]):
-            handles.append(Line2D([], [], color=MESH_FACES[i % len(MESH_FACES)], marker="s",
-                                  ms=9, lw=0, label=name))
-    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=8,
-               frameon=False)
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color=MESH_FACES[i % len(MESH_FACES)],
+                    marker="s",
+                    ms=9,
+                    lw=0,
+                    label=name,
+                )
+            )
+    fig.legend(
+        handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=8, frameon=False
+    )
     fig.tight_layout(rect=(0, 0.05, 1, 0.93))
     save(fig, path)
 
@@ -90,8 +126,9 @@ def _frame(points: np.ndarray) -> np.ndarray:
     return np.stack([lo - grow, hi + grow])
 
 
-def _visible_triangles(workpiece: Workpiece | None, frame: np.ndarray
-                       ) -> tuple[np.ndarray | None, np.ndarray | None]:
+def _visible_triangles(
+    workpiece: Workpiece | None, frame: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The triangles with a vertex inside the cube ``frame_axes`` will show."""
     if workpiece is None:
         return None, None
@@ -116,8 +153,16 @@ def draw_route(ax: Any, plan: Plan, labels: bool = True) -> None:
     ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], s=22, c=JOINT_COLOR, depthshade=False, zorder=10)
     lost = np.array([j.position for j in plan.joints if j.id in skipped]).reshape(-1, 3)
     if len(lost):  # joints skipped as unreachable: not welded
-        ax.scatter(lost[:, 0], lost[:, 1], lost[:, 2], s=40, marker="x", c=UNREACHABLE_COLOR,
-                   depthshade=False, zorder=10)
+        ax.scatter(
+            lost[:, 0],
+            lost[:, 1],
+            lost[:, 2],
+            s=40,
+            marker="x",
+            c=UNREACHABLE_COLOR,
+            depthshade=False,
+            zorder=10,
+        )
     if labels:
         big = len(plan.joints) > 60
         for j in welded:

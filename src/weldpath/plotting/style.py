@@ -29,23 +29,45 @@ def new_figure(n_axes: int = 2, width: float = 13.0, height: float = 6.0) -> tup
     return fig, axes
 
 
-def draw_mesh(ax: Any, triangles: np.ndarray, mesh_index: np.ndarray | None = None,
-              alpha: float = 0.55, edges: bool = True) -> None:
+def draw_mesh(
+    ax: Any,
+    triangles: np.ndarray,
+    mesh_index: np.ndarray | None = None,
+    alpha: float = 0.55,
+    edges: bool = True,
+) -> None:
     """Draw (m, 3, 3) triangles, coloured per source mesh."""
     if mesh_index is None:
         mesh_index = np.zeros(len(triangles), dtype=int)
     for k in np.unique(mesh_index):
         sel = triangles[mesh_index == k]
-        coll = Poly3DCollection(sel, facecolor=MESH_FACES[int(k) % len(MESH_FACES)],
-                                edgecolor=MESH_EDGE if edges else "none",
-                                linewidths=0.15, alpha=alpha)
+        coll = Poly3DCollection(
+            sel,
+            facecolor=MESH_FACES[int(k) % len(MESH_FACES)],
+            edgecolor=MESH_EDGE if edges else "none",
+            linewidths=0.15,
+            alpha=alpha,
+        )
         ax.add_collection3d(coll)
 
 
-def draw_joints(ax: Any, positions: np.ndarray, ids: list[str] | tuple[str, ...],
-                labels: bool = True, size: float = 28, color: str = JOINT_COLOR) -> None:
-    ax.scatter(positions[:, 0], positions[:, 1], positions[:, 2], s=size, c=color,
-               depthshade=False, zorder=10)
+def draw_joints(
+    ax: Any,
+    positions: np.ndarray,
+    ids: list[str] | tuple[str, ...],
+    labels: bool = True,
+    size: float = 28,
+    color: str = JOINT_COLOR,
+) -> None:
+    ax.scatter(
+        positions[:, 0],
+        positions[:, 1],
+        positions[:, 2],
+        s=size,
+        c=color,
+        depthshade=False,
+        zorder=10,
+    )
     if labels:
         for p, jid in zip(positions, ids):
             ax.text(p[0], p[1], p[2], f" {jid}", color="#7a0000", fontsize=8, zorder=11)

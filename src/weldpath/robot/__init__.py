@@ -22,9 +22,12 @@ log = logging.getLogger(__name__)
 __all__ = ["PoseParams", "RobotParams", "annotate"]
 
 
-def annotate(plan: Plan, params: RobotParams | None = None,
-             references: Mapping[str, np.ndarray | None] | None = None,
-             triangles: np.ndarray | None = None) -> Plan:
+def annotate(
+    plan: Plan,
+    params: RobotParams | None = None,
+    references: Mapping[str, np.ndarray | None] | None = None,
+    triangles: np.ndarray | None = None,
+) -> Plan:
     """``plan`` with tool poses, leg times and the cycle time for ``params``.
 
     ``references``: per-joint reference directions by id (``Joint.reference``); ``triangles``
@@ -40,8 +43,7 @@ def annotate(plan: Plan, params: RobotParams | None = None,
     poses = compute_poses(plan.joints, plan.sequence, p.poses, references, triangles)
     times = leg_times([leg.waypoints for leg in plan.legs], p)
     legs = tuple(dataclasses.replace(leg, time_s=t) for leg, t in zip(plan.legs, times))
-    return dataclasses.replace(plan, poses=poses, legs=legs,
-                               cycle_time=cycle_time(plan, times, p))
+    return dataclasses.replace(plan, poses=poses, legs=legs, cycle_time=cycle_time(plan, times, p))
 
 
 def _plan_triangles(plan: Plan) -> np.ndarray | None:

@@ -68,8 +68,7 @@ def reach(v0: float, d: float, vmax: float, a: float, j: float | None) -> float:
     return lo
 
 
-def piece_time(d: float, v0: float, v1: float, vmax: float, a: float, j: float | None
-               ) -> float:
+def piece_time(d: float, v0: float, v1: float, vmax: float, a: float, j: float | None) -> float:
     """Seconds along a straight piece of length ``d`` entered at ``v0`` and left at ``v1``:
     accelerate to the highest peak speed (<= ``vmax``) the length allows, cruise, decelerate.
     ``v0``/``v1`` must be compatible with ``d`` (as after the forward/backward pass)."""
@@ -113,8 +112,9 @@ def ruckig_stop_time(d: float, v: float, a: float, j: float) -> float:
     try:
         from ruckig import InputParameter, Result, Ruckig, Trajectory
     except ImportError:
-        raise MissingDependencyError("robot engine 'ruckig' needs the ruckig package: "
-                                     "pip install 'weldpath[robot]'") from None
+        raise MissingDependencyError(
+            "robot engine 'ruckig' needs the ruckig package: pip install 'weldpath[robot]'"
+        ) from None
     inp = InputParameter(1)
     inp.current_position, inp.target_position = [0.0], [float(d)]
     inp.current_velocity = inp.target_velocity = [0.0]
@@ -127,8 +127,9 @@ def ruckig_stop_time(d: float, v: float, a: float, j: float) -> float:
     return float(traj.duration)
 
 
-def _pieces(points: np.ndarray, params: RobotParams) -> tuple[list[float], list[float],
-                                                             list[float]]:
+def _pieces(
+    points: np.ndarray, params: RobotParams
+) -> tuple[list[float], list[float], list[float]]:
     """Blend model: piece lengths, piece speed limits, and node speed limits (len + 1)."""
     seg = np.diff(points, axis=0)
     d = np.linalg.norm(seg, axis=1)
@@ -178,8 +179,9 @@ def polyline_time(points: np.ndarray, params: RobotParams) -> float:
     if len(pts) < 2:
         return 0.0
     if params.blend <= 0:
-        return float(sum(stop_time(float(s), params)
-                         for s in np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        return float(
+            sum(stop_time(float(s), params) for s in np.linalg.norm(np.diff(pts, axis=0), axis=1))
+        )
     lengths, vmax, nodes = _pieces(pts, params)
     a, j = params.accel, params.jerk
     v = list(nodes)
@@ -187,8 +189,9 @@ def polyline_time(points: np.ndarray, params: RobotParams) -> float:
         v[i + 1] = min(v[i + 1], reach(v[i], lengths[i], vmax[i], a, j))
     for i in range(len(lengths) - 1, -1, -1):  # backward: what the braking allows
         v[i] = min(v[i], reach(v[i + 1], lengths[i], vmax[i], a, j))
-    return float(sum(piece_time(lengths[i], v[i], v[i + 1], vmax[i], a, j)
-                     for i in range(len(lengths))))
+    return float(
+        sum(piece_time(lengths[i], v[i], v[i + 1], vmax[i], a, j) for i in range(len(lengths)))
+    )
 
 
 def leg_times(legs: Sequence[np.ndarray], params: RobotParams) -> list[float]:
@@ -202,14 +205,16 @@ def cycle_time(plan: Plan, leg_seconds: Sequence[float], params: RobotParams) ->
     + weld and gun times for every welded joint (unreachable joints, which have no virtual
     joint, are not welded)."""
     welded = [j for j in plan.joints if j.stop is not None]
-    approach = sum(2.0 * stop_time(float(np.linalg.norm(j.stop - j.position)), params)
-                   for j in welded)
+    approach = sum(
+        2.0 * stop_time(float(np.linalg.norm(j.stop - j.position)), params) for j in welded
+    )
     n = len(welded)
     legs = float(sum(leg_seconds))
     weld = n * params.weld
     gun = n * (params.gun_close + params.gun_open)
-    return CycleTime(total=legs + approach + weld + gun, legs=legs, approach=float(approach),
-                     weld=weld, gun=gun)
+    return CycleTime(
+        total=legs + approach + weld + gun, legs=legs, approach=float(approach), weld=weld, gun=gun
+    )
 
 
 def stop_time_array(d: np.ndarray, params: RobotParams) -> np.ndarray:
@@ -227,7 +232,7 @@ def stop_time_array(d: np.ndarray, params: RobotParams) -> np.ndarray:
         # peak speed vp from the distance of the symmetric accelerate/decelerate profile:
         # vp < a²/j: d = 2 vp^1.5 / sqrt(j); else d = vp²/a + vp a/j; capped at v (cruise)
         knee = a * a / j
-        d_knee = 2.0 * knee ** 1.5 / math.sqrt(j)
+        d_knee = 2.0 * knee**1.5 / math.sqrt(j)
         vp_low = (0.5 * x * math.sqrt(j)) ** (2.0 / 3.0)
         vp_high = 0.5 * a * (-a / j + np.sqrt((a / j) ** 2 + 4.0 * x / a))
         vp = np.minimum(np.where(x < d_knee, vp_low, vp_high), v)

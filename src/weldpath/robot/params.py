@@ -20,8 +20,9 @@ def _vector(value: object, what: str) -> tuple[float, float, float]:
     except (TypeError, ValueError):
         raise ParameterError(f"{what} must be three numbers x, y, z; got {value!r}") from None
     if len(v) != 3 or not all(math.isfinite(c) for c in v) or math.hypot(*v) < 1e-12:
-        raise ParameterError(f"{what} must be a non-zero vector of three finite numbers; "
-                             f"got {value!r}")
+        raise ParameterError(
+            f"{what} must be a non-zero vector of three finite numbers; got {value!r}"
+        )
     return v  # type: ignore[return-value]
 
 
@@ -87,27 +88,41 @@ class RobotParams:
     def __post_init__(self) -> None:
         for name in ("speed", "accel"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0 \
-                    or not math.isfinite(v):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not v > 0
+                or not math.isfinite(v)
+            ):
                 raise ParameterError(f"robot {name} must be a positive number, got {v!r}")
             object.__setattr__(self, name, float(v))
         if self.jerk is not None:
-            if isinstance(self.jerk, bool) or not isinstance(self.jerk, int | float) \
-                    or not self.jerk > 0 or not math.isfinite(self.jerk):
-                raise ParameterError(f"robot jerk must be a positive number or None, "
-                                     f"got {self.jerk!r}")
+            if (
+                isinstance(self.jerk, bool)
+                or not isinstance(self.jerk, int | float)
+                or not self.jerk > 0
+                or not math.isfinite(self.jerk)
+            ):
+                raise ParameterError(
+                    f"robot jerk must be a positive number or None, got {self.jerk!r}"
+                )
             object.__setattr__(self, "jerk", float(self.jerk))
         for name in ("blend", "weld", "gun_close", "gun_open"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0 \
-                    or not math.isfinite(v):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not v >= 0
+                or not math.isfinite(v)
+            ):
                 raise ParameterError(f"robot {name} must be a number >= 0, got {v!r}")
             object.__setattr__(self, name, float(v))
         if self.reference is not None:
             object.__setattr__(self, "reference", _vector(self.reference, "robot reference"))
         if self.engine not in ENGINES:
-            raise ParameterError(f"robot engine must be one of {', '.join(ENGINES)}, "
-                                 f"got {self.engine!r}")
+            raise ParameterError(
+                f"robot engine must be one of {', '.join(ENGINES)}, got {self.engine!r}"
+            )
 
     @property
     def poses(self) -> PoseParams:

@@ -64,8 +64,9 @@ def transport(x: np.ndarray, z_from: np.ndarray, z_to: np.ndarray) -> np.ndarray
         return zero_axis(z_to)  # opposite axes: no smallest rotation
     k = axis / s
     angle = math.atan2(s, c)
-    xr = (x * math.cos(angle) + np.cross(k, x) * math.sin(angle)
-          + k * (k @ x) * (1 - math.cos(angle)))
+    xr = (
+        x * math.cos(angle) + np.cross(k, x) * math.sin(angle) + k * (k @ x) * (1 - math.cos(angle))
+    )
     p = project(xr, z_to)
     return p if p is not None else zero_axis(z_to)
 
@@ -82,16 +83,18 @@ def rotation_deg(x: np.ndarray, z: np.ndarray) -> float:
     return 180.0 if a <= -180.0 + 1e-12 else (0.0 if abs(a) < 1e-12 else a)
 
 
-def nearest_normals(triangles: np.ndarray, points: np.ndarray, towards: np.ndarray
-                    ) -> list[np.ndarray | None]:
+def nearest_normals(
+    triangles: np.ndarray, points: np.ndarray, towards: np.ndarray
+) -> list[np.ndarray | None]:
     """Per point: the unit normal of the nearest triangle, signed towards the matching row of
     ``towards``; ``None`` where that side is undefined (``towards`` in the triangle's plane)."""
     import trimesh
 
     tris = np.asarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    mesh = trimesh.Trimesh(vertices=tris.reshape(-1, 3),
-                           faces=np.arange(len(tris) * 3).reshape(-1, 3), process=False)
+    mesh = trimesh.Trimesh(
+        vertices=tris.reshape(-1, 3), faces=np.arange(len(tris) * 3).reshape(-1, 3), process=False
+    )
     _, _, tri_ids = trimesh.proximity.closest_point(mesh, pts)
     out: list[np.ndarray | None] = []
     for point, goal, tri_id in zip(pts, np.asarray(towards).reshape(-1, 3), tri_ids):
@@ -103,14 +106,18 @@ def nearest_normals(triangles: np.ndarray, points: np.ndarray, towards: np.ndarr
     return out
 
 
-def joint_normals(joints: Sequence[PlanJoint], triangles: np.ndarray | None
-                  ) -> list[tuple[np.ndarray, str]]:
+def joint_normals(
+    joints: Sequence[PlanJoint], triangles: np.ndarray | None
+) -> list[tuple[np.ndarray, str]]:
     """(unit normal, source) per joint: the joint's own, the nearest mesh face's, or +Z."""
     missing = [j for j in joints if j.normal is None and j.virtual is not None]
     from_mesh: dict[str, np.ndarray | None] = {}
     if missing and triangles is not None and len(triangles):
-        found = nearest_normals(triangles, np.array([j.position for j in missing]),
-                                np.array([j.virtual for j in missing]))
+        found = nearest_normals(
+            triangles,
+            np.array([j.position for j in missing]),
+            np.array([j.virtual for j in missing]),
+        )
         from_mesh = dict(zip((j.id for j in missing), found))
     out = []
     for j in joints:
@@ -120,20 +127,30 @@ def joint_normals(joints: Sequence[PlanJoint], triangles: np.ndarray | None
             continue
         n_mesh = from_mesh.get(j.id)
         if n_mesh is not None:
-            log.warning("joint %s has no normal: using the nearest mesh face's, "
-                        "(%.3f, %.3f, %.3f), towards its virtual joint", j.id, *n_mesh)
+            log.warning(
+                "joint %s has no normal: using the nearest mesh face's, "
+                "(%.3f, %.3f, %.3f), towards its virtual joint",
+                j.id,
+                *n_mesh,
+            )
             out.append((n_mesh, "mesh"))
         else:
-            log.warning("joint %s has no normal and no mesh face tells its side: tool z "
-                        "points down (normal +Z)", j.id)
+            log.warning(
+                "joint %s has no normal and no mesh face tells its side: tool z "
+                "points down (normal +Z)",
+                j.id,
+            )
             out.append((np.array([0.0, 0.0, 1.0]), "default"))
     return out
 
 
-def compute_poses(joints: Sequence[PlanJoint], sequence: Sequence[str],
-                  params: PoseParams | None = None,
-                  references: Mapping[str, np.ndarray | None] | None = None,
-                  triangles: np.ndarray | None = None) -> tuple[WeldPose, ...]:
+def compute_poses(
+    joints: Sequence[PlanJoint],
+    sequence: Sequence[str],
+    params: PoseParams | None = None,
+    references: Mapping[str, np.ndarray | None] | None = None,
+    triangles: np.ndarray | None = None,
+) -> tuple[WeldPose, ...]:
     """The tool pose of every joint, in ``joints`` order, visited in ``sequence`` order.
 
     ``references``: per-joint reference directions by id; ``triangles`` (m, 3, 3): the
@@ -165,7 +182,13 @@ def compute_poses(joints: Sequence[PlanJoint], sequence: Sequence[str],
         if x is None:
             x = zero_axis(z)
         r = tool_matrix(z, x)
-        poses[jid] = WeldPose(jid, np.asarray(by_id[jid].position, dtype=np.float64).copy(),
-                              matrix_to_quaternion(r), rotation_deg(x, z), n, source)
+        poses[jid] = WeldPose(
+            jid,
+            np.asarray(by_id[jid].position, dtype=np.float64).copy(),
+            matrix_to_quaternion(r),
+            rotation_deg(x, z),
+            n,
+            source,
+        )
         prev_x, prev_z = x, z
     return tuple(poses[j.id] for j in joints)

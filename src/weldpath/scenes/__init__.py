@@ -18,8 +18,15 @@ from pathlib import Path
 from weldpath.errors import ParameterError
 from weldpath.outputs.atomic import atomic_write_bytes
 
-__all__ = ["DATA_SCENES", "GENERATED_SCENES", "SCENES", "Scene", "get_scene", "scene_description",
-           "write_scene"]
+__all__ = [
+    "DATA_SCENES",
+    "GENERATED_SCENES",
+    "SCENES",
+    "Scene",
+    "get_scene",
+    "scene_description",
+    "write_scene",
+]
 
 SCENES: tuple[str, ...] = ("paper", "fixture", "biw")
 #: the scenes shipped as package data (fixed joints; no ``welds`` / ``seed``)
@@ -109,8 +116,13 @@ def get_scene(name: str, welds: int | None = None, seed: int = 0) -> Scene:
         count = DEFAULT_WELDS if welds is None else welds
         folder = _cache_root() / f"{name}-w{count}-s{seed}"
         paths = _write_files(_generated_files(name, count, seed), folder, only_changed=True)
-        return Scene(name, tuple(paths[:-1]), paths[-1], _DESCRIPTIONS[name],
-                     sample_welds(count, seed).sealed_ids)
+        return Scene(
+            name,
+            tuple(paths[:-1]),
+            paths[-1],
+            _DESCRIPTIONS[name],
+            sample_welds(count, seed).sealed_ids,
+        )
     folder = _data_dir(name)
     return Scene(
         name=name,
@@ -120,8 +132,9 @@ def get_scene(name: str, welds: int | None = None, seed: int = 0) -> Scene:
     )
 
 
-def write_scene(name: str, out_dir: str | os.PathLike[str], welds: int | None = None,
-                seed: int = 0) -> list[Path]:
+def write_scene(
+    name: str, out_dir: str | os.PathLike[str], welds: int | None = None, seed: int = 0
+) -> list[Path]:
     """Write scene ``name``'s mesh files and ``joints.csv`` into ``out_dir`` (created if needed).
 
     Data scenes are copied from the package; ``biw`` is generated with ``welds`` spot welds

@@ -139,8 +139,9 @@ def _sealed_count(welds: int) -> int:
     return (3 * welds + 50) // 100
 
 
-def _pick(lines: list[WeldLine], count: int, rng: np.random.Generator
-          ) -> tuple[float, list[tuple[int, np.ndarray]]]:
+def _pick(
+    lines: list[WeldLine], count: int, rng: np.random.Generator
+) -> tuple[float, list[tuple[int, np.ndarray]]]:
     """Choose ``count`` weld sites on ``lines``: (pitch, [(line index, arc lengths), ...])."""
     if count == 0:
         return MAX_PITCH, []

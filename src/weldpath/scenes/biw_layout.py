@@ -54,11 +54,21 @@ Y_WHEELHOUSE = 620.0  #: inner wall of the wheelhouses
 CROSS_X = (1700.0, 2500.0)  #: seat cross members
 TUNNEL = (120.0, 170.0, 330.0)  #: tunnel top half-width, foot half-width, top height
 QUARTER_WINDOW = (2950.0, 3400.0, 960.0, 1220.0)  #: x0, x1, z0, z1
-SKIN_OUTLINE = np.array([  # body side outer panel, (x, z), one closed polygon
-    (20.0, 200.0), (850.0, 200.0), (850.0, 30.0), (3450.0, 30.0), (3450.0, 200.0),
-    (4390.0, 200.0), (4390.0, 1000.0), (3550.0, 1390.0), (1650.0, 1390.0), (1150.0, 880.0),
-    (20.0, 860.0),
-])
+SKIN_OUTLINE = np.array(
+    [  # body side outer panel, (x, z), one closed polygon
+        (20.0, 200.0),
+        (850.0, 200.0),
+        (850.0, 30.0),
+        (3450.0, 30.0),
+        (3450.0, 200.0),
+        (4390.0, 200.0),
+        (4390.0, 1000.0),
+        (3550.0, 1390.0),
+        (1650.0, 1390.0),
+        (1150.0, 880.0),
+        (20.0, 860.0),
+    ]
+)
 
 X, Y, Z = np.eye(3)
 
@@ -84,16 +94,22 @@ def _a_upper_rear(x: float | None = None, z: float | None = None) -> float:
 
 def front_aperture() -> np.ndarray:
     """(x, z) polygon of the front door aperture: A, B pillars, sill and roof rail faces."""
-    return np.array([
-        (A_LOWER_X[1], SILL_Z[1]), (B_X[0], SILL_Z[1]), (B_X[0], Z_RAIL[0]),
-        (_a_upper_rear(z=Z_RAIL[0]), Z_RAIL[0]), (A_LOWER_X[1], _a_upper_rear(x=A_LOWER_X[1])),
-    ])
+    return np.array(
+        [
+            (A_LOWER_X[1], SILL_Z[1]),
+            (B_X[0], SILL_Z[1]),
+            (B_X[0], Z_RAIL[0]),
+            (_a_upper_rear(z=Z_RAIL[0]), Z_RAIL[0]),
+            (A_LOWER_X[1], _a_upper_rear(x=A_LOWER_X[1])),
+        ]
+    )
 
 
 def rear_aperture() -> np.ndarray:
     """(x, z) polygon of the rear door aperture between B and C pillars."""
-    return np.array([(B_X[1], SILL_Z[1]), (C_X[0], SILL_Z[1]), (C_X[0], Z_RAIL[0]),
-                     (B_X[1], Z_RAIL[0])])
+    return np.array(
+        [(B_X[1], SILL_Z[1]), (C_X[0], SILL_Z[1]), (C_X[0], Z_RAIL[0]), (B_X[1], Z_RAIL[0])]
+    )
 
 
 def _side_sections() -> list[Part]:
@@ -103,45 +119,120 @@ def _side_sections() -> list[Part]:
     a_rear_top = float(fa[3, 0])
     zs = sum(SILL_Z) / 2
     parts = [
-        box_section("sill_r", _xz(SILL_X[0], zs, yc), _xz(SILL_X[1], zs, yc), Y, 100.0, 140.0, {
-                        "-b": [(0.0, SILL_X[1] - SILL_X[0])],
-                        "+b": [(A_LOWER_X[1] - SILL_X[0], B_X[0] - SILL_X[0]),
-                               (B_X[1] - SILL_X[0], C_X[0] - SILL_X[0])],
-                    }),
-        box_section("a_lower_r", _xz(sum(A_LOWER_X) / 2, SILL_Z[1], yc),
-                    _xz(sum(A_LOWER_X) / 2, 900.0, yc), Y, 100.0, 100.0,
-                    {"+b": [(0.0, 600.0)], "-b": [(0.0, 630.0)]}),
-        box_section("b_pillar_r", _xz(sum(B_X) / 2, SILL_Z[1], yc),
-                    _xz(sum(B_X) / 2, Z_RAIL[0], yc), Y, 100.0, 100.0,
-                    {"+b": [(0.0, 1120.0)], "-b": [(0.0, 1120.0)]}),
-        box_section("c_pillar_r", _xz(sum(C_X) / 2, SILL_Z[1], yc),
-                    _xz(sum(C_X) / 2, Z_RAIL[0], yc), Y, 100.0, 100.0,
-                    {"+b": [(0.0, 1120.0)], "-b": [(0.0, 1120.0)]}),
-        box_section("roof_rail_r", _xz(1650.0, sum(Z_RAIL) / 2, yc),
-                    _xz(3550.0, sum(Z_RAIL) / 2, yc), Y, 100.0, 100.0, {
-                        # b = t x a = x x y = +z: "-b" hangs into the door apertures
-                        "-b": [(a_rear_top + 20.0 - 1650.0, B_X[0] - 1650.0),
-                               (B_X[1] - 1650.0, C_X[0] - 1650.0)],
-                        "-a": [(110.0, 1790.0)],
-                    }),
-        box_section("front_rail_r", _xz(10.0, 310.0, 430.0), _xz(X_DASH, 310.0, 430.0), Y,
-                    100.0, 120.0, {"+b": [(100.0, 1090.0)], "-b": [(100.0, 1090.0)]}),
-        box_section("floor_rail_r", _xz(X_DASH, 120.0, 430.0), _xz(X_KICK, 120.0, 430.0), Z,
-                    60.0, 100.0, {"+b": [(0.0, 1900.0)], "-b": [(0.0, 1900.0)]}),
-        box_section("rear_rail_r", _xz(X_KICK, 280.0, 480.0), _xz(X_REAR, 280.0, 480.0), Z,
-                    100.0, 100.0, {"+b": [(0.0, 1120.0), (1270.0, 1390.0)], "-b": [(0.0, 1390.0)]}),
+        box_section(
+            "sill_r",
+            _xz(SILL_X[0], zs, yc),
+            _xz(SILL_X[1], zs, yc),
+            Y,
+            100.0,
+            140.0,
+            {
+                "-b": [(0.0, SILL_X[1] - SILL_X[0])],
+                "+b": [
+                    (A_LOWER_X[1] - SILL_X[0], B_X[0] - SILL_X[0]),
+                    (B_X[1] - SILL_X[0], C_X[0] - SILL_X[0]),
+                ],
+            },
+        ),
+        box_section(
+            "a_lower_r",
+            _xz(sum(A_LOWER_X) / 2, SILL_Z[1], yc),
+            _xz(sum(A_LOWER_X) / 2, 900.0, yc),
+            Y,
+            100.0,
+            100.0,
+            {"+b": [(0.0, 600.0)], "-b": [(0.0, 630.0)]},
+        ),
+        box_section(
+            "b_pillar_r",
+            _xz(sum(B_X) / 2, SILL_Z[1], yc),
+            _xz(sum(B_X) / 2, Z_RAIL[0], yc),
+            Y,
+            100.0,
+            100.0,
+            {"+b": [(0.0, 1120.0)], "-b": [(0.0, 1120.0)]},
+        ),
+        box_section(
+            "c_pillar_r",
+            _xz(sum(C_X) / 2, SILL_Z[1], yc),
+            _xz(sum(C_X) / 2, Z_RAIL[0], yc),
+            Y,
+            100.0,
+            100.0,
+            {"+b": [(0.0, 1120.0)], "-b": [(0.0, 1120.0)]},
+        ),
+        box_section(
+            "roof_rail_r",
+            _xz(1650.0, sum(Z_RAIL) / 2, yc),
+            _xz(3550.0, sum(Z_RAIL) / 2, yc),
+            Y,
+            100.0,
+            100.0,
+            {
+                # b = t x a = x x y = +z: "-b" hangs into the door apertures
+                "-b": [
+                    (a_rear_top + 20.0 - 1650.0, B_X[0] - 1650.0),
+                    (B_X[1] - 1650.0, C_X[0] - 1650.0),
+                ],
+                "-a": [(110.0, 1790.0)],
+            },
+        ),
+        box_section(
+            "front_rail_r",
+            _xz(10.0, 310.0, 430.0),
+            _xz(X_DASH, 310.0, 430.0),
+            Y,
+            100.0,
+            120.0,
+            {"+b": [(100.0, 1090.0)], "-b": [(100.0, 1090.0)]},
+        ),
+        box_section(
+            "floor_rail_r",
+            _xz(X_DASH, 120.0, 430.0),
+            _xz(X_KICK, 120.0, 430.0),
+            Z,
+            60.0,
+            100.0,
+            {"+b": [(0.0, 1900.0)], "-b": [(0.0, 1900.0)]},
+        ),
+        box_section(
+            "rear_rail_r",
+            _xz(X_KICK, 280.0, 480.0),
+            _xz(X_REAR, 280.0, 480.0),
+            Z,
+            100.0,
+            100.0,
+            {"+b": [(0.0, 1120.0), (1270.0, 1390.0)], "-b": [(0.0, 1390.0)]},
+        ),
     ]
     t, _ = a_upper_frame()
     p0, p1 = A_UPPER
     # the upper A pillar: its flanges run from the cowl / hinge pillar to the roof rail
     s0 = (900.0 - p0[1]) / t[1] + 20.0
     s1 = (Z_RAIL[0] - p0[1]) / t[1] - 60.0
-    parts.append(box_section("a_upper_r", _xz(p0[0], p0[1], yc), _xz(p1[0], p1[1], yc), Y,
-                             100.0, 100.0, {"-b": [(s0, s1)], "+b": [(s0, s1)]}))
+    parts.append(
+        box_section(
+            "a_upper_r",
+            _xz(p0[0], p0[1], yc),
+            _xz(p1[0], p1[1], yc),
+            Y,
+            100.0,
+            100.0,
+            {"-b": [(s0, s1)], "+b": [(s0, s1)]},
+        )
+    )
     for k, xc in enumerate(CROSS_X):  # seat cross members from the tunnel to the sill
-        parts.append(box_section(f"seat_cross{k}_r", _xz(xc, 190.0, TUNNEL[1]),
-                                 _xz(xc, 190.0, Y_TUBE[0]), Z, 80.0, 80.0,
-                                 {"+b": [(15.0, 595.0)], "-b": [(15.0, 595.0)]}))
+        parts.append(
+            box_section(
+                f"seat_cross{k}_r",
+                _xz(xc, 190.0, TUNNEL[1]),
+                _xz(xc, 190.0, Y_TUBE[0]),
+                Z,
+                80.0,
+                80.0,
+                {"+b": [(15.0, 595.0)], "-b": [(15.0, 595.0)]},
+            )
+        )
     for k, centre in enumerate(WHEELS):
         parts.append(wheelhouse(f"wheelhouse{k}_r", centre, WHEEL_R, Y_WHEELHOUSE, Y_SKIN))
     return parts
@@ -151,13 +242,13 @@ def _centre_sections() -> list[Part]:
     """Closed box sections across the car."""
     half = Y_TUBE[1]
 
-    def across(name: str, x: float, z: float, y: float, w: float, h: float, reach: float
-               ) -> Part:
+    def across(name: str, x: float, z: float, y: float, w: float, h: float, reach: float) -> Part:
         # axis -y -> +y, a = z, b = t x a = y x z = +x: "+-b" flanges stick out fore and aft,
         # over |y| <= reach (clear of the sections the member runs into)
         flange = [(y - reach, y + reach)]
-        return box_section(name, np.array([x, -y, z]), np.array([x, y, z]), Z, h, w,
-                           {"+b": flange, "-b": flange})
+        return box_section(
+            name, np.array([x, -y, z]), np.array([x, y, z]), Z, h, w, {"+b": flange, "-b": flange}
+        )
 
     return [
         across("cowl", X_DASH + 50.0, 840.0, half, 100.0, 80.0, 765.0),
@@ -171,8 +262,14 @@ def _centre_sections() -> list[Part]:
 def _floor_profile() -> np.ndarray:
     """(y, z) cross-line of the floor pan with its tunnel, from one sill to the other."""
     top, foot, height = TUNNEL
-    knots = [(-Y_TUBE[0], Z_FLOOR), (-foot, Z_FLOOR), (-top, height), (top, height),
-             (foot, Z_FLOOR), (Y_TUBE[0], Z_FLOOR)]
+    knots = [
+        (-Y_TUBE[0], Z_FLOOR),
+        (-foot, Z_FLOOR),
+        (-top, height),
+        (top, height),
+        (foot, Z_FLOOR),
+        (Y_TUBE[0], Z_FLOOR),
+    ]
     pieces = []
     for (y0, z0), (y1, z1) in itertools.pairwise(knots):
         n = max(2, int(np.ceil(np.hypot(y1 - y0, z1 - z0) / PITCH)) + 1)
@@ -200,15 +297,17 @@ def _sheets() -> list[Part]:
     dx = float(np.sqrt(WHEEL_R**2 - (Z_REAR_FLOOR - zw) ** 2))
     xs = axis_values(X_KICK, X_REAR, SHEET_PITCH, (xw - dx, xw + dx))
     ys = axis_values(-Y_SKIN, Y_SKIN, SHEET_PITCH, (-Y_WHEELHOUSE, Y_WHEELHOUSE))
-    pts = np.stack(np.broadcast_arrays(xs[:, None], ys[None, :], np.full((len(xs), len(ys)),
-                                                                         Z_REAR_FLOOR)), -1)
+    pts = np.stack(
+        np.broadcast_arrays(xs[:, None], ys[None, :], np.full((len(xs), len(ys)), Z_REAR_FLOOR)), -1
+    )
     cx, cy = (xs[:-1] + xs[1:]) / 2, (ys[:-1] + ys[1:]) / 2
     cut = (np.abs(cx[:, None] - xw) < dx) & (np.abs(cy[None, :]) > Y_WHEELHOUSE)
     parts.append(sheet("rear_floor", pts, ~cut))
     xs = axis_values(1650.0, 3550.0, SHEET_PITCH)
     ys = axis_values(-Y_TUBE[1], Y_TUBE[1], SHEET_PITCH)
-    pts = np.stack(np.broadcast_arrays(xs[:, None], ys[None, :], np.full((len(xs), len(ys)),
-                                                                         Z_ROOF)), -1)
+    pts = np.stack(
+        np.broadcast_arrays(xs[:, None], ys[None, :], np.full((len(xs), len(ys)), Z_ROOF)), -1
+    )
     parts.append(sheet("roof", pts))
     return parts
 
@@ -219,21 +318,25 @@ def _skin() -> Part:
     x0, x1, z0, z1 = QUARTER_WINDOW
     breaks_x = (*outline[:, 0], *front_aperture()[:, 0], *rear_aperture()[:, 0], x0, x1)
     breaks_z = (*outline[:, 1], *front_aperture()[:, 1], z0, z1)
-    xs = axis_values(float(outline[:, 0].min()), float(outline[:, 0].max()), SKIN_PITCH,
-                     tuple(breaks_x))
-    zs = axis_values(float(outline[:, 1].min()), float(outline[:, 1].max()), SKIN_PITCH,
-                     tuple(breaks_z))
+    xs = axis_values(
+        float(outline[:, 0].min()), float(outline[:, 0].max()), SKIN_PITCH, tuple(breaks_x)
+    )
+    zs = axis_values(
+        float(outline[:, 1].min()), float(outline[:, 1].max()), SKIN_PITCH, tuple(breaks_z)
+    )
     cx, cz = np.meshgrid((xs[:-1] + xs[1:]) / 2, (zs[:-1] + zs[1:]) / 2, indexing="ij")
     centres = np.column_stack([cx.ravel(), cz.ravel()])
     keep = inside_polygon(outline, centres)
     for hole in (front_aperture(), rear_aperture()):
         keep &= ~inside_polygon(hole, centres)
-    keep &= ~((centres[:, 0] > x0) & (centres[:, 0] < x1) & (centres[:, 1] > z0)
-              & (centres[:, 1] < z1))
+    keep &= ~(
+        (centres[:, 0] > x0) & (centres[:, 0] < x1) & (centres[:, 1] > z0) & (centres[:, 1] < z1)
+    )
     for xw, zw in WHEELS:
         keep &= np.hypot(centres[:, 0] - xw, centres[:, 1] - zw) > WHEEL_R
-    pts = np.stack(np.broadcast_arrays(xs[:, None], np.full((len(xs), len(zs)), Y_SKIN),
-                                       zs[None, :]), -1)
+    pts = np.stack(
+        np.broadcast_arrays(xs[:, None], np.full((len(xs), len(zs)), Y_SKIN), zs[None, :]), -1
+    )
     return sheet("body_side_r", pts, keep.reshape(cx.shape))
 
 
@@ -241,46 +344,89 @@ def _joint_lines() -> tuple[list[WeldLine], list[WeldLine]]:
     """Joint lines between sheets and sections: (right-hand side lines, centre lines)."""
     ys, yo = (TUNNEL[1] + 30.0, Y_TUBE[0] - 30.0), Y_SKIN
     side: list[WeldLine] = []
-    gaps = [(X_DASH + 20.0, CROSS_X[0] - 80.0), (CROSS_X[0] + 80.0, CROSS_X[1] - 80.0),
-            (CROSS_X[1] + 80.0, X_KICK - 20.0)]
+    gaps = [
+        (X_DASH + 20.0, CROSS_X[0] - 80.0),
+        (CROSS_X[0] + 80.0, CROSS_X[1] - 80.0),
+        (CROSS_X[1] + 80.0, X_KICK - 20.0),
+    ]
     for k, (x0, x1) in enumerate(gaps):
         # floor flange on the sill's inner wall, welded from the cabin; tunnel feet on the floor
-        side.append(straight_line(f"floor_sill{k}_r", _xz(x0, 160.0, Y_TUBE[0]),
-                                  _xz(x1, 160.0, Y_TUBE[0]), -Y))
-        side.append(straight_line(f"tunnel{k}_r", _xz(x0, Z_FLOOR, TUNNEL[1] + 25.0),
-                                  _xz(x1, Z_FLOOR, TUNNEL[1] + 25.0), Z))
+        side.append(
+            straight_line(
+                f"floor_sill{k}_r", _xz(x0, 160.0, Y_TUBE[0]), _xz(x1, 160.0, Y_TUBE[0]), -Y
+            )
+        )
+        side.append(
+            straight_line(
+                f"tunnel{k}_r",
+                _xz(x0, Z_FLOOR, TUNNEL[1] + 25.0),
+                _xz(x1, Z_FLOOR, TUNNEL[1] + 25.0),
+                Z,
+            )
+        )
     side += [
-        straight_line("dash_floor_r", np.array([X_DASH, ys[0], 162.5]),
-                      np.array([X_DASH, ys[1], 162.5]), X),
-        straight_line("kick_up_r", np.array([X_KICK, ys[0], 162.5]),
-                      np.array([X_KICK, ys[1], 162.5]), -X),
-        straight_line("roof_rail_r", np.array([1770.0, 830.0, Z_ROOF]),
-                      np.array([3430.0, 830.0, Z_ROOF]), Z),
+        straight_line(
+            "dash_floor_r", np.array([X_DASH, ys[0], 162.5]), np.array([X_DASH, ys[1], 162.5]), X
+        ),
+        straight_line(
+            "kick_up_r", np.array([X_KICK, ys[0], 162.5]), np.array([X_KICK, ys[1], 162.5]), -X
+        ),
+        straight_line(
+            "roof_rail_r", np.array([1770.0, 830.0, Z_ROOF]), np.array([3430.0, 830.0, Z_ROOF]), Z
+        ),
         straight_line("side_sill_r", np.array([880.0, yo, 50.0]), np.array([3420.0, yo, 50.0]), Y),
-        straight_line("side_rail_r", np.array([1770.0, yo, 1340.0]),
-                      np.array([3430.0, yo, 1340.0]), Y),
+        straight_line(
+            "side_rail_r", np.array([1770.0, yo, 1340.0]), np.array([3430.0, yo, 1340.0]), Y
+        ),
     ]
-    for name, x in (("side_a", sum(A_LOWER_X) / 2), ("side_b", sum(B_X) / 2),
-                    ("side_c", sum(C_X) / 2)):
-        side.append(straight_line(f"{name}_r", np.array([x, yo, 230.0]),
-                                  np.array([x, yo, 840.0 if name == "side_a" else 1240.0]), Y))
+    for name, x in (
+        ("side_a", sum(A_LOWER_X) / 2),
+        ("side_b", sum(B_X) / 2),
+        ("side_c", sum(C_X) / 2),
+    ):
+        side.append(
+            straight_line(
+                f"{name}_r",
+                np.array([x, yo, 230.0]),
+                np.array([x, yo, 840.0 if name == "side_a" else 1240.0]),
+                Y,
+            )
+        )
     x0, x1, z0, z1 = QUARTER_WINDOW
-    loop = np.array([(x0 - 12.5, z0 - 12.5), (x1 + 12.5, z0 - 12.5), (x1 + 12.5, z1 + 12.5),
-                     (x0 - 12.5, z1 + 12.5), (x0 - 12.5, z0 - 12.5)])
+    loop = np.array(
+        [
+            (x0 - 12.5, z0 - 12.5),
+            (x1 + 12.5, z0 - 12.5),
+            (x1 + 12.5, z1 + 12.5),
+            (x0 - 12.5, z1 + 12.5),
+            (x0 - 12.5, z0 - 12.5),
+        ]
+    )
     pts = np.column_stack([loop[:, 0], np.full(len(loop), yo), loop[:, 1]])
     side.append(WeldLine("quarter_window_r", pts, np.tile(Y, (4, 1))))
     # unreachable on purpose: the sill's inner wall welded from inside the closed sill
-    side.append(straight_line("sill_inside_r", _xz(900.0, 90.0, Y_TUBE[0]),
-                              _xz(3400.0, 90.0, Y_TUBE[0]), Y, sealed=True))
+    side.append(
+        straight_line(
+            "sill_inside_r",
+            _xz(900.0, 90.0, Y_TUBE[0]),
+            _xz(3400.0, 90.0, Y_TUBE[0]),
+            Y,
+            sealed=True,
+        )
+    )
     centre = [
-        straight_line("dash_cowl", np.array([X_DASH, -750.0, 787.5]),
-                      np.array([X_DASH, 750.0, 787.5]), X),
-        straight_line("roof_front", np.array([1700.0, -760.0, Z_ROOF]),
-                      np.array([1700.0, 760.0, Z_ROOF]), Z),
-        straight_line("roof_rear", np.array([3500.0, -760.0, Z_ROOF]),
-                      np.array([3500.0, 760.0, Z_ROOF]), Z),
-        straight_line("rear_panel", np.array([X_REAR, -860.0, 342.5]),
-                      np.array([X_REAR, 860.0, 342.5]), -X),
+        straight_line(
+            "dash_cowl", np.array([X_DASH, -750.0, 787.5]), np.array([X_DASH, 750.0, 787.5]), X
+        ),
+        straight_line(
+            "roof_front", np.array([1700.0, -760.0, Z_ROOF]), np.array([1700.0, 760.0, Z_ROOF]), Z
+        ),
+        straight_line(
+            "roof_rear", np.array([3500.0, -760.0, Z_ROOF]), np.array([3500.0, 760.0, Z_ROOF]), Z
+        ),
+        straight_line(
+            "rear_panel", np.array([X_REAR, -860.0, 342.5]), np.array([X_REAR, 860.0, 342.5]), -X
+        ),
     ]
     return side, centre
 

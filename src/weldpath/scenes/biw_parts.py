@@ -66,8 +66,13 @@ class Part:
     shell: trimesh.Trimesh | None = None
     lines: tuple[WeldLine, ...] = field(default_factory=tuple)
 
-    def moved(self, scale: np.ndarray, shift: np.ndarray, name: str | None = None,
-              lines: tuple[WeldLine, ...] | None = None) -> Part:
+    def moved(
+        self,
+        scale: np.ndarray,
+        shift: np.ndarray,
+        name: str | None = None,
+        lines: tuple[WeldLine, ...] | None = None,
+    ) -> Part:
         """This part scaled per axis by ``scale`` (+-1) and shifted by ``shift``."""
         flip = bool(np.prod(scale) < 0)
 
@@ -76,14 +81,19 @@ class Part:
             return trimesh.Trimesh(mesh.vertices * scale + shift, faces, process=False)
 
         shell = None if self.shell is None else move(self.shell)
-        return Part(name or self.name, move(self.mesh), shell,
-                    self.lines if lines is None else lines)
+        return Part(
+            name or self.name, move(self.mesh), shell, self.lines if lines is None else lines
+        )
 
     def mirrored(self) -> Part:
         """The mirror image in the car's centre plane y = 0 (faces re-wound to stay outward)."""
         name = self.name[:-2] + "_l" if self.name.endswith("_r") else self.name + "_l"
-        return self.moved(np.array([1.0, -1.0, 1.0]), np.zeros(3), name,
-                          tuple(line.mirrored() for line in self.lines))
+        return self.moved(
+            np.array([1.0, -1.0, 1.0]),
+            np.zeros(3),
+            name,
+            tuple(line.mirrored() for line in self.lines),
+        )
 
 
 def _count(length: float, pitch: float) -> int:
@@ -193,8 +203,14 @@ def inside_polygon(polygon: np.ndarray, points: np.ndarray) -> np.ndarray:
     return inside
 
 
-def wheelhouse(name: str, centre_xz: tuple[float, float], radius: float, y_inner: float,
-               y_outer: float, pitch: float = 25.0) -> Part:
+def wheelhouse(
+    name: str,
+    centre_xz: tuple[float, float],
+    radius: float,
+    y_inner: float,
+    y_outer: float,
+    pitch: float = 25.0,
+) -> Part:
     """A wheelhouse: a half cylinder over the wheel (axis along y) and its inner side wall.
 
     Its weld lines run around the arch on the wheel side of the cylinder: one next to the
@@ -212,10 +228,15 @@ def wheelhouse(name: str, centre_xz: tuple[float, float], radius: float, y_inner
     wall = np.stack(np.broadcast_arrays(ring_x[:, None], np.full_like(wall_z, y_inner), wall_z), -1)
     mb.grid(wall)
     lines = []
-    facet_normals = -unit_rows(np.column_stack([
-        (ring_x[:-1] + ring_x[1:]) / 2 - xc, np.zeros(len(theta) - 1),
-        (ring_z[:-1] + ring_z[1:]) / 2 - zc,
-    ]))
+    facet_normals = -unit_rows(
+        np.column_stack(
+            [
+                (ring_x[:-1] + ring_x[1:]) / 2 - xc,
+                np.zeros(len(theta) - 1),
+                (ring_z[:-1] + ring_z[1:]) / 2 - zc,
+            ]
+        )
+    )
     arc = slice(2, len(theta) - 2)  # leave the feet of the arch alone
     for label, y in (("outer", y_outer - 15.0), ("inner", y_inner + 15.0)):
         pts = np.column_stack([ring_x, np.full_like(ring_x, y), ring_z])[arc]
@@ -228,7 +249,8 @@ def unit_rows(vectors: np.ndarray) -> np.ndarray:
     return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
 
 
-def straight_line(name: str, p0: np.ndarray, p1: np.ndarray, normal: np.ndarray,
-                  sealed: bool = False) -> WeldLine:
+def straight_line(
+    name: str, p0: np.ndarray, p1: np.ndarray, normal: np.ndarray, sealed: bool = False
+) -> WeldLine:
     """A one-segment weld line from ``p0`` to ``p1`` welded from the side of ``normal``."""
     return WeldLine(name, np.array([p0, p1], float), unit(normal)[None, :], sealed=sealed)

@@ -88,6 +88,7 @@ def report(meshes: list[trimesh.Trimesh], normals: np.ndarray) -> dict[str, obje
     order = [ids.index(j) for j in PAPER_SEQUENCE]
     legs = checks.blocked_pairs(mesh, virtual, itertools.pairwise(order), CLEARANCE)
     pairs = checks.blocked_pairs(mesh, virtual, itertools.combinations(range(15), 2), CLEARANCE)
+
     def detour(i: int, j: int) -> float:
         straight = float(np.linalg.norm(virtual[j] - virtual[i]))
         way = checks.one_waypoint_detour(mesh, virtual[i], virtual[j], CLEARANCE, radius=40.0)
@@ -114,8 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         "--out", type=Path, default=DATA_DIR, help="output folder (default: package data)"
     )
     parser.add_argument(
-        "--pictures", type=Path,
-        help="also draw scenes-<name>.png into this folder (biw included)"
+        "--pictures", type=Path, help="also draw scenes-<name>.png into this folder (biw included)"
     )
     parser.add_argument("--report", action="store_true", help="print the constraint measurements")
     args = parser.parse_args(argv)

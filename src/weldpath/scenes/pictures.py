@@ -111,8 +111,10 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
     fig = Figure(figsize=(15, 6.2), dpi=90)
     everything = np.concatenate([p.mesh.vertices for p in model.body])
     lo, hi = everything.min(0), everything.max(0)
-    views = (("whole body", (24.0, -58.0), False), ("cut away: left side and roof removed",
-                                                     (30.0, -62.0), True))
+    views = (
+        ("whole body", (24.0, -58.0), False),
+        ("cut away: left side and roof removed", (30.0, -62.0), True),
+    )
     for k, (label, (elev, azim), cut) in enumerate(views):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
         ax.computed_zorder = False
@@ -133,16 +135,34 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
             base = np.array(matplotlib.colors.to_rgb(colours[kind]))
             triangles.append(mesh.triangles)
             shades.append(np.clip(shade[:, None] * base, 0, 1))
-        ax.add_collection3d(Poly3DCollection(np.concatenate(triangles),
-                                             facecolors=np.concatenate(shades),
-                                             edgecolors="none", linewidths=0.0))
+        ax.add_collection3d(
+            Poly3DCollection(
+                np.concatenate(triangles),
+                facecolors=np.concatenate(shades),
+                edgecolors="none",
+                linewidths=0.0,
+            )
+        )
         if cut:
             reach = points.positions[~points.sealed]
-            ax.scatter(*reach.T, color="red", s=7, depthshade=False, zorder=10,
-                       label=f"{len(reach)} reachable welds")
+            ax.scatter(
+                *reach.T,
+                color="red",
+                s=7,
+                depthshade=False,
+                zorder=10,
+                label=f"{len(reach)} reachable welds",
+            )
             sealed = points.positions[points.sealed]
-            ax.scatter(*sealed.T, color="black", marker="x", s=22, depthshade=False, zorder=11,
-                       label=f"{len(sealed)} welds inside the closed sills")
+            ax.scatter(
+                *sealed.T,
+                color="black",
+                marker="x",
+                s=22,
+                depthshade=False,
+                zorder=11,
+                label=f"{len(sealed)} welds inside the closed sills",
+            )
             ax.legend(loc="upper left", fontsize=8)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])

@@ -85,7 +85,12 @@ def _push(
 
 @njit(cache=True)
 def _try_two_opt(
-    d: np.ndarray, nb: np.ndarray, t: np.ndarray, pos: np.ndarray, a: int, eps: float,
+    d: np.ndarray,
+    nb: np.ndarray,
+    t: np.ndarray,
+    pos: np.ndarray,
+    a: int,
+    eps: float,
     out: np.ndarray,
 ) -> float:  # pragma: no cover
     """First improving 2-opt move at ``a``; returns the gain (0 if none), touched nodes in out."""
@@ -158,7 +163,12 @@ def _move_segment(
 
 @njit(cache=True)
 def _try_or_opt(
-    d: np.ndarray, nb: np.ndarray, t: np.ndarray, pos: np.ndarray, a: int, eps: float,
+    d: np.ndarray,
+    nb: np.ndarray,
+    t: np.ndarray,
+    pos: np.ndarray,
+    a: int,
+    eps: float,
     out: np.ndarray,
 ) -> float:  # pragma: no cover
     """First improving move of a 1-3 node segment ending at ``a``; returns the gain."""
@@ -213,8 +223,14 @@ def _try_or_opt(
 
 @njit(cache=True)
 def local_search(
-    d: np.ndarray, nb: np.ndarray, t: np.ndarray, pos: np.ndarray, queue: np.ndarray,
-    inq: np.ndarray, head_tail: np.ndarray, eps: float,
+    d: np.ndarray,
+    nb: np.ndarray,
+    t: np.ndarray,
+    pos: np.ndarray,
+    queue: np.ndarray,
+    inq: np.ndarray,
+    head_tail: np.ndarray,
+    eps: float,
 ) -> float:  # pragma: no cover
     """Improve until no queued node has an improving move; return the total gain."""
     n = t.shape[0]

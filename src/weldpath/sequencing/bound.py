@@ -135,8 +135,11 @@ def ascent(
                 break
         if tour:
             return best, k, True
-        tk = t1 * ((k - 1) * (2 * m - 5) / (2 * (m - 1)) - (k - 2)
-                   + (k - 1) * (k - 2) / (2 * (m - 1) * (m - 2)))
+        tk = t1 * (
+            (k - 1) * (2 * m - 5) / (2 * (m - 1))
+            - (k - 2)
+            + (k - 1) * (k - 2) / (2 * (m - 1) * (m - 2))
+        )
         for i in range(n):
             g = deg[i] - 2.0
             pi[i] += tk * (0.6 * g + 0.4 * g_prev[i])

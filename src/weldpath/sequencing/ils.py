@@ -119,8 +119,15 @@ class ILSSequencer:
         if problem.n < p.exact_below:
             res = ExactSequencer()(problem, ExactParams(max_joints=max(problem.n, 2)))
             stats = {**res.stats, "solved_by": "exact (n < exact_below)"}
-            return make_result(problem, res.order, sequencer=self.name, optimal=True,
-                               time_s=time.perf_counter() - t0, iterations=0, stats=stats)
+            return make_result(
+                problem,
+                res.order,
+                sequencer=self.name,
+                optimal=True,
+                time_s=time.perf_counter() - t0,
+                iterations=0,
+                stats=stats,
+            )
         d, dummy, penalty = closed_form(problem)
         m = d.shape[0]
         finite = d[d < penalty]
@@ -129,8 +136,9 @@ class ILSSequencer:
         first = int(gen.integers(m))
         budget = p.kick_budget(m)
         if problem.initial is not None:  # warm start: the order given, as a closed tour
-            tour = np.array(problem.initial if dummy < 0 else (dummy, *problem.initial),
-                            dtype=np.int64)
+            tour = np.array(
+                problem.initial if dummy < 0 else (dummy, *problem.initial), dtype=np.int64
+            )
             budget = max(p.chunk, int(p.warm * budget)) if p.kicks is None else budget
         else:
             tour = ls.nearest_neighbour_tour(d, first)
@@ -155,8 +163,9 @@ class ILSSequencer:
                 break
             if time.perf_counter() - t0 > p.time_limit_s:
                 stopped_by = "time"
-                log.info("ils stopped on its %.1f s time limit after %d kicks", p.time_limit_s,
-                         done)
+                log.info(
+                    "ils stopped on its %.1f s time limit after %d kicks", p.time_limit_s, done
+                )
                 break
         shown.close()
         order = tour_to_order(tour, dummy)
@@ -167,17 +176,23 @@ class ILSSequencer:
             time_s=time.perf_counter() - t0,
             iterations=done,
             history=history,
-            stats={"kicks": done, "improving_kicks": improving, "stopped_by": stopped_by,
-                   "warm_start": problem.initial is not None,
-                   "neighbours": min(p.neighbours, m - 1), "max_segment": seg},
+            stats={
+                "kicks": done,
+                "improving_kicks": improving,
+                "stopped_by": stopped_by,
+                "warm_start": problem.initial is not None,
+                "neighbours": min(p.neighbours, m - 1),
+                "max_segment": seg,
+            },
         )
         if result.stats["missing_legs"]:
             log.warning("ils order uses %d missing legs", result.stats["missing_legs"])
         return result
 
     @staticmethod
-    def _real(length: float, dummy: int, problem: SequenceProblem, d: np.ndarray,
-              penalty: float) -> float:
+    def _real(
+        length: float, dummy: int, problem: SequenceProblem, d: np.ndarray, penalty: float
+    ) -> float:
         """Tour length in problem units (drop the fixed-start dummy's constant leg)."""
         if dummy >= 0 and problem.start is not None:
             length -= float(d[dummy].max())

@@ -65,7 +65,6 @@ RANDOM_BLOCK = 1 << 21
 """Upper bound on the uniforms drawn at once (the kernel runs iteration blocks of this size)."""
 
 
-
 @dataclass(frozen=True)
 class PSOParams:
     """Discrete PSO settings; defaults are the paper's Table 4 (N = 100, M = 50, C1 = C2 = 1.0,
@@ -136,26 +135,50 @@ class PSOParams:
             raise ParameterError("pso needs iterations >= 0 and particles >= 1")
         if min(self.c1, self.c2, self.w) < 0:
             raise ParameterError("pso coefficients c1, c2, w must be >= 0")
-        for name, allowed in (("gbest", GBEST_MODES), ("random", RANDOM_MODES),
-                              ("rounding", ROUNDINGS), ("order", ORDERS),
-                              ("above_one", ABOVE_ONE), ("difference", DIFFERENCES),
-                              ("swap", SWAPS)):
+        for name, allowed in (
+            ("gbest", GBEST_MODES),
+            ("random", RANDOM_MODES),
+            ("rounding", ROUNDINGS),
+            ("order", ORDERS),
+            ("above_one", ABOVE_ONE),
+            ("difference", DIFFERENCES),
+            ("swap", SWAPS),
+        ):
             if getattr(self, name) not in allowed:
-                raise ParameterError(f"pso {name} must be one of {', '.join(allowed)}, "
-                                     f"got {getattr(self, name)!r}")
+                raise ParameterError(
+                    f"pso {name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
+                )
         if self.max_velocity is not None and self.max_velocity < 1:
             raise ParameterError(f"pso max_velocity must be >= 1, got {self.max_velocity}")
 
 
 @njit(cache=True)
 def _swarm(
-    d: np.ndarray, closed: bool, lo: int,
-    pos: np.ndarray, vel: np.ndarray, vlen: np.ndarray,
-    pbest: np.ndarray, pcost: np.ndarray, gbest: np.ndarray, state: np.ndarray,
-    history: np.ndarray, it0: int, u: np.ndarray,
-    w: float, c1: float, c2: float, cap: int,
-    simplify: bool, asynchronous: bool, per_component: bool, rounding: int,
-    sequential: bool, clamp: bool, scatter: bool, nodes: bool,
+    d: np.ndarray,
+    closed: bool,
+    lo: int,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    vlen: np.ndarray,
+    pbest: np.ndarray,
+    pcost: np.ndarray,
+    gbest: np.ndarray,
+    state: np.ndarray,
+    history: np.ndarray,
+    it0: int,
+    u: np.ndarray,
+    w: float,
+    c1: float,
+    c2: float,
+    cap: int,
+    simplify: bool,
+    asynchronous: bool,
+    per_component: bool,
+    rounding: int,
+    sequential: bool,
+    clamp: bool,
+    scatter: bool,
+    nodes: bool,
 ) -> None:  # pragma: no cover
     """Run iterations ``it0 .. it0 + len(u) - 1`` in place; ``u[it, p]`` holds the uniforms of
     particle ``p`` (r1, r2 first); ``state`` is (gBest cost, iteration it was found)."""
@@ -175,28 +198,71 @@ def _swarm(
             r2 = up[1]
             ui = 2
             g = gbest if asynchronous else gref
-            k, ui = scale_append(newv, 0, vel[p], vlen[p], w, buf, rounding, clamp, False,
-                                 up, ui)
+            k, ui = scale_append(newv, 0, vel[p], vlen[p], w, buf, rounding, clamp, False, up, ui)
             if sequential:
                 xb[:] = x
                 _move(xb, newv, k, 0, nodes)
                 kd, ui = _diff(pbest[p], xb, diff, lo, scatter, nodes, up, ui)
                 k0 = k
-                k, ui = scale_append(newv, k, diff, kd, c1 if per_component else c1 * r1,
-                                     buf, rounding, clamp, per_component, up, ui)
+                k, ui = scale_append(
+                    newv,
+                    k,
+                    diff,
+                    kd,
+                    c1 if per_component else c1 * r1,
+                    buf,
+                    rounding,
+                    clamp,
+                    per_component,
+                    up,
+                    ui,
+                )
                 _move(xb, newv, k, k0, nodes)
                 kd, ui = _diff(g, xb, diff, lo, scatter, nodes, up, ui)
                 k0 = k
-                k, ui = scale_append(newv, k, diff, kd, c2 if per_component else c2 * r2,
-                                     buf, rounding, clamp, per_component, up, ui)
+                k, ui = scale_append(
+                    newv,
+                    k,
+                    diff,
+                    kd,
+                    c2 if per_component else c2 * r2,
+                    buf,
+                    rounding,
+                    clamp,
+                    per_component,
+                    up,
+                    ui,
+                )
                 _move(xb, newv, k, k0, nodes)
             else:
                 kd, ui = _diff(pbest[p], x, diff, lo, scatter, nodes, up, ui)
-                k, ui = scale_append(newv, k, diff, kd, c1 if per_component else c1 * r1,
-                                     buf, rounding, clamp, per_component, up, ui)
+                k, ui = scale_append(
+                    newv,
+                    k,
+                    diff,
+                    kd,
+                    c1 if per_component else c1 * r1,
+                    buf,
+                    rounding,
+                    clamp,
+                    per_component,
+                    up,
+                    ui,
+                )
                 kd, ui = _diff(g, x, diff, lo, scatter, nodes, up, ui)
-                k, ui = scale_append(newv, k, diff, kd, c2 if per_component else c2 * r2,
-                                     buf, rounding, clamp, per_component, up, ui)
+                k, ui = scale_append(
+                    newv,
+                    k,
+                    diff,
+                    kd,
+                    c2 if per_component else c2 * r2,
+                    buf,
+                    rounding,
+                    clamp,
+                    per_component,
+                    up,
+                    ui,
+                )
             if ui > up.shape[0]:
                 raise RuntimeError("pso: more uniforms consumed than drawn")
             if simplify:
@@ -305,10 +371,33 @@ class PSOSequencer:
         rounding = ROUNDINGS.index(p.rounding)
         for it0 in range(0, p.iterations, block):
             u = gen.random((min(block, p.iterations - it0), p.particles, k))
-            _swarm(d, problem.closed, lo, pos, vel, vlen, pbest, pcost, gbest, state,
-                   history, it0, u, p.w, p.c1, p.c2, cap, p.simplify, p.gbest == "async",
-                   p.random == "component", rounding, p.order == "sequential",
-                   p.above_one == "clamp", p.difference == "random", p.swap == "nodes")
+            _swarm(
+                d,
+                problem.closed,
+                lo,
+                pos,
+                vel,
+                vlen,
+                pbest,
+                pcost,
+                gbest,
+                state,
+                history,
+                it0,
+                u,
+                p.w,
+                p.c1,
+                p.c2,
+                cap,
+                p.simplify,
+                p.gbest == "async",
+                p.random == "component",
+                rounding,
+                p.order == "sequential",
+                p.above_one == "clamp",
+                p.difference == "random",
+                p.swap == "nodes",
+            )
         elapsed = time.perf_counter() - t0
         hist = [math.inf if h >= penalty else float(h) for h in history]
         return make_result(

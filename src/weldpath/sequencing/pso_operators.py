@@ -16,8 +16,9 @@ _EPS = 1e-9  # c·|v| = 2.0000000000000004 must round like 2 (ceil and floor ali
 
 
 @njit(cache=True)
-def _difference_at(x: np.ndarray, y: np.ndarray, out: np.ndarray, indices: np.ndarray
-                   ) -> int:  # pragma: no cover
+def _difference_at(
+    x: np.ndarray, y: np.ndarray, out: np.ndarray, indices: np.ndarray
+) -> int:  # pragma: no cover
     """``x ⊖ y`` into ``out`` (k, 2), fixing the positions ``indices`` in that order; returns k.
     Each transposition puts the right entry at one index (so it splits one cycle)."""
     n = y.shape[0]
@@ -125,8 +126,17 @@ def _push(out: np.ndarray, k: int, v: np.ndarray, t: int, cap: int) -> int:  # p
 
 @njit(cache=True)
 def scale_append(
-    out: np.ndarray, k: int, v: np.ndarray, kv: int, c: float, cap: int,
-    rounding: int, clamp: bool, per_component: bool, u: np.ndarray, ui: int,
+    out: np.ndarray,
+    k: int,
+    v: np.ndarray,
+    kv: int,
+    c: float,
+    cap: int,
+    rounding: int,
+    clamp: bool,
+    per_component: bool,
+    u: np.ndarray,
+    ui: int,
 ) -> tuple[int, int]:  # pragma: no cover
     """Append ``c ⊗ v`` (``v`` of length ``kv``) to ``out`` of length ``k``, at most up to
     ``cap``; rounding 0 ceil, 1 floor, 2 stochastic, 3 subset. Uniforms come from ``u`` at
@@ -186,14 +196,20 @@ def scaled_append(
 
 @njit(cache=True)
 def _diff(
-    x: np.ndarray, y: np.ndarray, out: np.ndarray, lo: int, scatter: bool, nodes: bool,
-    u: np.ndarray, ui: int,
+    x: np.ndarray,
+    y: np.ndarray,
+    out: np.ndarray,
+    lo: int,
+    scatter: bool,
+    nodes: bool,
+    u: np.ndarray,
+    ui: int,
 ) -> tuple[int, int]:  # pragma: no cover
     if not scatter:
         k = difference(x, y, out, lo)
     else:
         m = y.shape[0] - lo
-        k = difference_in_order(x, y, out, lo, u[ui:ui + m])
+        k = difference_in_order(x, y, out, lo, u[ui : ui + m])
         ui += m
     if nodes:
         to_nodes(y, out, k)

@@ -24,8 +24,7 @@ from weldpath.outputs.export.program import (
 from weldpath.plan_data import Plan
 from weldpath.registry import Registry
 
-__all__ = ["EXPORTERS", "ExportOptions", "ExporterSpec", "Frame", "export_plan",
-           "render_plan"]
+__all__ = ["EXPORTERS", "ExportOptions", "ExporterSpec", "Frame", "export_plan", "render_plan"]
 
 
 @dataclass(frozen=True)
@@ -51,8 +50,9 @@ def render_plan(plan: Plan, fmt: str, options: ExportOptions | None = None) -> d
     return spec.render(build_program(plan, opts), opts)
 
 
-def export_plan(plan: Plan, fmt: str, out_dir: str | os.PathLike[str],
-                options: ExportOptions | None = None) -> list[Path]:
+def export_plan(
+    plan: Plan, fmt: str, out_dir: str | os.PathLike[str], options: ExportOptions | None = None
+) -> list[Path]:
     """Write ``plan`` as a ``fmt`` program into ``out_dir`` (atomically); the paths written."""
     files = render_plan(plan, fmt, options)
     return [atomic_write_text(Path(out_dir) / name, text) for name, text in files.items()]

@@ -9,8 +9,24 @@ from csv import writer
 
 from weldpath.outputs.export.program import ExportOptions, Program, identifier
 
-HEADER = ("id", "order", "x", "y", "z", "qw", "qx", "qy", "qz", "rotation",
-          "a", "b", "c", "w", "p", "r")
+HEADER = (
+    "id",
+    "order",
+    "x",
+    "y",
+    "z",
+    "qw",
+    "qx",
+    "qy",
+    "qz",
+    "rotation",
+    "a",
+    "b",
+    "c",
+    "w",
+    "p",
+    "r",
+)
 
 
 def render(program: Program, options: ExportOptions) -> dict[str, str]:
@@ -24,6 +40,14 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
         q = t.quaternion(options.frame)
         a, b, c = t.zyx(options.frame)
         w, pp, r = t.wpr(options.frame)
-        out.writerow([pose.id, n, *(f"{v:.4f}" for v in p), *(f"{v:.9f}" for v in q),
-                      f"{pose.rotation:.6f}", *(f"{v:.6f}" for v in (a, b, c, w, pp, r))])
+        out.writerow(
+            [
+                pose.id,
+                n,
+                *(f"{v:.4f}" for v in p),
+                *(f"{v:.9f}" for v in q),
+                f"{pose.rotation:.6f}",
+                *(f"{v:.6f}" for v in (a, b, c, w, pp, r)),
+            ]
+        )
     return {f"{identifier(options.name, 64)}_poses.csv": buf.getvalue()}

@@ -25,8 +25,7 @@ def _num(v: float, digits: int = 4) -> str:
 
 
 def _frame_text(x: float, y: float, z: float, a: float, b: float, c: float) -> str:
-    return (f"X {_num(x)},Y {_num(y)},Z {_num(z)},A {_num(a, 6)},B {_num(b, 6)},"
-            f"C {_num(c, 6)}")
+    return f"X {_num(x)},Y {_num(y)},Z {_num(z)},A {_num(a, 6)},B {_num(b, 6)},C {_num(c, 6)}"
 
 
 def _point(t: Target) -> str:
@@ -43,12 +42,14 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
     head = ["&ACCESS RVP", "&REL 1"]
     src = [*head, f"DEF {name}( )", f"; weldpath robot program: {program.source}"]
     src += [f"; {u}" for u in UNKNOWNS]
-    src += ["; Points are in PART_BASE (the part frame, --frame); TOOL_DATA[1] must be the",
-            "; gun's TCP. $VEL.CP in m/s, $ACC.CP in m/s^2, $APO.CDIS in mm.",
-            "  $BASE = PART_BASE",
-            "  $TOOL = TOOL_DATA[1]",
-            f"  $VEL.CP = {r.speed / 1000:.4f}",
-            f"  $ACC.CP = {r.accel / 1000:.4f}"]
+    src += [
+        "; Points are in PART_BASE (the part frame, --frame); TOOL_DATA[1] must be the",
+        "; gun's TCP. $VEL.CP in m/s, $ACC.CP in m/s^2, $APO.CDIS in mm.",
+        "  $BASE = PART_BASE",
+        "  $TOOL = TOOL_DATA[1]",
+        f"  $VEL.CP = {r.speed / 1000:.4f}",
+        f"  $ACC.CP = {r.accel / 1000:.4f}",
+    ]
     if r.blend > 0:
         src.append(f"  $APO.CDIS = {_num(r.blend)}")
     for s in program.steps:
@@ -60,10 +61,12 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
         comment = f" ; {s.comment}" if s.comment else ""
         src.append(f"  {move} X{s.target}{approx}{comment}")
     src += ["END", ""]
-    dat = [*head, f"DEFDAT {name}",
-           f"; weldpath points for {name}.src: mm and degrees (A about Z, B about Y', "
-           "C about X'')",
-           f"DECL FRAME PART_BASE={{{_frame_text(f.x, f.y, f.z, f.rz, f.ry, f.rx)}}}"]
+    dat = [
+        *head,
+        f"DEFDAT {name}",
+        f"; weldpath points for {name}.src: mm and degrees (A about Z, B about Y', C about X'')",
+        f"DECL FRAME PART_BASE={{{_frame_text(f.x, f.y, f.z, f.rz, f.ry, f.rx)}}}",
+    ]
     dat += [_point(t) for t in program.targets.values()]
     dat += ["ENDDAT", ""]
     return {f"{name}.src": "\n".join(src), f"{name}.dat": "\n".join(dat)}

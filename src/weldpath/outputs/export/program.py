@@ -64,8 +64,9 @@ class Frame:
         try:
             vals = [float(v) for v in text.split(",")]
         except ValueError:
-            raise ParameterError(f"frame must be six numbers x,y,z,rx,ry,rz, got {text!r}"
-                                 ) from None
+            raise ParameterError(
+                f"frame must be six numbers x,y,z,rx,ry,rz, got {text!r}"
+            ) from None
         if len(vals) != 6 or not all(math.isfinite(v) for v in vals):
             raise ParameterError(f"frame must be six finite numbers x,y,z,rx,ry,rz, got {text!r}")
         return cls(*vals)
@@ -116,11 +117,14 @@ def check_template(template: str) -> None:
     try:
         template.format(**dict.fromkeys(PLACEHOLDERS, "x"))
     except KeyError as exc:
-        raise ParameterError(f"weld template: unknown placeholder {{{exc.args[0]}}}; use "
-                             + ", ".join(f"{{{p}}}" for p in PLACEHOLDERS)) from None
+        raise ParameterError(
+            f"weld template: unknown placeholder {{{exc.args[0]}}}; use "
+            + ", ".join(f"{{{p}}}" for p in PLACEHOLDERS)
+        ) from None
     except (ValueError, IndexError) as exc:
-        raise ParameterError(f"weld template {template!r}: {exc} (write {{{{ and }}}} for "
-                             "literal braces)") from None
+        raise ParameterError(
+            f"weld template {template!r}: {exc} (write {{{{ and }}}} for literal braces)"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -183,13 +187,19 @@ class Program:
 
 def robot_params(plan: Plan) -> RobotParams:
     """The robot parameters recorded in the plan (``parameters.config.robot``), or defaults."""
-    raw = plan.parameters.get("config", {}).get("robot") if isinstance(
-        plan.parameters.get("config"), dict) else None
+    raw = (
+        plan.parameters.get("config", {}).get("robot")
+        if isinstance(plan.parameters.get("config"), dict)
+        else None
+    )
     if not isinstance(raw, dict):
         return RobotParams()
     known = {f.name for f in dataclasses.fields(RobotParams)}
-    values: dict[str, Any] = {k: (tuple(v) if isinstance(v, list) else v)
-                              for k, v in raw.items() if k in known and v is not None}
+    values: dict[str, Any] = {
+        k: (tuple(v) if isinstance(v, list) else v)
+        for k, v in raw.items()
+        if k in known and v is not None
+    }
     try:
         return RobotParams(**values)
     except (ParameterError, TypeError) as exc:
@@ -252,29 +262,44 @@ def build_program(plan: Plan, options: ExportOptions | None = None) -> Program:
         if leg.from_id in poses and first:
             visit(leg.from_id, True)
         elif first:  # from home
-            steps.append(Step(leg_move, add(Target("pHome", wp[0].copy(), rot(b), "home")),
-                              comment="home"))
+            steps.append(
+                Step(leg_move, add(Target("pHome", wp[0].copy(), rot(b), "home")), comment="home")
+            )
         first = False
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
         total = float(s[-1]) if s[-1] > 0 else 1.0
         for i in range(1, len(wp) - 1):
             q = slerp(a.quaternion, b.quaternion, float(s[i]) / total)
-            name = add(Target(f"pL{m}_{i}", wp[i].copy(), quaternion_to_matrix(q),
-                              f"leg {leg.from_id}-{leg.to_id}"))
+            name = add(
+                Target(
+                    f"pL{m}_{i}",
+                    wp[i].copy(),
+                    quaternion_to_matrix(q),
+                    f"leg {leg.from_id}-{leg.to_id}",
+                )
+            )
             steps.append(Step(leg_move, name, zone=True))
         if leg.to_id in poses:
             closing = plan.closed and m == len(plan.legs)
             k = index[leg.to_id]
-            steps.append(Step(leg_move, stop(leg.to_id), leg.to_id, k,
-                              comment=("back to" if closing else "to") + f" joint {leg.to_id}"))
+            steps.append(
+                Step(
+                    leg_move,
+                    stop(leg.to_id),
+                    leg.to_id,
+                    k,
+                    comment=("back to" if closing else "to") + f" joint {leg.to_id}",
+                )
+            )
             if not closing:
                 visit(leg.to_id, False)
         else:
             steps.append(Step(leg_move, "pHome", comment="home"))
     if not plan.legs and plan.sequence:  # a single joint
         visit(plan.sequence[0], True)
-    source = (f"{len(plan.sequence)} welds, route {plan.total_length:.1f} mm"
-              + (f", cycle time {plan.cycle_time.total:.2f} s" if plan.cycle_time else ""))
+    source = f"{len(plan.sequence)} welds, route {plan.total_length:.1f} mm" + (
+        f", cycle time {plan.cycle_time.total:.2f} s" if plan.cycle_time else ""
+    )
     return Program(targets, tuple(steps), params, tuple(welds), source)
 
 

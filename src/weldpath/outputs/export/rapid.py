@@ -31,8 +31,10 @@ def _pose(position: object, quaternion: object) -> str:
 
 
 def _robtarget(t: Target) -> str:
-    return (f"  CONST robtarget {t.name}:=[{_pose(t.position, t.quaternion())[1:-1]},"
-            f"[0,0,0,0],{_EXT}];  ! {t.comment}")
+    return (
+        f"  CONST robtarget {t.name}:=[{_pose(t.position, t.quaternion())[1:-1]},"
+        f"[0,0,0,0],{_EXT}];  ! {t.comment}"
+    )
 
 
 def render(program: Program, options: ExportOptions) -> dict[str, str]:
@@ -49,14 +51,16 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
         f"  ! wobjWeldpath's user frame is the part frame in the robot base (--frame "
         f"{f.x:g},{f.y:g},{f.z:g},{f.rx:g},{f.ry:g},{f.rz:g}).",
         "",
-        f"  TASK PERS wobjdata wobjWeldpath:=[FALSE,TRUE,\"\","
+        f'  TASK PERS wobjdata wobjWeldpath:=[FALSE,TRUE,"",'
         f"{_pose(f.translation, matrix_to_quaternion(f.rotation))},[[0,0,0],[1,0,0,0]]];",
         f"  CONST speeddata vWeldpath:=[{_num(r.speed)},500,5000,1000];",
     ]
     if r.blend > 0:
         b = r.blend
-        lines.append(f"  CONST zonedata zWeldpath:=[FALSE,{_num(b)},{_num(1.5 * b)},"
-                     f"{_num(1.5 * b)},{_num(0.15 * b)},{_num(1.5 * b)},{_num(0.15 * b)}];")
+        lines.append(
+            f"  CONST zonedata zWeldpath:=[FALSE,{_num(b)},{_num(1.5 * b)},"
+            f"{_num(1.5 * b)},{_num(0.15 * b)},{_num(1.5 * b)},{_num(0.15 * b)}];"
+        )
     zone = "zWeldpath" if r.blend > 0 else "fine"
     lines.append("")
     lines += [_robtarget(t) for t in program.targets.values()]
@@ -67,7 +71,9 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
             continue
         move = "MoveJ" if s.kind == "joint" else "MoveL"
         comment = f"  ! {s.comment}" if s.comment else ""
-        lines.append(f"    {move} {s.target},vWeldpath,{zone if s.zone else 'fine'},tool0"
-                     f"\\WObj:=wobjWeldpath;{comment}")
+        lines.append(
+            f"    {move} {s.target},vWeldpath,{zone if s.zone else 'fine'},tool0"
+            f"\\WObj:=wobjWeldpath;{comment}"
+        )
     lines += ["  ENDPROC", "ENDMODULE", ""]
     return {f"{name}.mod": "\n".join(lines)}

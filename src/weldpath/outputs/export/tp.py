@@ -34,8 +34,11 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
     notes = ["weldpath robot program"]
     notes += textwrap.wrap(" ".join(UNKNOWNS), _COMMENT)
     body = ["  " + _comment(n) for n in notes]
-    body += ["  " + _comment("UF 0: --frame applied; UT 1 = gun"), "  UFRAME_NUM=0 ;",
-             "  UTOOL_NUM=1 ;"]
+    body += [
+        "  " + _comment("UF 0: --frame applied; UT 1 = gun"),
+        "  UFRAME_NUM=0 ;",
+        "  UTOOL_NUM=1 ;",
+    ]
     cnt = "CNT50" if r.blend > 0 else "FINE"
     speed = f"{round(r.speed)}mm/sec"
     for s in program.steps:
@@ -50,21 +53,38 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
         else:
             body.append(f"L P[{p}] {speed} {term} ;")
     mn = [f"{k:4d}:{line}" for k, line in enumerate(body, start=1)]
-    attr = ["/ATTR", "OWNER\t\t= MNEDITOR;", 'COMMENT\t\t= "weldpath";', "PROG_SIZE\t= 0;",
-            "CREATE\t\t= DATE 00-01-01  TIME 00:00:00;",
-            "MODIFIED\t= DATE 00-01-01  TIME 00:00:00;", "FILE_NAME\t= ;", "VERSION\t\t= 0;",
-            f"LINE_COUNT\t= {len(mn)};", "MEMORY_SIZE\t= 0;", "PROTECT\t\t= READ_WRITE;",
-            "TCD:  STACK_SIZE\t= 0,", "      TASK_PRIORITY\t= 50,", "      TIME_SLICE\t= 0,",
-            "      BUSY_LAMP_OFF\t= 0,", "      ABORT_REQUEST\t= 0,",
-            "      PAUSE_REQUEST\t= 0;", "DEFAULT_GROUP\t= 1,*,*,*,*;",
-            "CONTROL_CODE\t= 00000000 00000000;"]
+    attr = [
+        "/ATTR",
+        "OWNER\t\t= MNEDITOR;",
+        'COMMENT\t\t= "weldpath";',
+        "PROG_SIZE\t= 0;",
+        "CREATE\t\t= DATE 00-01-01  TIME 00:00:00;",
+        "MODIFIED\t= DATE 00-01-01  TIME 00:00:00;",
+        "FILE_NAME\t= ;",
+        "VERSION\t\t= 0;",
+        f"LINE_COUNT\t= {len(mn)};",
+        "MEMORY_SIZE\t= 0;",
+        "PROTECT\t\t= READ_WRITE;",
+        "TCD:  STACK_SIZE\t= 0,",
+        "      TASK_PRIORITY\t= 50,",
+        "      TIME_SLICE\t= 0,",
+        "      BUSY_LAMP_OFF\t= 0,",
+        "      ABORT_REQUEST\t= 0,",
+        "      PAUSE_REQUEST\t= 0;",
+        "DEFAULT_GROUP\t= 1,*,*,*,*;",
+        "CONTROL_CODE\t= 00000000 00000000;",
+    ]
     pos = []
     for t, k in index.items():
         p, _ = program.targets[t].in_base(options.frame)
         w, pp, rr = program.targets[t].wpr(options.frame)
-        pos += [f"P[{k}:\"{t[:16]}\"]{{", "   GP1:",
-                "\tUF : 0, UT : 1,\t\tCONFIG : 'N U T, 0, 0, 0',",
-                f"\tX = {p[0]:10.3f}  mm,\tY = {p[1]:10.3f}  mm,\tZ = {p[2]:10.3f}  mm,",
-                f"\tW = {w:12.6f} deg,\tP = {pp:12.6f} deg,\tR = {rr:12.6f} deg", "};"]
+        pos += [
+            f'P[{k}:"{t[:16]}"]{{',
+            "   GP1:",
+            "\tUF : 0, UT : 1,\t\tCONFIG : 'N U T, 0, 0, 0',",
+            f"\tX = {p[0]:10.3f}  mm,\tY = {p[1]:10.3f}  mm,\tZ = {p[2]:10.3f}  mm,",
+            f"\tW = {w:12.6f} deg,\tP = {pp:12.6f} deg,\tR = {rr:12.6f} deg",
+            "};",
+        ]
     text = [f"/PROG  {name}", *attr, "/APPL", "/MN", *mn, "/POS", *pos, "/END", ""]
     return {f"{name}.ls": "\n".join(text)}
