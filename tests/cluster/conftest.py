@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Any
 
+# distributed is in the test extra (README: pip install ".[test]"): without it these tests fail
+# loudly instead of skipping silently.
+import distributed  # noqa: F401
 import pytest
-
-distributed = pytest.importorskip("distributed")
 
 
 @pytest.fixture(scope="session")

@@ -16,10 +16,9 @@ from weldpath.local.aco import AcoParams
 
 @pytest.fixture(scope="module")
 def paper_env() -> Environment:
-    scenes = pytest.importorskip("weldpath.scenes", reason="the built-in scenes are not there")
-    if not hasattr(scenes, "get_scene"):
-        pytest.skip("the built-in scenes are not there yet")
-    scene = scenes.get_scene("paper")
+    from weldpath.scenes import get_scene  # core: a missing scene must fail, not skip
+
+    scene = get_scene("paper")
     return build_environment(load_workpiece(list(scene.meshes)), read_joints(scene.joints))
 
 

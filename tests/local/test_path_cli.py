@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from weldpath.local import DEFAULT_PLANNER, PLANNERS, polyline_length
+from weldpath.local import DEFAULT_PLANNER, polyline_length
 
 
 def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
@@ -89,7 +89,6 @@ def test_text_output_grid_options_and_planner(wall_files: tuple[Path, Path]) -> 
     assert "required 3 mm" in res.stdout
 
 
-@pytest.mark.skipif("aco" not in PLANNERS, reason="the ACO planner is not registered")
 def test_aco_options_and_seed(wall_files: tuple[Path, Path]) -> None:
     mesh, joints = wall_files
     args = (
