@@ -41,7 +41,10 @@ log = logging.getLogger(__name__)
 
 MESH_COLOURS = ("#b9c0c8", "#e0a458", "#8fbf8f", "#c49bd6", "#9fc5e8", "#f4cccc")
 UNREACHABLE_COLOUR = "#ff7f0e"  #: joints skipped as unreachable
-LABEL_MAX = 200  #: joints above which the 3D view shows ids on hover only
+#: Joints above which the 3D view shows ids on hover only. Text in a WebGL scene is drawn
+#: glyph by glyph: in headless Chromium with software WebGL, 120 labels added 3 s to the
+#: opening of a 4,000-weld report (6.4 s -> 3.4 s without them).
+LABEL_MAX = 30
 UNREACHABLE_SHOWN = 50  #: unreachable joints listed by id in the summary
 PATH_TOL = 0.05  #: mm, path decimation: points off the straight line by less are dropped
 
