@@ -100,3 +100,24 @@ def copy_scene(scene: ClampScene, dest: Path) -> ClampScene:
         scene.workpiece,
         scene.joints,
     )
+
+
+def plan_args(scene: ClampScene, out: Path, *extra: object) -> list[object]:
+    """``weldpath plan`` on ``scene`` into ``out``, quick and quiet (one worker, no figures),
+    with ``extra`` flags after."""
+    return [
+        "plan",
+        "--mesh",
+        scene.meshes[0],
+        "--mesh",
+        scene.meshes[1],
+        "--joints",
+        scene.joints_file,
+        "--out",
+        out,
+        "--no-figures",
+        "--no-progress",
+        "--workers",
+        "1",
+        *extra,
+    ]

@@ -8,30 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.trust.conftest import Cli
+from tests.trust.conftest import Cli, plan_args
 
 from weldpath.legs.cache import LegCache
 
 
 def _plan(cli: Cli, scene, cache: Path, out: Path) -> tuple[int, str, str]:
-    return cli(
-        "plan",
-        "--mesh",
-        scene.meshes[0],
-        "--mesh",
-        scene.meshes[1],
-        "--joints",
-        scene.joints_file,
-        "--out",
-        out,
-        "--no-figures",
-        "--no-progress",
-        "--workers",
-        "1",
-        "--set",
-        f"legs.cache_dir={str(cache)!r}",
-        "--json",
-    )
+    return cli(*plan_args(scene, out, "--set", f"legs.cache_dir={str(cache)!r}", "--json"))
 
 
 def _cache_file(cache: Path) -> Path:

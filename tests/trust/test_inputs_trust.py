@@ -11,30 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from tests.trust.conftest import Cli, copy_scene
+from tests.trust.conftest import Cli, copy_scene, plan_args
 
 from weldpath.inputs import read_joints
 from weldpath.inputs.mesh import load_workpiece
 
 
 def _plan_args(scene, out: Path, *extra: object) -> list[object]:
-    return [
-        "plan",
-        "--mesh",
-        scene.meshes[0],
-        "--mesh",
-        scene.meshes[1],
-        "--joints",
-        scene.joints_file,
-        "--out",
-        out,
-        "--no-figures",
-        "--no-cache",
-        "--no-progress",
-        "--workers",
-        "1",
-        *extra,
-    ]
+    return plan_args(scene, out, "--no-cache", *extra)
 
 
 def _input_error(result: tuple[int, str, str], *words: str) -> None:
