@@ -97,9 +97,9 @@ def unit_normals(
         found = nearest_normals(
             triangles, np.array([joints[k].position for k in missing]), virtual[missing]
         )
-        for k, n in zip(missing, found):
-            if n is not None:
-                out[k] = n
+        for k, normal in zip(missing, found):
+            if normal is not None:
+                out[k] = normal
     if missing:
         log.warning(
             "%d joint(s) have no normal: their approach direction comes from the "

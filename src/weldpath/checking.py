@@ -382,14 +382,18 @@ def check_joint_set(plan: Plan, report: CheckReport, joints_path: str | Path | N
     report.checked["joints_file"] = str(path)
 
 
+def _section(value: Any) -> dict[str, Any]:
+    """``value`` if it is a dict (a section of the plan's parameters), else an empty one."""
+    return value if isinstance(value, dict) else {}
+
+
 def check_parameters(
     plan: Plan, report: CheckReport, override: float | None, needs_clearance: bool
 ) -> Geometry | None:
     """Validate clearance, cell, max_snap and rule from the plan (``override``: --clearance).
     Returns None (with failures) when the clearance cannot be checked."""
-    params = plan.parameters if isinstance(plan.parameters, dict) else {}
-    config = params.get("config") if isinstance(params.get("config"), dict) else {}
-    grid = config.get("grid") if isinstance(config.get("grid"), dict) else {}
+    params = _section(plan.parameters)
+    grid = _section(_section(params.get("config")).get("grid"))
     ok = True
 
     def number(v: Any) -> float | None:
@@ -420,7 +424,11 @@ def check_parameters(
             )
             ok = False
         cfg = number(grid.get("clearance"))
-        if ok and "clearance" in grid and (cfg is None or abs(cfg - clearance) > TOL):
+        if (
+            ok
+            and "clearance" in grid
+            and (cfg is None or clearance is None or abs(cfg - clearance) > TOL)
+        ):
             report.fail(
                 "parameters",
                 f"parameters.clearance {clearance:g} differs from "
@@ -565,7 +573,8 @@ def check_clearance(
     """The approach rule on every leg (:func:`leg_violations`) and the true closest approach."""
     positions = {j.id: j.position for j in plan.joints}
     if plan.home is not None:
-        positions[HOME] = _config_home(plan) if _config_home(plan) is not None else plan.home
+        stated = _config_home(plan)
+        positions[HOME] = stated if stated is not None else plan.home
     worst = math.inf
     relaxed = 0
     for k, leg in enumerate(plan.legs):

@@ -38,12 +38,12 @@ def check_approaches(plan: Plan, clearance: float, report: CheckReport) -> None:
     from weldpath.approach import approach_fault
 
     visited = set(plan.sequence)
-    joints = [j for j in plan.joints if j.approach is not None and j.id in visited]
+    joints = [(j, j.approach) for j in plan.joints if j.approach is not None and j.id in visited]
     report.checked["approaches"] = len(joints)
     if not joints:
         return
-    for j in joints:
-        if not np.isfinite(j.approach).all():
+    for j, approach in joints:
+        if not np.isfinite(approach).all():
             report.fail("approach", f"joint {j.id}: approach point is not finite")
             return
     if not plan.meshes:
@@ -60,13 +60,13 @@ def check_approaches(plan: Plan, clearance: float, report: CheckReport) -> None:
         report.fail("approach", f"cannot load the meshes: {exc}")
         return
     checker = ClearanceChecker.build(work.triangles, max(clearance, 1.0) * 2.0 + 1.0)
-    for j in joints:
-        why = approach_fault(checker, j.position, j.approach, clearance)
+    for j, approach in joints:
+        why = approach_fault(checker, j.position, approach, clearance)
         if why is not None:
             report.fail(
                 "approach",
                 f"joint {j.id}: {why}",
                 joint=j.id,
-                approach=j.approach.tolist(),
+                approach=approach.tolist(),
                 position=j.position.tolist(),
             )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from weldpath.cli.common import add_grid_args, add_input_args, build_env, load_inputs, print_json
 
@@ -28,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     inputs = load_inputs(args)
     env = build_env(args, inputs)
     g = env.grid
-    info = {
+    info: dict[str, Any] = {
         "cell": g.cell,
         "clearance": g.clearance,
         "rule": g.rule,

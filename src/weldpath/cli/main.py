@@ -29,7 +29,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from weldpath import __version__
 from weldpath.errors import NoPathError, PlanVerificationError, WeldpathError
@@ -51,7 +51,7 @@ EXIT_OK, EXIT_CHECK_FAILED, EXIT_INPUT, EXIT_NO_PATH = 0, 1, 2, 3
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse's own errors: exit 2 with usage
+    def error(self, message: str) -> NoReturn:  # argparse's own errors: exit 2 with usage
         self.print_usage(sys.stderr)
         self.exit(EXIT_INPUT, f"weldpath: error: {message}\n")
 

@@ -118,7 +118,7 @@ def grid_plan(
     workpiece: Workpiece,
     joints: list[Joint] | tuple[Joint, ...],
     params: EnvironmentParams | None = None,
-    home: np.ndarray | None = None,
+    home: np.ndarray | tuple[float, float, float] | None = None,
 ) -> tuple[tuple[int, int, int], int]:
     """(shape, estimated peak bytes) of the grid :func:`build_environment` would build, without
     building it: to say how big a job is before the long work starts."""

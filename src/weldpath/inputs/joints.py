@@ -143,7 +143,7 @@ def _read_csv(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, in
             path=str(path),
             line=start + 1,
         )
-    out = []
+    out: list[tuple[Joint, int | None]] = []
     for i in range(start + 1, len(rows)):
         row, line = rows[i], i + 1
         if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
@@ -195,7 +195,7 @@ def _read_json(path: Path, scale: float, max_joints: int) -> list[tuple[Joint, i
             "limit with --max-joints, or split the job)",
             path=str(path),
         )
-    out = []
+    out: list[tuple[Joint, int | None]] = []
     for k, item in enumerate(data):
         if not isinstance(item, dict):
             raise InputError(f"joint #{k + 1} is not an object", path=str(path))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,9 +131,7 @@ def _short(exc: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
-def load_workpiece(
-    paths: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...], units: str = "mm"
-) -> Workpiece:
+def load_workpiece(paths: Sequence[str | os.PathLike[str]], units: str = "mm") -> Workpiece:
     """Read and merge the workpiece meshes (part, fixtures, clamps), scaled from ``units``
     (``mm``, ``m`` or ``in``) to mm."""
     from weldpath.inputs.joints import check_units

@@ -147,7 +147,7 @@ class LegCache:
         rows = list(self.legs.values())
         wps = [r[2].waypoints.reshape(-1, 3) for r in rows]
         off = np.concatenate([[0], np.cumsum([len(w) for w in wps])]).astype(np.int64)
-        data = {
+        data: dict[str, Any] = {
             "a": np.array([r[0] for r in rows]).reshape(-1, 3),
             "b": np.array([r[1] for r in rows]).reshape(-1, 3),
             "length": np.array([r[2].length for r in rows], dtype=np.float64),

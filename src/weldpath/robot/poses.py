@@ -42,7 +42,7 @@ def zero_axis(z: np.ndarray) -> np.ndarray:
     return x / np.linalg.norm(x)
 
 
-def project(v: np.ndarray, z: np.ndarray) -> np.ndarray | None:
+def project(v: np.ndarray | Sequence[float], z: np.ndarray) -> np.ndarray | None:
     """``v`` projected onto the plane normal to unit ``z``, normalised; ``None`` if parallel."""
     v = np.asarray(v, dtype=np.float64)
     n = float(np.linalg.norm(v))
@@ -60,7 +60,8 @@ def transport(x: np.ndarray, z_from: np.ndarray, z_to: np.ndarray) -> np.ndarray
     s, c = float(np.linalg.norm(axis)), float(z_from @ z_to)
     if s < 1e-12:
         if c > 0:
-            return project(x, z_to) if project(x, z_to) is not None else zero_axis(z_to)
+            x_to = project(x, z_to)
+            return x_to if x_to is not None else zero_axis(z_to)
         return zero_axis(z_to)  # opposite axes: no smallest rotation
     k = axis / s
     angle = math.atan2(s, c)

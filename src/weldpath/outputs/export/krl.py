@@ -31,7 +31,8 @@ def _frame_text(x: float, y: float, z: float, a: float, b: float, c: float) -> s
 def _point(t: Target) -> str:
     a, b, c = t.zyx()
     ext = ",".join(f"E{i} 0.0" for i in range(1, 7))
-    return f"DECL E6POS X{t.name}={{{_frame_text(*t.position, a, b, c)},{ext}}}"
+    x, y, z = (float(v) for v in t.position)
+    return f"DECL E6POS X{t.name}={{{_frame_text(x, y, z, a, b, c)},{ext}}}"
 
 
 def render(program: Program, options: ExportOptions) -> dict[str, str]:

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from weldpath.errors import ParameterError, PlanFileError
-from weldpath.plan_data import Plan, WeldPose
+from weldpath.plan_data import Plan, PlanJoint, WeldPose
 from weldpath.robot.params import RobotParams
 from weldpath.robot.rotations import (
     matrix_to_quaternion,
@@ -236,7 +236,7 @@ def build_program(plan: Plan, options: ExportOptions | None = None) -> Program:
         weld point itself when they coincide (no mesh, no approach)."""
         joint = plan.joint(jid)
         k = index[jid]
-        return f"pW{k}" if np.linalg.norm(joint.stop - joint.position) < 1e-9 else f"pA{k}"
+        return f"pW{k}" if np.linalg.norm(_stop(joint) - joint.position) < 1e-9 else f"pA{k}"
 
     def visit(jid: str, first: bool) -> None:
         k, pose, joint = index[jid], poses[jid], plan.joint(jid)
@@ -244,7 +244,7 @@ def build_program(plan: Plan, options: ExportOptions | None = None) -> Program:
         above = stop(jid)
         if above != weld:
             what = "approach point" if joint.approach is not None else "virtual joint"
-            add(Target(above, joint.stop.copy(), rot(pose), f"{what} of {jid}"))
+            add(Target(above, _stop(joint), rot(pose), f"{what} of {jid}"))
         if first:
             steps.append(Step(leg_move, above, jid, k, comment=f"to joint {jid}"))
         if above != weld:
@@ -301,6 +301,14 @@ def build_program(plan: Plan, options: ExportOptions | None = None) -> Program:
         f", cycle time {plan.cycle_time.total:.2f} s" if plan.cycle_time else ""
     )
     return Program(targets, tuple(steps), params, tuple(welds), source)
+
+
+def _stop(joint: PlanJoint) -> np.ndarray:
+    """Where the legs reach a sequenced joint (a copy); a plan file whose sequence names a
+    joint without a virtual joint is refused."""
+    if joint.stop is None:
+        raise PlanFileError(f"joint {joint.id} is in the sequence but has no virtual joint")
+    return np.array(joint.stop, dtype=np.float64)
 
 
 def identifier(name: str, max_len: int, upper: bool = False) -> str:

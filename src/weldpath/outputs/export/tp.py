@@ -76,13 +76,13 @@ def render(program: Program, options: ExportOptions) -> dict[str, str]:
     ]
     pos = []
     for t, k in index.items():
-        p, _ = program.targets[t].in_base(options.frame)
+        xyz, _ = program.targets[t].in_base(options.frame)
         w, pp, rr = program.targets[t].wpr(options.frame)
         pos += [
             f'P[{k}:"{t[:16]}"]{{',
             "   GP1:",
             "\tUF : 0, UT : 1,\t\tCONFIG : 'N U T, 0, 0, 0',",
-            f"\tX = {p[0]:10.3f}  mm,\tY = {p[1]:10.3f}  mm,\tZ = {p[2]:10.3f}  mm,",
+            f"\tX = {xyz[0]:10.3f}  mm,\tY = {xyz[1]:10.3f}  mm,\tZ = {xyz[2]:10.3f}  mm,",
             f"\tW = {w:12.6f} deg,\tP = {pp:12.6f} deg,\tR = {rr:12.6f} deg",
             "};",
         ]
