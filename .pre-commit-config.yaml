@@ -1,4 +1,4 @@
-# The same checks as CI (.ci/run): ruff lint and ruff format. Install with
+# The same checks as CI (.ci/run): ruff lint, ruff format and mypy. Install with
 #   pip install pre-commit && pre-commit install
 repos:
   - repo: local
@@ -15,3 +15,9 @@ repos:
         language: system
         types: [python]
         files: ^(src|tests|benchmarks|docs/figures)/
+      - id: mypy
+        name: mypy (src/weldpath, settings in pyproject.toml)
+        entry: mypy
+        language: system
+        pass_filenames: false
+        files: ^src/
