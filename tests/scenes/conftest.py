@@ -7,8 +7,9 @@ import csv
 import numpy as np
 import pytest
 import trimesh
+from tools.scenegen import checks
 
-from weldpath.scenes import checks, get_scene
+from weldpath.scenes import get_scene
 
 CLEARANCE = 5.0
 

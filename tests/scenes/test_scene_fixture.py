@@ -6,8 +6,7 @@ import itertools
 
 import numpy as np
 from scipy import ndimage
-
-from weldpath.scenes import checks
+from tools.scenegen import checks
 
 CLEARANCE = 5.0  # mm, the paper's obstacle distance
 

@@ -1,9 +1,15 @@
-"""The generator is deterministic and the shipped package data is exactly its output."""
+"""The generator (``tools/scenegen``, not installed) is deterministic and the shipped package
+data is exactly its output; the installed package holds no generator and no matplotlib."""
 
 from __future__ import annotations
 
+import ast
+import importlib.util
+from pathlib import Path
+
+from tools.scenegen.generate import DATA_DIR, build_files, main
+
 from weldpath.scenes import DATA_SCENES, get_scene
-from weldpath.scenes.generate import build_files, main
 
 
 def test_shipped_data_equals_generator_output() -> None:
@@ -12,17 +18,27 @@ def test_shipped_data_equals_generator_output() -> None:
     for name in DATA_SCENES:
         scene = get_scene(name)
         shipped = {p.name: p.read_bytes() for p in (*scene.meshes, scene.joints)}
-        assert shipped == built[name], (
-            f"regenerate with python -m weldpath.scenes.generate ({name})"
-        )
+        assert shipped == built[name], f"regenerate with python -m tools.scenegen ({name})"
 
 
-def test_generator_cli_is_byte_identical_on_rerun(tmp_path) -> None:
-    first, second = tmp_path / "a", tmp_path / "b"
-    assert main(["--out", str(first)]) == 0
-    assert main(["--out", str(second)]) == 0
-    files_a = sorted(p.relative_to(first) for p in first.rglob("*") if p.is_file())
-    files_b = sorted(p.relative_to(second) for p in second.rglob("*") if p.is_file())
-    assert files_a == files_b and len(files_a) == 5
-    for rel in files_a:
-        assert (first / rel).read_bytes() == (second / rel).read_bytes()
+def test_generator_cli_rebuilds_the_package_data(tmp_path) -> None:
+    assert DATA_DIR.is_dir() and get_scene("paper").joints.parent.parent.samefile(DATA_DIR)
+    assert main(["--out", str(tmp_path)]) == 0
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
+    assert len(written) == 5
+    for rel in written:
+        assert (tmp_path / rel).read_bytes() == (DATA_DIR / rel).read_bytes(), rel
+
+
+def test_runtime_package_has_no_generator_and_no_matplotlib() -> None:
+    for gone in ("generate", "part", "fixture", "checks", "pictures"):
+        assert importlib.util.find_spec(f"weldpath.scenes.{gone}") is None
+    package = Path(importlib.util.find_spec("weldpath.scenes").origin).parent
+    for module in package.glob("*.py"):
+        for node in ast.walk(ast.parse(module.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import | ast.ImportFrom):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+                names.append(getattr(node, "module", None) or "")
+                assert not any(n.startswith(("matplotlib", "mpl_toolkits")) for n in names), (
+                    f"{module.name}: matplotlib belongs in weldpath.plotting"
+                )

@@ -9,8 +9,8 @@ import numpy as np
 import scipy.sparse as sp
 import trimesh
 from scipy.sparse.csgraph import connected_components
+from tools.scenegen import checks
 
-from weldpath.scenes import checks
 from weldpath.scenes.table1 import PAPER_SEQUENCE, TABLE1
 
 CLEARANCE = 5.0  # mm, the paper's obstacle distance

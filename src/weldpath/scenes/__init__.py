@@ -2,10 +2,11 @@
 
 ``paper`` reconstructs the car-body piece of Wang et al. (2017), Figures 2-3, around the 15 joints
 of its Table 1; ``fixture`` adds the clamps and supports of a welding fixture to the same part.
-Their files live in the package data (``data/<scene>/``) and are rebuilt byte for byte by
-``python -m weldpath.scenes.generate``. ``biw`` is a full-size car body in white generated at run
-time (:mod:`weldpath.scenes.biw`) with any number of spot welds; :func:`get_scene` writes its files
-into a cache folder (``$WELDPATH_CACHE/scenes``, else ``~/.cache/weldpath/scenes``).
+Their files live in the package data (``data/<scene>/``), loaded as they are; the generator
+that rebuilds them byte for byte is not part of the package (``python -m tools.scenegen`` from
+the repository root, see docs/scenes.md). ``biw`` is a full-size car body in white generated
+at run time (:mod:`weldpath.scenes.biw`) with any number of spot welds; :func:`get_scene`
+writes its files into a cache folder (``$WELDPATH_CACHE/scenes``, else ``~/.cache/weldpath/scenes``).
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from weldpath.scenes.geometry import MeshBuilder, unit
+from tools.scenegen.geometry import MeshBuilder, unit
 from weldpath.scenes.table1 import TABLE1
 
 Z_FLOOR = 645.0  # floor height

@@ -1,7 +1,6 @@
-"""Pictures of the built-in scenes for the docs (plotting only; used by ``generate --pictures``).
+"""Pictures of the built-in scenes for the docs (``python -m tools.scenegen --pictures DIR``).
 
-matplotlib is imported inside the function so that importing :mod:`weldpath.scenes` never
-pulls it in.
+Like the rest of :mod:`weldpath.plotting`, figures are made without pyplot (no backend chosen).
 """
 
 from __future__ import annotations

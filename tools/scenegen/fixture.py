@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from weldpath.scenes.geometry import MeshBuilder, frame_transform
-from weldpath.scenes.part import (
+from tools.scenegen.geometry import MeshBuilder, frame_transform
+from tools.scenegen.part import (
     A_TOP_MARGIN,
     B_LOW_MARGIN,
     P_FRONT_MARGIN,

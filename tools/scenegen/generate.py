@@ -1,8 +1,9 @@
 """Deterministic generator of the built-in scenes' package data.
 
-``python -m weldpath.scenes.generate [--out DIR] [--pictures DIR] [--report]`` rebuilds
-``data/<scene>/`` (STL meshes and ``joints.csv``) byte for byte: no randomness is involved, so
-the shipped files must equal a fresh run (the tests check this).
+``python -m tools.scenegen [--out DIR] [--pictures DIR] [--report]``, run from the repository
+root, rebuilds ``src/weldpath/scenes/data/<scene>/`` (STL meshes and ``joints.csv``) byte for
+byte: no randomness is involved, so the shipped files must equal a fresh run (the tests check
+this).
 """
 
 from __future__ import annotations
@@ -15,15 +16,16 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from tools.scenegen import checks
+from tools.scenegen.fixture import build_fixture
+from tools.scenegen.part import PartDesign, build_part
 from weldpath.outputs.atomic import atomic_write_bytes
-from weldpath.scenes import checks
-from weldpath.scenes.fixture import build_fixture
-from weldpath.scenes.part import PartDesign, build_part
 from weldpath.scenes.table1 import PAPER_SEQUENCE, TABLE1, joint_array
 
 logger = logging.getLogger(__name__)
 
-DATA_DIR = Path(__file__).resolve().parent / "data"
+#: the package data in the source tree (not an installed copy)
+DATA_DIR = Path(__file__).resolve().parents[2] / "src" / "weldpath" / "scenes" / "data"
 CLEARANCE = 5.0  # mm, the paper's obstacle distance
 
 
@@ -110,7 +112,7 @@ def report(meshes: list[trimesh.Trimesh], normals: np.ndarray) -> dict[str, obje
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point: regenerate the data, optionally pictures and a report."""
-    parser = argparse.ArgumentParser(prog="python -m weldpath.scenes.generate", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m tools.scenegen", description=__doc__)
     parser.add_argument(
         "--out", type=Path, default=DATA_DIR, help="output folder (default: package data)"
     )
@@ -130,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
             for name, meshes in scenes.items():
                 print(name, report(meshes, normals))  # noqa: T201
         if args.pictures:
-            from weldpath.scenes.pictures import render_scene
+            from weldpath.plotting.scene_plot import render_scene
 
             joints = {k: np.array(v) for k, v in TABLE1.items()}
             colours = ["#b9c3cc", "#d08a3c"]
@@ -138,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
                 path = args.pictures / f"scenes-{name}.png"
                 render_scene(path, list(zip(meshes, colours)), joints, f"weldpath scene '{name}'")
                 print(path)  # noqa: T201
-            from weldpath.scenes.pictures import render_biw
+            from weldpath.plotting.scene_plot import render_biw
 
             print(render_biw(args.pictures / "scenes-biw.png"))  # noqa: T201
     return 0
