@@ -20,6 +20,7 @@ from tools.scenegen import checks
 from tools.scenegen.fixture import build_fixture
 from tools.scenegen.part import PartDesign, build_part
 from weldpath.outputs.atomic import atomic_write_bytes
+from weldpath.scenes.geometry import concatenate, stl_bytes
 from weldpath.scenes.table1 import PAPER_SEQUENCE, TABLE1, joint_array
 
 logger = logging.getLogger(__name__)
@@ -59,13 +60,13 @@ def build_files() -> dict[str, dict[str, bytes]]:
     design = PartDesign.from_table1()
     part = build_part(design)
     clamps = build_fixture(design)
-    part_stl = part.export(file_type="stl")
+    part_stl = stl_bytes(part)
     joints = joints_csv(joint_normals(part, design)).encode("utf-8")
     return {
         "paper": {"part.stl": part_stl, "joints.csv": joints},
         "fixture": {
             "part.stl": part_stl,
-            "clamps.stl": clamps.export(file_type="stl"),
+            "clamps.stl": stl_bytes(clamps),
             "joints.csv": joints,
         },
     }
@@ -83,7 +84,7 @@ def write_files(out_dir: Path) -> list[Path]:
 
 def report(meshes: list[trimesh.Trimesh], normals: np.ndarray) -> dict[str, object]:
     """Constraint measurements of one scene (straight segments between virtual joints)."""
-    mesh = trimesh.util.concatenate(meshes)
+    mesh = concatenate(meshes)
     positions = joint_array()
     virtual = checks.virtual_joints(mesh, positions, normals, CLEARANCE)
     ids = list(TABLE1)

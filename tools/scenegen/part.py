@@ -16,11 +16,13 @@ displacement along one in-plane axis (fractions of a millimetre).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
 from tools.scenegen.geometry import MeshBuilder, unit
 from weldpath.scenes.table1 import TABLE1
@@ -67,9 +69,9 @@ class Frame:
     e_b: np.ndarray
     normal: np.ndarray
 
-    def point(self, a: np.ndarray, b: np.ndarray, h: np.ndarray) -> np.ndarray:
-        a, b, h = (np.asarray(x, float)[..., None] for x in (a, b, h))
-        return self.origin + a * self.e_a + b * self.e_b + h * self.normal
+    def point(self, a: ArrayLike, b: ArrayLike, h: ArrayLike) -> np.ndarray:
+        ca, cb, ch = (np.asarray(x, float)[..., None] for x in (a, b, h))
+        return self.origin + ca * self.e_a + cb * self.e_b + ch * self.normal
 
     def coords(self, points: np.ndarray) -> np.ndarray:
         rel = np.asarray(points, float) - self.origin
@@ -117,18 +119,18 @@ class PartDesign:
         u7, _, h7 = p.coords(_joints("7"))[0]
         return cls(a, b, p, tuple(a_c.T), tuple(b_c.T), (float(u7), float(h7)))
 
-    def a_point(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def a_point(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         ku, _, kh = self.a_knots
         return self.a.point(u, v, _interp(np.asarray(u, float), ku, kh))
 
-    def b_point(self, length: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def b_point(self, length: ArrayLike, v: ArrayLike) -> np.ndarray:
         kl, _, kh = self.b_knots
         return self.b.point(length, v, _interp(np.asarray(length, float), kl, kh))
 
-    def p_point(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        u = np.asarray(u, float)
+    def p_point(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
+        along = np.asarray(u, float)
         u7, h7 = self.p_fold
-        return self.p.point(u, v, np.where(u < 0.0, h7 * u / u7, 0.0))
+        return self.p.point(along, v, np.where(along < 0.0, h7 * along / u7, 0.0))
 
     def torch_normal(self, joint_id: str) -> np.ndarray:
         """Nominal torch-side normal of the panel that carries ``joint_id``."""
@@ -144,6 +146,11 @@ def _solve_linear(func: Callable[[float], float], target: float) -> float:
     """Root of ``func(x) = target`` for a function linear in x (two evaluations)."""
     f0, f1 = func(0.0), func(1.0)
     return (target - f0) / (f1 - f0)
+
+
+def _a_height(design: PartDesign, u: float, v: float) -> float:
+    """Height z of the lower wall A at panel coordinates (u, v)."""
+    return float(design.a_point(u, v)[2])
 
 
 def build_part(design: PartDesign | None = None) -> trimesh.Trimesh:
@@ -212,7 +219,7 @@ def build_part(design: PartDesign | None = None) -> trimesh.Trimesh:
     a_lines = []
     for u in u_a:
         v_top = float(np.polyval(top_row_fit, u)) + A_TOP_MARGIN
-        v_bot = _solve_linear(lambda v, u=u: float(d.a_point(u, v)[2]), Z_FLOOR)
+        v_bot = _solve_linear(functools.partial(_a_height, d, u), Z_FLOOR)
         a_lines.append(d.a_point(np.full(n_a, u), np.linspace(v_bot, v_top, n_a)))
     mb.grid(a_lines)
     a_bottom = np.array([line[0] for line in a_lines])

@@ -169,8 +169,8 @@ def draw_route(ax: Any, plan: Plan, labels: bool = True) -> None:
             text = f" {j.id}" if big else f" {j.id} #{order.get(j.id, '?')}"
             at = j.virtual + 0.6 * (j.virtual - j.position)  # off the metal, torch side
             ax.text(*at, text, color="#7a0000", fontsize=6 if big else 7.5, zorder=11)
-    if plan.sequence:
-        first = plan.joint(plan.sequence[0]).virtual
+    first = plan.joint(plan.sequence[0]).virtual if plan.sequence else None
+    if first is not None:
         ax.scatter(*first, s=150, marker="*", c="#2ca02c", depthshade=False, zorder=12)
     if plan.home is not None:
         ax.scatter(*plan.home, s=60, marker="s", c="black", depthshade=False, zorder=12)

@@ -10,8 +10,15 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from matplotlib.colors import to_rgb
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import (  # type: ignore[import-untyped]
+    Line3DCollection,
+    Poly3DCollection,
+)
 
 from weldpath.outputs.atomic import atomic_path
+from weldpath.scenes.biw import build_biw, sample_welds
 
 #: (elevation, azimuth) of the two views: from the torch side, and from above/behind.
 VIEWS: tuple[tuple[float, float], ...] = ((20.0, -125.0), (28.0, -155.0))
@@ -33,10 +40,6 @@ def render_scene(
     title: str,
 ) -> Path:
     """Draw ``meshes`` (mesh, colour) and red labelled ``joints`` in two views into a PNG."""
-    import matplotlib
-    from matplotlib.figure import Figure
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
-
     light = np.array([-0.4, -0.8, 0.6]) / np.linalg.norm([-0.4, -0.8, 0.6])
     fig = Figure(figsize=(12, 5.8), dpi=90)
     everything = np.concatenate([m.vertices for m, _ in meshes])
@@ -53,7 +56,7 @@ def render_scene(
             vertices, faces = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, 12.0)
             mesh = trimesh.Trimesh(vertices, faces, process=False)
             shade = 0.55 + 0.45 * np.abs(mesh.face_normals @ light)
-            base = np.array(matplotlib.colors.to_rgb(colour))
+            base = np.array(to_rgb(colour))
             triangles.append(mesh.triangles)
             colours.append(np.clip(shade[:, None] * base, 0, 1))
         # one collection, so that faces of different meshes are depth-sorted together
@@ -97,12 +100,6 @@ def render_scene(
 def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
     """Draw the ``biw`` body with its spot welds: the whole body, and a cut-away view without
     the left body side and the roof that shows the box sections, the cabin and the welds."""
-    import matplotlib
-    from matplotlib.figure import Figure
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    from weldpath.scenes.biw import build_biw, sample_welds
-
     model = build_biw()
     points = sample_welds(welds, seed)
     light = np.array([-0.3, -0.6, 0.75]) / np.linalg.norm([-0.3, -0.6, 0.75])
@@ -131,7 +128,7 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
                 vertices = vertices + np.array([0.0, 40.0 * np.sign(vertices[0, 1]), 0.0])
             mesh = trimesh.Trimesh(vertices, faces, process=False)
             shade = 0.5 + 0.5 * np.abs(mesh.face_normals @ light)
-            base = np.array(matplotlib.colors.to_rgb(colours[kind]))
+            base = np.array(to_rgb(colours[kind]))
             triangles.append(mesh.triangles)
             shades.append(np.clip(shade[:, None] * base, 0, 1))
         ax.add_collection3d(

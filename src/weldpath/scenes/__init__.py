@@ -6,7 +6,8 @@ Their files live in the package data (``data/<scene>/``), loaded as they are; th
 that rebuilds them byte for byte is not part of the package (``python -m tools.scenegen`` from
 the repository root, see docs/scenes.md). ``biw`` is a full-size car body in white generated
 at run time (:mod:`weldpath.scenes.biw`) with any number of spot welds; :func:`get_scene`
-writes its files into a cache folder (``$WELDPATH_CACHE/scenes``, else ``~/.cache/weldpath/scenes``).
+writes its files into a cache folder (``$WELDPATH_CACHE/scenes``, else
+``~/.cache/weldpath/scenes``).
 """
 
 from __future__ import annotations
@@ -66,7 +67,10 @@ def scene_description(name: str) -> str:
 
 
 def _data_dir(name: str) -> Path:
-    return Path(os.fspath(files("weldpath.scenes") / "data" / name))
+    folder = files("weldpath.scenes") / "data" / name
+    if not isinstance(folder, os.PathLike):  # e.g. a zipped install: the planner reads files
+        raise RuntimeError(f"weldpath's scene data is not in a folder ({folder})")
+    return Path(folder)
 
 
 def _check_args(name: str, welds: int | None, seed: int) -> None:

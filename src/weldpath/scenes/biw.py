@@ -30,6 +30,7 @@ import trimesh
 from weldpath.errors import ParameterError
 from weldpath.scenes.biw_layout import build_parts
 from weldpath.scenes.biw_parts import Part, WeldLine
+from weldpath.scenes.geometry import concatenate, stl_bytes
 
 log = logging.getLogger(__name__)
 
@@ -78,8 +79,8 @@ class BiwModel:
     def meshes(self) -> dict[str, trimesh.Trimesh]:
         """``{file name: mesh}``: the structure (``body.stl``) and the outer panels."""
         return {
-            MESH_FILES[0]: trimesh.util.concatenate([p.mesh for p in self.body]),
-            MESH_FILES[1]: trimesh.util.concatenate([p.mesh for p in self.panels]),
+            MESH_FILES[0]: concatenate([p.mesh for p in self.body]),
+            MESH_FILES[1]: concatenate([p.mesh for p in self.panels]),
         }
 
     def part(self, name: str) -> Part:
@@ -205,6 +206,6 @@ def sample_welds(welds: int = DEFAULT_WELDS, seed: int = 0) -> BiwWelds:
 def biw_files(welds: int | None = None, seed: int = 0) -> dict[str, bytes]:
     """The scene's files as bytes: binary STL meshes and ``joints.csv``."""
     points = sample_welds(DEFAULT_WELDS if welds is None else welds, seed)
-    out = {name: mesh.export(file_type="stl") for name, mesh in build_biw_meshes().items()}
+    out = {name: stl_bytes(mesh) for name, mesh in build_biw_meshes().items()}
     out["joints.csv"] = points.csv().encode("utf-8")
     return out

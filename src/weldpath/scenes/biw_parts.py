@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
-from weldpath.scenes.geometry import MeshBuilder, unit
+from weldpath.scenes.geometry import MeshBuilder, concatenate, unit
 
 FLANGE = 25.0  #: width of a flange strip, mm
 WELD_INSET = 12.5  #: a flange weld sits in the middle of the strip
@@ -171,7 +171,7 @@ def box_section(
             meshes.append(strip.mesh())
             mid = start + np.outer([s0 + 15.0, s1 - 15.0], t) + e[1] * out
             lines.append(WeldLine(f"{name}{key}{k}", mid, across[None, :], two_sided=True))
-    mesh = trimesh.util.concatenate(meshes)
+    mesh = concatenate(meshes)
     return Part(name, mesh, shell=shell, lines=tuple(lines))
 
 

@@ -19,6 +19,22 @@ from numpy.typing import ArrayLike, NDArray
 FloatArray = NDArray[np.float64]
 
 
+def concatenate(meshes: Sequence[trimesh.Trimesh]) -> trimesh.Trimesh:
+    """``meshes`` appended into one :class:`trimesh.Trimesh` (vertices and faces, in order)."""
+    mesh = trimesh.util.concatenate(list(meshes))
+    if not isinstance(mesh, trimesh.Trimesh):  # trimesh types it as any Geometry
+        raise TypeError(f"concatenating meshes gave a {type(mesh).__name__}")
+    return mesh
+
+
+def stl_bytes(mesh: trimesh.Trimesh) -> bytes:
+    """``mesh`` as a binary STL file."""
+    data = mesh.export(file_type="stl")
+    if not isinstance(data, bytes):  # export returns str or dict for other formats
+        raise TypeError(f"STL export gave a {type(data).__name__}")
+    return data
+
+
 def unit(vector: ArrayLike) -> FloatArray:
     """Return ``vector`` scaled to length 1."""
     array = np.asarray(vector, dtype=np.float64)
