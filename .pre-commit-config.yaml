@@ -8,13 +8,13 @@ repos:
         entry: ruff check --fix
         language: system
         types: [python]
-        files: ^(src|tests|benchmarks)/
+        files: ^(src|tests|benchmarks|tools)/
       - id: ruff-format
         name: ruff format
         entry: ruff format
         language: system
         types: [python]
-        files: ^(src|tests|benchmarks|docs/figures)/
+        files: ^(src|tests|benchmarks|tools|docs/figures)/
       - id: mypy
         name: mypy (src/weldpath, settings in pyproject.toml)
         entry: mypy
