@@ -55,6 +55,7 @@ from weldpath.errors import InputError, PlanFileError, WeldpathError
 from weldpath.inputs import Joint, Workpiece
 from weldpath.inputs.joints import UNITS
 from weldpath.outputs.atomic import atomic_write_text
+from weldpath.params import check_keys
 from weldpath.plan_data import Plan
 
 log = logging.getLogger(__name__)
@@ -163,11 +164,7 @@ def read_jobs(path: str | Path) -> list[JobSpec]:
 
 
 def _check_keys(table: dict[str, Any], known: Sequence[str], where: str, path: Path) -> None:
-    for key in table:
-        if key not in known:
-            raise InputError(
-                f"{where}: unknown key {key!r}; known: {', '.join(known)}", path=str(path)
-            )
+    check_keys(table, known, where, str(path))
 
 
 def _layers(table: dict[str, Any], base: Path, where: str, path: Path) -> list[dict[str, Any]]:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import MISSING, dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,7 @@ from weldpath.environment import EnvironmentParams, GridParams
 from weldpath.errors import InputError, ParameterError, WeldpathError
 from weldpath.legs import LegParams
 from weldpath.local import DEFAULT_PLANNER, PLANNERS
+from weldpath.params import build, check_keys, check_types, coerce_values, hints
 from weldpath.robot.params import RobotParams
 
 #: The sequencer used when none is named.
@@ -106,6 +107,9 @@ class PlanParams:
     objective: str = "length"
 
     def __post_init__(self) -> None:
+        if isinstance(self.start, int) and not isinstance(self.start, bool):
+            object.__setattr__(self, "start", str(self.start))  # a joint id may be given as 3
+        check_types(self)  # (the hints: types, finite numbers, home as three floats)
         _check_plan_extras(self)
         spec = PLANNERS[self.local]  # ParameterError naming the choices
         if self.local_params is None:
@@ -123,31 +127,16 @@ class PlanParams:
                 f"sequencer_params must be {ptype.__name__} for sequencer "
                 f"{self.sequencer!r}, got {type(self.sequencer_params).__name__}"
             )
+        for obj in (self.local_params, self.sequencer_params):
+            check_types(obj)  # (a registered params class that does not check itself)
         if self.home is not None:
-            try:
-                h = tuple(float(v) for v in self.home)
-            except (TypeError, ValueError):
-                raise ParameterError(
-                    f"home must be three numbers x, y, z; got {self.home!r}"
-                ) from None
-            if len(h) != 3 or not all(math.isfinite(v) and abs(v) <= 1e7 for v in h):
+            if not all(abs(v) <= 1e7 for v in self.home):
                 raise ParameterError(f"home must be three finite numbers x, y, z; got {self.home}")
-            object.__setattr__(self, "home", h)
             if self.closed:
                 raise ParameterError(
                     "a route from home already returns home: give home or closed, not both"
                 )
-        if self.start is not None:
-            if isinstance(self.start, bool) or not isinstance(self.start, str | int):
-                raise ParameterError(f"start must be a joint id, got {self.start!r}")
-            object.__setattr__(self, "start", str(self.start))
-        for what, obj in (
-            ("local", self.local_params),
-            ("sequence", self.sequencer_params),
-            ("robot", self.robot),
-        ):
-            check_finite(obj, what)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+        if self.seed < 0:
             raise ParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
 
     # -- conversion ------------------------------------------------------------------------
@@ -200,24 +189,22 @@ class PlanParams:
                 raise InputError(f"[{name}] must be a table of key = value", path=source)
         try:
             grid_d = dict(data.get("grid", {}))
+            check_keys(grid_d, [*hints(GridParams), *_ENV_KEYS], "[grid]", source)
             env_d = {k: grid_d.pop(k) for k in _ENV_KEYS if k in grid_d}
-            grid = _build(GridParams, grid_d, "[grid]", source)
-            env = _build(EnvironmentParams, {**env_d, "grid": grid}, "[grid]", source)
+            grid = build(GridParams, grid_d, "[grid]", source)
+            env = build(EnvironmentParams, {**env_d, "grid": grid}, "[grid]", source)
             local, local_params = _algorithm(
                 data.get("local", {}), "local", "planner", DEFAULT_PLANNER, source
             )
             sequencer, seq_params = _algorithm(
                 data.get("sequence", {}), "sequence", "sequencer", DEFAULT_SEQUENCER, source
             )
-            legs = _build(LegParams, data.get("legs", {}), "[legs]", source)
-            plan_d = {k: v for k, v in data.get("plan", {}).items() if v is not None}
-            _check_keys(plan_d, _PLAN_KEYS, "[plan]", source)
-            for key in ("closed", "skip_unreachable"):
-                if not isinstance(plan_d.get(key, False), bool):
-                    raise InputError(
-                        f"[plan] {key} must be true or false, got {plan_d[key]!r}", path=source
-                    )
-            robot = _build(RobotParams, data.get("robot", {}), "[robot]", source)
+            legs = build(LegParams, data.get("legs", {}), "[legs]", source)
+            plan_d = data.get("plan", {})
+            if isinstance(plan_d.get("start"), int) and not isinstance(plan_d["start"], bool):
+                plan_d = {**plan_d, "start": str(plan_d["start"])}  # (TOML: start = 3)
+            plan_kw = coerce_values(cls, plan_d, "[plan]", source, keys=_PLAN_KEYS)
+            robot = build(RobotParams, data.get("robot", {}), "[robot]", source)
             return cls(
                 environment=env,
                 local=local,
@@ -226,7 +213,7 @@ class PlanParams:
                 sequencer_params=seq_params,
                 legs=legs,
                 robot=robot,
-                **plan_d,
+                **plan_kw,
             )
         except InputError:
             raise
@@ -345,33 +332,11 @@ def merge_layers(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 
 def _check_plan_extras(p: PlanParams) -> None:
-    """Validate and normalise ``approach`` and ``objective``."""
-    if p.approach is not None:
-        if (
-            isinstance(p.approach, bool)
-            or not isinstance(p.approach, int | float)
-            or not math.isfinite(p.approach)
-            or p.approach <= 0
-        ):
-            raise ParameterError(f"approach must be a distance > 0 mm, got {p.approach!r}")
-        object.__setattr__(p, "approach", float(p.approach))
+    """Range checks of ``approach`` and ``objective`` (their types: :func:`check_types`)."""
+    if p.approach is not None and p.approach <= 0:
+        raise ParameterError(f"approach must be a distance > 0 mm, got {p.approach!r}")
     if p.objective not in ("length", "time"):
         raise ParameterError(f"objective must be 'length' or 'time', got {p.objective!r}")
-
-
-def check_finite(obj: Any, what: str) -> None:
-    """Refuse NaN in any float field of a params dataclass, and infinity where the default is
-    finite: such numbers would reach the Numba kernels (the boundary check of every stage)."""
-    if not is_dataclass(obj):
-        return
-    for f in fields(obj):
-        v = getattr(obj, f.name)
-        if isinstance(v, float) and not math.isfinite(v):
-            default = f.default if f.default is not MISSING else None
-            if math.isnan(v) or not (isinstance(default, float) and not math.isfinite(default)):
-                raise ParameterError(f"[{what}] {f.name} must be a finite number, got {v}")
-        elif is_dataclass(v):
-            check_finite(v, what)
 
 
 def _fields(obj: Any) -> dict[str, Any]:
@@ -393,68 +358,6 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def _check_keys(d: dict[str, Any], known: Any, section: str, source: str) -> None:
-    for k in d:
-        if k not in known:
-            raise InputError(
-                f"unknown key {k!r} in {section}; known: {', '.join(sorted(known))}", path=source
-            )
-
-
-def _build(cls: type, values: dict[str, Any], section: str, source: str) -> Any:
-    """``cls(**values)`` with key and type checks naming ``section`` (e.g. ``"[grid]"``)."""
-    known = {f.name: f for f in fields(cls)}
-    _check_keys(values, known, section, source)
-    kwargs = {}
-    for k, v in values.items():
-        if v is None:
-            continue
-        f = known[k]
-        default = f.default if f.default is not MISSING else None
-        kwargs[k] = _coerce(v, default, f"{section} {k}", source)
-    try:
-        return cls(**kwargs)
-    except WeldpathError as exc:
-        raise InputError(f"{section} {exc}", path=source) from None
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{section} bad value: {exc}", path=source) from None
-
-
-def _coerce(value: Any, default: Any, what: str, source: str) -> Any:
-    """Check ``value`` against the type of the field's default and convert lists to tuples."""
-
-    def bad(kind: str) -> InputError:
-        return InputError(f"{what} must be {kind}, got {value!r}", path=source)
-
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise bad("true or false")
-    elif isinstance(default, int | float):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise bad("a number")
-        if (
-            isinstance(value, float)
-            and not math.isfinite(value)
-            and (not isinstance(default, float) or math.isfinite(default))
-        ):
-            raise bad("a finite number")  # (NaN or infinity would reach the Numba kernels)
-        if isinstance(value, int) and abs(value) > 2**62:
-            raise bad("a number of sensible size")
-        if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, float):
-            if not value.is_integer():
-                raise bad("an integer")
-            value = int(value)
-        elif isinstance(default, float):
-            value = float(value)
-    elif isinstance(default, str) and not isinstance(value, str):
-        raise bad("a string")
-    elif default is None and isinstance(value, float) and not math.isfinite(value):
-        raise bad("a finite number")
-    if isinstance(value, list):
-        value = tuple(value)
-    return value
 
 
 def _algorithm(
@@ -481,6 +384,4 @@ def _algorithm(
                 path=source,
             )
     values = {**section.get(chosen, {}), **flat}
-    return chosen, _build(
-        registry[chosen].params_type, values, f"[{name}] ({key} {chosen})", source
-    )
+    return chosen, build(registry[chosen].params_type, values, f"[{name}] ({key} {chosen})", source)

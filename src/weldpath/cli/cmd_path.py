@@ -87,14 +87,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 def planner_params(args: argparse.Namespace) -> object:
     """The planner's parameters from the flags above (where the planner has such a field)
     and ``--set`` (any field; an unknown or ill-typed one is an error naming it), built and
-    checked by the one parameter builder of :class:`weldpath.config.PlanParams`."""
-    from dataclasses import fields
-
+    checked by the one parameter builder, :func:`weldpath.params.build`."""
     from weldpath.cli.cmd_plan import parse_setting
-    from weldpath.config import PlanParams
-    from weldpath.errors import InputError
+    from weldpath.params import build, hints
 
-    names = {f.name for f in fields(PLANNERS[args.planner].params_type)}
+    spec = PLANNERS[args.planner]
+    names = hints(spec.params_type)
     values = {
         name: getattr(args, name)
         for name, _, _ in PLANNER_OPTIONS
@@ -102,14 +100,8 @@ def planner_params(args: argparse.Namespace) -> object:
     }
     for text in args.settings:
         key, value = parse_setting(text)
-        key = key.removeprefix("local.")
-        if key not in names:
-            raise InputError(
-                f"--set {key}: not a parameter of planner {args.planner!r} "
-                f"(its parameters: {', '.join(sorted(names))})"
-            )
-        values[key] = value
-    return PlanParams.from_options(None, local=args.planner, local_params=values).local_params
+        values[key.removeprefix("local.")] = value
+    return build(spec.params_type, values, f"[local] (planner {args.planner})", "<flags>")
 
 
 def run(args: argparse.Namespace) -> int:

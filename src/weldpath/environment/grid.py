@@ -15,6 +15,7 @@ from scipy import ndimage
 
 from weldpath.environment.labelling import BLOCKED, NEAR, OBSTACLE, SEALED, label_cells, mark_sealed
 from weldpath.errors import GridTooLargeError, ParameterError
+from weldpath.params import check_types
 
 log = logging.getLogger(__name__)
 
@@ -62,40 +63,28 @@ class GridParams:
 
     def __post_init__(self) -> None:
         # Every number here reaches Numba kernels: validate type, finiteness and range first.
-        for name in ("cell", "clearance"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float):
-                raise ParameterError(f"{name} must be a number of mm, got {v!r}")
-        if not (math.isfinite(self.cell) and MIN_CELL <= self.cell <= MAX_LENGTH):
+        check_types(self)
+        if not MIN_CELL <= self.cell <= MAX_LENGTH:
             raise ParameterError(
                 f"cell must be a positive length in mm, from {MIN_CELL:g} to "
                 f"{MAX_LENGTH:g}, got {self.cell}"
             )
-        if not (math.isfinite(self.clearance) and 0 <= self.clearance <= MAX_LENGTH):
+        if not 0 <= self.clearance <= MAX_LENGTH:
             raise ParameterError(
                 f"clearance must be between 0 and {MAX_LENGTH:g} mm, got {self.clearance}"
             )
-        m = self.max_memory_bytes
-        if isinstance(m, bool) or not isinstance(m, int) or m < 1:
-            raise ParameterError(f"max_memory_bytes must be a positive integer, got {m!r}")
-        if isinstance(self.margin_cells, bool) or not isinstance(self.margin_cells, int):
-            raise ParameterError(f"margin_cells must be an integer, got {self.margin_cells!r}")
-        if self.rule not in RULES:
-            raise ParameterError(f"rule must be one of {', '.join(RULES)}, got {self.rule!r}")
+        if self.max_memory_bytes < 1:
+            raise ParameterError(
+                f"max_memory_bytes must be a positive integer, got {self.max_memory_bytes!r}"
+            )
         if self.bounds is not None:
-            try:
-                b = tuple(float(v) for v in self.bounds)
-            except (TypeError, ValueError):
-                raise ParameterError(
-                    "bounds must be six numbers xmin,ymin,zmin,xmax,ymax,zmax"
-                ) from None
-            if len(b) != 6 or not all(math.isfinite(v) and abs(v) <= 1e7 for v in b):
+            b = self.bounds
+            if not all(abs(v) <= 1e7 for v in b):
                 raise ParameterError(
                     "bounds must be six finite numbers xmin,ymin,zmin,xmax,ymax,zmax"
                 )
             if not (b[0] < b[3] and b[1] < b[4] and b[2] < b[5]):
                 raise ParameterError(f"bounds must have min < max on every axis, got {b}")
-            object.__setattr__(self, "bounds", b)
         if self.margin_cells < 0:
             raise ParameterError("margin_cells must be >= 0")
 

@@ -7,7 +7,6 @@ everything the local planners need.
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -20,6 +19,7 @@ from weldpath.environment.virtual import VirtualJoint, classify_joints
 from weldpath.errors import JointError, ParameterError, UnreachableJointsError
 from weldpath.inputs.joints import Joint, joints_array
 from weldpath.inputs.mesh import Workpiece
+from weldpath.params import check_types
 from weldpath.plan_data import Unreachable
 
 log = logging.getLogger(__name__)
@@ -52,18 +52,16 @@ class EnvironmentParams:
     def __post_init__(self) -> None:
         from weldpath.environment.virtual import MAX_SNAP
 
-        snap = self.max_snap
-        if isinstance(snap, bool) or not isinstance(snap, int) or not 0 <= snap <= MAX_SNAP:
+        check_types(self)
+        if not 0 <= self.max_snap <= MAX_SNAP:
             raise ParameterError(
-                f"max_snap must be an integer number of cells in 0..{MAX_SNAP}, got {snap!r}"
+                f"max_snap must be an integer number of cells in 0..{MAX_SNAP}, "
+                f"got {self.max_snap!r}"
             )
-        f = self.far_warning_cells
-        if (
-            isinstance(f, bool)
-            or not isinstance(f, int | float)
-            or not (math.isfinite(f) and f >= 0)
-        ):
-            raise ParameterError(f"far_warning_cells must be a finite number >= 0, got {f!r}")
+        if not self.far_warning_cells >= 0:
+            raise ParameterError(
+                f"far_warning_cells must be a finite number >= 0, got {self.far_warning_cells!r}"
+            )
         if self.coarse_block < 0:
             raise ParameterError(f"coarse_block must be >= 0 (0 = off), got {self.coarse_block}")
 

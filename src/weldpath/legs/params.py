@@ -6,6 +6,7 @@ import os
 from dataclasses import dataclass
 
 from weldpath.errors import ParameterError
+from weldpath.params import check_types
 
 LEG_MODES: tuple[str, ...] = ("auto", "all", "neighbours")
 
@@ -69,24 +70,13 @@ class LegParams:
     bound_rounds: int = 2
     estimates: bool = True
     cache: bool = True
-    cache_dir: str | None = None
+    cache_dir: str | os.PathLike[str] | None = None
     workers: int | None = None
     batch_size: int | None = None
     serial_below: int = 24
 
     def __post_init__(self) -> None:
-        for name in ("neighbours", "all_pairs_below", "max_rounds", "serial_below"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ParameterError(f"legs {name} must be an integer, got {v!r}")
-        for name in ("workers", "batch_size"):
-            v = getattr(self, name)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, int)):
-                raise ParameterError(f"legs {name} must be an integer, got {v!r}")
-        if self.cache_dir is not None and not isinstance(self.cache_dir, str | os.PathLike):
-            raise ParameterError(
-                f"legs cache_dir must be a folder path (a string), got {self.cache_dir!r}"
-            )
+        check_types(self)
         if self.mode not in LEG_MODES:
             raise ParameterError(
                 f"legs mode must be one of {', '.join(LEG_MODES)}, got {self.mode!r}"

@@ -48,6 +48,7 @@ from weldpath.environment.motion import join_endpoint, motion_index, move_memo
 from weldpath.errors import ParameterError
 from weldpath.local.aco_kernel import colony
 from weldpath.local.base import PathResult, PathStatus, polyline_length
+from weldpath.params import check_types
 
 log = logging.getLogger(__name__)
 
@@ -104,15 +105,7 @@ class AcoParams:
     pheromone: Literal["edge", "node"] = "edge"
 
     def __post_init__(self) -> None:
-        if self.pheromone not in PHEROMONE_PLACES:
-            raise ParameterError(
-                f"ACO pheromone must be one of {', '.join(PHEROMONE_PLACES)}, "
-                f"got {self.pheromone!r}"
-            )
-        for name in ("alpha", "beta", "q", "initial_pheromone", "rho"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v)):
-                raise ParameterError(f"ACO {name} must be a finite number, got {v!r}")
+        check_types(self)  # (numbers finite; pheromone one of PHEROMONE_PLACES: its Literal)
         if self.alpha < 0 or self.beta < 0:
             raise ParameterError("ACO alpha and beta must be >= 0")
         if not 0.0 < self.rho <= 1.0:
@@ -122,9 +115,10 @@ class AcoParams:
         if self.q <= 0 or self.initial_pheromone <= 0:
             raise ParameterError("ACO q and initial_pheromone must be > 0")
         for name in ("iterations", "ants", "max_steps"):
-            v = getattr(self, name)
-            if not isinstance(v, int | np.integer) or v < 1:
-                raise ParameterError(f"ACO {name} must be an integer >= 1, got {v!r}")
+            if getattr(self, name) < 1:
+                raise ParameterError(
+                    f"ACO {name} must be an integer >= 1, got {getattr(self, name)}"
+                )
 
 
 def plan_aco(

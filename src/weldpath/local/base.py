@@ -14,6 +14,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from weldpath.environment import Environment
+from weldpath.params import build
 
 
 class PathStatus(enum.Enum):
@@ -101,21 +102,10 @@ class PlannerSpec:
         return self.params_type()
 
     def make_params(self, **overrides: Any) -> Any:
-        """Default parameters with the given fields changed; an unknown field is a
-        :class:`~weldpath.errors.ParameterError` naming it (``None`` values keep the
-        default)."""
-        from dataclasses import fields, replace
-
-        from weldpath.errors import ParameterError
-
-        names = {f.name for f in fields(self.params_type)}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise ParameterError(
-                f"unknown parameter(s) {', '.join(unknown)} for planner "
-                f"{self.name!r}; valid: {', '.join(sorted(names))}"
-            )
-        return replace(self.params_type(), **{k: v for k, v in overrides.items() if v is not None})
+        """Default parameters with the given fields changed, built and checked by
+        :func:`weldpath.params.build`: an unknown or ill-typed field is a
+        :class:`~weldpath.errors.ParameterError` naming it (``None`` values keep the default)."""
+        return build(self.params_type, overrides, f"[local] (planner {self.name})")
 
 
 def endpoint_status(env: Environment, start: np.ndarray, goal: np.ndarray) -> PathStatus | None:

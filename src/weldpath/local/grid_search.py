@@ -56,6 +56,7 @@ from weldpath.local.grid_kernel import (
 )
 from weldpath.local.shortcut import ShortcutParams, shortcut_waypoints
 from weldpath.local.tighten import TightenParams, tighten_waypoints
+from weldpath.params import check_types
 
 __all__ = [
     "ASTAR6",
@@ -94,6 +95,7 @@ class AStarParams:
     max_expansions: int = 0
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.max_expansions < 0:
             raise ParameterError("max_expansions must be >= 0 (0 = no limit)")
 
@@ -143,15 +145,16 @@ class AnyAngleParams:
     guided: bool = True
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.max_expansions < 0:
             raise ParameterError("max_expansions must be >= 0 (0 = no limit)")
         if self.max_passes < 1:
             raise ParameterError("max_passes must be >= 1")
-        if not (math.isfinite(self.resample) and self.resample > 0):
+        if not self.resample > 0:
             raise ParameterError("resample must be a positive number of cells")
         if self.tighten_rounds < 0:
             raise ParameterError("tighten_rounds must be >= 0 (0 = off)")
-        if not (math.isfinite(self.weight) and self.weight >= 1.0):
+        if not self.weight >= 1.0:
             raise ParameterError("weight must be >= 1")
 
 

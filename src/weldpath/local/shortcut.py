@@ -30,6 +30,7 @@ from weldpath.environment.clearance import point_min_dist2
 from weldpath.environment.motion import motion_index, polyline_acceptable, segment_acceptable
 from weldpath.errors import ParameterError
 from weldpath.local.base import polyline_length
+from weldpath.params import check_types
 
 
 @dataclass(frozen=True)
@@ -64,11 +65,12 @@ class ShortcutParams:
     both_directions: bool = False
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.max_passes < 1:
             raise ParameterError(f"max_passes must be >= 1, got {self.max_passes}")
-        if not (math.isfinite(self.min_gain) and self.min_gain >= 0):
+        if not self.min_gain >= 0:
             raise ParameterError(f"min_gain must be >= 0 mm, got {self.min_gain}")
-        if self.step is not None and not (math.isfinite(self.step) and self.step > 0):
+        if self.step is not None and not self.step > 0:
             raise ParameterError(f"step must be a positive length in mm, got {self.step}")
 
 

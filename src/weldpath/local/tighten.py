@@ -27,6 +27,7 @@ from weldpath.environment.motion import motion_index, polyline_acceptable, segme
 from weldpath.errors import ParameterError
 from weldpath.local.base import polyline_length
 from weldpath.local.shortcut import _greedy_pass
+from weldpath.params import check_types
 
 
 @dataclass(frozen=True)
@@ -56,13 +57,14 @@ class TightenParams:
     min_turn_deg: float = 2.0
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.max_rounds < 1:
             raise ParameterError("max_rounds must be >= 1")
-        if not (math.isfinite(self.min_gain) and self.min_gain >= 0):
+        if not self.min_gain >= 0:
             raise ParameterError("min_gain must be >= 0 mm")
         if self.bisection < 1:
             raise ParameterError("bisection must be >= 1")
-        if not (math.isfinite(self.min_turn_deg) and 0 <= self.min_turn_deg < 180):
+        if not 0 <= self.min_turn_deg < 180:
             raise ParameterError("min_turn_deg must be in [0, 180)")
 
 

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 
 from weldpath.errors import ParameterError
+from weldpath.params import check_types
 
 #: Motion-time engines for jerk-limited segments: our closed form, or the ruckig library.
 ENGINES = ("closed-form", "ruckig")
@@ -42,6 +43,7 @@ class PoseParams:
     reference: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.reference is not None:
             object.__setattr__(self, "reference", _vector(self.reference, "reference"))
 
@@ -86,37 +88,19 @@ class RobotParams:
     engine: str = "closed-form"
 
     def __post_init__(self) -> None:
+        check_types(self)  # (numbers are stored as finite floats)
         for name in ("speed", "accel"):
-            v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not v > 0
-                or not math.isfinite(v)
-            ):
-                raise ParameterError(f"robot {name} must be a positive number, got {v!r}")
-            object.__setattr__(self, name, float(v))
-        if self.jerk is not None:
-            if (
-                isinstance(self.jerk, bool)
-                or not isinstance(self.jerk, int | float)
-                or not self.jerk > 0
-                or not math.isfinite(self.jerk)
-            ):
+            if not getattr(self, name) > 0:
                 raise ParameterError(
-                    f"robot jerk must be a positive number or None, got {self.jerk!r}"
+                    f"robot {name} must be a positive number, got {getattr(self, name)!r}"
                 )
-            object.__setattr__(self, "jerk", float(self.jerk))
+        if self.jerk is not None and not self.jerk > 0:
+            raise ParameterError(f"robot jerk must be a positive number or None, got {self.jerk!r}")
         for name in ("blend", "weld", "gun_close", "gun_open"):
-            v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not v >= 0
-                or not math.isfinite(v)
-            ):
-                raise ParameterError(f"robot {name} must be a number >= 0, got {v!r}")
-            object.__setattr__(self, name, float(v))
+            if not getattr(self, name) >= 0:
+                raise ParameterError(
+                    f"robot {name} must be a number >= 0, got {getattr(self, name)!r}"
+                )
         if self.reference is not None:
             object.__setattr__(self, "reference", _vector(self.reference, "robot reference"))
         if self.engine not in ENGINES:

@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit
 
 from weldpath.errors import ParameterError
+from weldpath.params import check_types
 from weldpath.sequencing.base import (
     SequenceProblem,
     SequenceResult,
@@ -41,6 +42,7 @@ class ExactParams:
     max_joints: int = 16
 
     def __post_init__(self) -> None:
+        check_types(self)
         if not 2 <= self.max_joints <= 24:
             raise ParameterError(
                 f"max_joints must be in 2..24 (24 joints need {table_bytes(24) / 2**30:.1f} GiB), "

@@ -17,6 +17,7 @@ from typing import ClassVar
 import numpy as np
 
 from weldpath.errors import MissingDependencyError, ParameterError
+from weldpath.params import check_types
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, make_result
 
 FINITE_MAX = 16000
@@ -33,6 +34,7 @@ class FastTSPParams:
     stop_when_converged: bool = False
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.duration_s <= 0 or self.max_threads < 1:
             raise ParameterError("fast-tsp needs duration_s > 0 and max_threads >= 1")
 

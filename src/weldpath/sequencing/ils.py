@@ -25,6 +25,7 @@ import numpy as np
 
 from weldpath import progress
 from weldpath.errors import ParameterError
+from weldpath.params import check_types
 from weldpath.sequencing import _localsearch as ls
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, make_result, penalised
 from weldpath.sequencing.exact import ExactParams, ExactSequencer
@@ -57,6 +58,7 @@ class ILSParams:
     warm: float = 0.1
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.kicks is not None and self.kicks < 0:
             raise ParameterError("ils kicks must be >= 0")
         if self.time_limit_s <= 0 or self.neighbours < 1 or self.max_segment < 1 or self.chunk < 1:

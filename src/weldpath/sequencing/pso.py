@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit
 
 from weldpath.errors import ParameterError
+from weldpath.params import check_types
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, make_result, penalised
 from weldpath.sequencing.length import route_length
 from weldpath.sequencing.pso_operators import (  # Clerc's velocity algebra
@@ -131,6 +132,7 @@ class PSOParams:
     swap: str = "positions"
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.iterations < 0 or self.particles < 1:
             raise ParameterError("pso needs iterations >= 0 and particles >= 1")
         if min(self.c1, self.c2, self.w) < 0:

@@ -5,7 +5,6 @@ A new algorithm is one module with a Sequencer class plus one ``register`` line 
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import time
 from dataclasses import dataclass
@@ -14,6 +13,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from weldpath.errors import NoPathError, ParameterError
+from weldpath.params import build, check_types
 from weldpath.registry import Registry
 from weldpath.sequencing.base import (
     SequenceProblem,
@@ -41,6 +41,7 @@ class AutoParams:
     large_scale: str = LARGE_SCALE_DEFAULT
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.max_exact < 2:
             raise ParameterError("max_exact must be >= 2")
         if self.large_scale == "auto":
@@ -91,19 +92,10 @@ SEQUENCERS.register("auto", AutoSequencer())
 
 
 def make_params(name: str, **overrides: Any) -> Any:
-    """The params dataclass of sequencer ``name`` with ``overrides`` (e.g. from TOML) applied."""
-    cls = SEQUENCERS[name].params_type
-    fields = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(overrides) - fields)
-    if unknown:
-        raise ParameterError(
-            f"unknown parameter(s) {', '.join(unknown)} for sequencer {name!r}; "
-            f"valid: {', '.join(sorted(fields))}"
-        )
-    try:
-        return cls(**overrides)
-    except TypeError as exc:
-        raise ParameterError(f"bad parameters for sequencer {name!r}: {exc}") from exc
+    """The params dataclass of sequencer ``name`` with ``overrides`` (e.g. from TOML) applied,
+    built and checked by :func:`weldpath.params.build` (an unknown or ill-typed key is a
+    :class:`~weldpath.errors.ParameterError` naming it)."""
+    return build(SEQUENCERS[name].params_type, overrides, f"[sequence] (sequencer {name})")
 
 
 def solve_sequence(
