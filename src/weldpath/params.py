@@ -37,7 +37,6 @@ import numbers
 import types
 import typing
 from collections.abc import Iterable, Mapping
-from functools import cache
 from typing import Any, Literal, TypeVar, Union, get_args, get_origin
 
 from weldpath.errors import InputError, ParameterError, WeldpathError
@@ -63,11 +62,16 @@ def error(message: str, source: str | None = None) -> WeldpathError:
     return InputError(message, path=source) if source is not None else ParameterError(message)
 
 
-@cache
+_HINTS: dict[type, dict[str, Any]] = {}
+_DEFAULTS: dict[type, dict[str, Any]] = {}
+
+
 def hints(cls: type) -> dict[str, Any]:
     """Field name -> resolved type hint of the dataclass ``cls`` (init fields only)."""
-    resolved = typing.get_type_hints(cls)
-    return {f.name: resolved[f.name] for f in dataclasses.fields(cls) if f.init}
+    if cls not in _HINTS:
+        resolved = typing.get_type_hints(cls)
+        _HINTS[cls] = {f.name: resolved[f.name] for f in dataclasses.fields(cls) if f.init}
+    return _HINTS[cls]
 
 
 def check_keys(
@@ -221,7 +225,7 @@ def _int(value: Any) -> int:
         math.isfinite(value) and float(value).is_integer()
     ):
         raise _Bad("an integer")
-    out = int(value)
+    out = int(value) if isinstance(value, numbers.Integral) else int(float(value))
     if abs(out) > MAX_INT:
         raise _Bad("an integer of sensible size")
     return out
@@ -263,8 +267,11 @@ def _tuple(value: Any, args: tuple[Any, ...]) -> tuple[Any, ...]:
         raise _Bad(kind) from None
 
 
-@cache
 def _defaults(cls: type) -> dict[str, Any]:
-    return {
-        f.name: f.default for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING
-    }
+    if cls not in _DEFAULTS:
+        _DEFAULTS[cls] = {
+            f.name: f.default
+            for f in dataclasses.fields(cls)
+            if f.default is not dataclasses.MISSING
+        }
+    return _DEFAULTS[cls]
