@@ -23,10 +23,11 @@ TOML layout (every key optional; see docs/configuration.md)::
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 import tomllib
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,7 @@ from weldpath.environment import EnvironmentParams, GridParams
 from weldpath.errors import InputError, ParameterError, WeldpathError
 from weldpath.legs import LegParams
 from weldpath.local import DEFAULT_PLANNER, PLANNERS
-from weldpath.params import build, check_keys, check_types, coerce_values, hints
+from weldpath.params import build, check_keys, check_types, coerce_values, hints, to_dict
 from weldpath.robot.params import RobotParams
 
 #: The sequencer used when none is named.
@@ -276,8 +277,11 @@ class PlanParams:
         for key, value in options.items():
             where = [s for s, names in owners.items() if key in names]
             if not where:
+                close = difflib.get_close_matches(key, set().union(*owners.values()), n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
                 raise ParameterError(
-                    f"unknown option {key!r} (not a plan, grid, legs, {planner} or {seq} parameter)"
+                    f"unknown option {key!r} (not a plan, grid, legs, robot, {planner} or {seq} "
+                    f"parameter{hint})"
                 )
             if len(where) > 1 and set(where) != set(_SHARED.get(key, ())):
                 raise ParameterError(
@@ -340,14 +344,9 @@ def _check_plan_extras(p: PlanParams) -> None:
 
 
 def _fields(obj: Any) -> dict[str, Any]:
-    """Public fields of a params dataclass as JSON/TOML-friendly values."""
-    out = {}
-    for f in fields(obj):
-        v = getattr(obj, f.name)
-        if is_dataclass(v):
-            continue
-        out[f.name] = list(v) if isinstance(v, tuple) else v
-    return out
+    """The flat fields of a params dataclass as JSON/TOML-friendly values (nested sections
+    left out: the TOML layout places them)."""
+    return {k: v for k, v in to_dict(obj).items() if not isinstance(v, dict)}
 
 
 def _toml_value(v: Any) -> str:
