@@ -208,7 +208,7 @@ def _coerce(value: Any, hint: Any, default: Any) -> Any:
         if isinstance(value, hint):
             return value
         if isinstance(value, Mapping):
-            return build(hint, value)
+            return build(hint, value, hint.__name__)
         raise _Bad(f"a {hint.__name__} or a table of its fields")
     check = origin if isinstance(origin, type) else hint
     if isinstance(check, type):
