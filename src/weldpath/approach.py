@@ -40,7 +40,7 @@ from weldpath.plan_data import REASON_APPROACH, Unreachable
 if TYPE_CHECKING:
     from weldpath.config import PlanParams
     from weldpath.environment import Environment
-    from weldpath.pipeline import Route
+    from weldpath.sequencing.route import Route
 
 log = logging.getLogger(__name__)
 

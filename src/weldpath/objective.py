@@ -29,10 +29,11 @@ from typing import Any
 import numpy as np
 
 from weldpath.legs.matrix import LegMatrix, Pair
-from weldpath.pipeline import Route, Solver
 from weldpath.plan_data import Objective, Plan
 from weldpath.robot.cycle_time import polyline_time, stop_time_array
 from weldpath.robot.params import RobotParams
+from weldpath.sequencing.route import Route
+from weldpath.sequencing.solver import Solver
 
 log = logging.getLogger(__name__)
 
@@ -60,8 +61,8 @@ def time_matrix(
 
 
 class TimeSolver(Solver):
-    """:class:`~weldpath.pipeline.Solver` on the time matrix: orders, results and bounds are
-    in seconds of leg motion."""
+    """:class:`~weldpath.sequencing.solver.Solver` on the time matrix: orders, results and
+    bounds are in seconds of leg motion."""
 
     def __init__(self, route: Route, p: Any, seed: int, lower_bounds: bool = True) -> None:
         super().__init__(route, p, seed, lower_bounds)
@@ -75,10 +76,9 @@ class TimeSolver(Solver):
             self._view = (legs, key, time_matrix(legs, self.p.robot, self._memo))
         return self._view[2]
 
-    def problem(self, legs: LegMatrix, bounds: bool = False, settle: bool = False) -> Any:
-        """The problem on the time view of the (length) leg matrix ``legs``; :meth:`bound`
-        (inherited) comes here too, so the bound is on times."""
-        return super().problem(self.times(legs), bounds, settle)
+    def view(self, legs: LegMatrix) -> LegMatrix:
+        """Problems and bounds (inherited) are built on the time view of ``legs``."""
+        return self.times(legs)
 
 
 def make_solver(route: Route, p: Any, seed: int, lower_bounds: bool = True) -> Solver:

@@ -38,7 +38,7 @@ class PlanJoint:
 
 
 #: Why a joint has no virtual joint (:func:`weldpath.environment.virtual.classify_joints`) or
-#: no collision-free leg (:func:`weldpath.pipeline.isolated_joints`).
+#: no collision-free leg (:func:`weldpath.unreachable.isolated_joints`).
 REASON_SEALED = "inside a sealed space"
 REASON_SHELL = "inside the obstacle shell"
 REASON_OUTSIDE = "outside the grid"

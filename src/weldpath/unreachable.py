@@ -24,7 +24,7 @@ from weldpath.legs import LegMatrix, plan_legs
 from weldpath.plan_data import REASON_NO_LEG, Unreachable
 
 if TYPE_CHECKING:
-    from weldpath.pipeline import Route
+    from weldpath.sequencing.route import Route
 
 log = logging.getLogger(__name__)
 

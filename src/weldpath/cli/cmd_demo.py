@@ -126,7 +126,7 @@ def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[
     """Rows of the demo table: paper, ours, PSO on our legs, straight-line optimum (the PSO and
     exact rows only up to :data:`FULL_COMPARISON_MAX` joints: they need every leg)."""
     from weldpath.legs import plan_legs, straight_matrix
-    from weldpath.pipeline import Solver
+    from weldpath.sequencing.solver import Solver
 
     st = done.stages
     plan = done.plan
@@ -203,9 +203,9 @@ def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[
         base=st.legs,
         progress=progress,
     )
-    _, res = pso(legs)
-    order = st.route.joint_order(res, pso.problem(legs))
-    length = res.length - pso.offset
+    problem, res = pso(legs)
+    order = st.route.joint_order(res, problem)
+    length = res.length
     gap = (length - best) / best if plan.optimal and best > 0 else None
     rows.append(
         {
@@ -217,7 +217,7 @@ def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[
                 if gap is not None
                 else f"{res.iterations} iterations"
             ),
-            "history": [h - pso.offset for h in res.history],
+            "history": list(res.history),
         }
     )
     straight = straight_matrix(st.route.points, st.route.ids)
@@ -227,13 +227,13 @@ def comparison(done: Outputs, params: Any, progress: bool = False) -> list[dict[
         else params
     )
     lb = Solver(st.route, exact_params, st.solver.seed)
-    _, res = lb(straight)
-    order = st.route.joint_order(res, lb.problem(straight))
+    problem, res = lb(straight)
+    order = st.route.joint_order(res, problem)
     rows.append(
         {
             "what": "straight legs through the virtual joints",
             "sequence": "-".join(st.route.ids[i] for i in order),
-            "length": res.length - lb.offset,
+            "length": res.length,
             "note": "lower bound of any route" if res.optimal else "heuristic",
         }
     )

@@ -2,13 +2,13 @@
 
 * :mod:`~weldpath.legs.matrix`: the :class:`Leg` type and the :class:`LegMatrix`;
 * :mod:`~weldpath.legs.planning`: one leg, and batches of legs over a pool;
-* :mod:`~weldpath.legs.lazy`: lazy mode, planning only the legs an order uses;
+* :mod:`~weldpath.legs.lazy`: lazy mode, planning only the legs an order (or the bound) uses;
 * :mod:`~weldpath.legs.estimate`: collision-aware estimates from the coarse level;
 * :mod:`~weldpath.legs.cache`: the on-disk leg cache.
 """
 
 from weldpath.legs.estimate import coarse_estimates, nearest_pairs
-from weldpath.legs.lazy import refine_legs
+from weldpath.legs.lazy import first_legs, refine_legs, tighten_bound
 from weldpath.legs.matrix import Leg, LegMatrix, Pair, straight_matrix
 from weldpath.legs.params import LEG_MODES, LegParams
 from weldpath.legs.planning import leg_rng, plan_leg, plan_legs, straight_is_clear
@@ -20,6 +20,7 @@ __all__ = [
     "LegParams",
     "Pair",
     "coarse_estimates",
+    "first_legs",
     "leg_rng",
     "nearest_pairs",
     "plan_leg",
@@ -27,4 +28,5 @@ __all__ = [
     "refine_legs",
     "straight_is_clear",
     "straight_matrix",
+    "tighten_bound",
 ]

@@ -9,23 +9,64 @@ With straight-line estimates (valid lower bounds) the final order is as good on 
 matrix as on the lazy one, so an exact sequencer's optimum is the true optimum. With the
 collision-aware estimates of :mod:`weldpath.legs.estimate` (the default for heuristic
 sequencers on a mesh) far fewer rounds and detour legs are needed; bounds still use the
-straight line.
+straight line. The 1-tree bound of a lazy matrix rests on unplanned pairs at their straight
+line; :func:`tighten_bound` plans those.
 """
 
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from weldpath.environment import Environment
 from weldpath.errors import ParameterError
-from weldpath.legs.matrix import LegMatrix, Pair
+from weldpath.legs.estimate import coarse_estimates
+from weldpath.legs.matrix import LegMatrix, Pair, straight_matrix
 from weldpath.legs.params import LegParams
 from weldpath.legs.planning import plan_legs
 
+if TYPE_CHECKING:
+    from weldpath.config import PlanParams
+    from weldpath.sequencing.route import Route
+
 log = logging.getLogger(__name__)
+
+
+def first_legs(
+    env: Environment | None,
+    route: Route,
+    p: PlanParams,
+    seed: int,
+    lazy: bool,
+    exact: bool,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> LegMatrix:
+    """The first round of legs between the route's points: every pair, or when ``lazy`` each
+    joint's nearest neighbours (:meth:`~weldpath.sequencing.route.Route.initial_pairs`), by
+    coarse estimates unless the sequencer is ``exact`` (estimates are not lower bounds)."""
+    legs = straight_matrix(route.points, route.ids)
+    if lazy and env is not None and p.legs.estimates and not exact:
+        t0 = time.perf_counter()
+        legs.estimate = coarse_estimates(env, route.points)
+        legs.stats["estimate_time_s"] = time.perf_counter() - t0
+    return plan_legs(
+        env,
+        route.points,
+        route.ids,
+        p.local,
+        p.local_params,
+        seed,
+        p.legs,
+        pairs=route.initial_pairs(p, legs) if lazy else None,
+        base=legs,
+        executor=executor,
+        progress=progress,
+        label="legs, round 1" if lazy else "legs",
+    )
 
 
 def refine_legs(
@@ -67,3 +108,44 @@ def refine_legs(
         f"lazy leg planning did not settle in {params.max_rounds} rounds; "
         "raise legs.max_rounds or use legs mode 'all'"
     )
+
+
+def tighten_bound(
+    env: Environment | None,
+    legs: LegMatrix,
+    bound_pairs: Callable[[LegMatrix], list[Pair]],
+    planner: str,
+    planner_params: Any,
+    seed: int,
+    params: LegParams,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> LegMatrix:
+    """Plan the unplanned legs the 1-tree bound rests on (``bound_pairs(legs)``),
+    ``params.bound_rounds`` times.
+
+    An unplanned pair counts at its straight-line length; on a car body the cheapest such
+    pairs are welds on the two sides of a sheet, metres apart for the torch, and the 1-tree
+    takes exactly those. Planning them raises the bound to what the legs really cost; it stays
+    a bound, since a planned length is never below the straight line.
+    """
+    for k in range(params.bound_rounds):
+        pairs = bound_pairs(legs)
+        if not pairs:
+            break
+        log.info("bound round %d: the bound rests on %d unplanned legs", k + 1, len(pairs))
+        legs = plan_legs(
+            env,
+            legs.points,
+            legs.ids,
+            planner,
+            planner_params,
+            seed,
+            params,
+            pairs=pairs,
+            base=legs,
+            executor=executor,
+            progress=progress,
+            label=f"legs for the bound, round {k + 1}",
+        )
+    return legs

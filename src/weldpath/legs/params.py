@@ -43,7 +43,7 @@ class LegParams:
     bound_rounds
         Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
         the 1-tree lower bound rests on before it is reported (default 2; 0 = report the bound
-        on straight lines as it is). See :func:`weldpath.pipeline.tighten_bound`.
+        on straight lines as it is). See :func:`weldpath.legs.lazy.tighten_bound`.
     estimates
         Lazy mode with a sequencer that does not prove optimality: sequence unplanned pairs on
         the coarse level's collision-aware estimate (:mod:`weldpath.legs.estimate`) instead of

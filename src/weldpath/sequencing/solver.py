@@ -1,0 +1,206 @@
+"""Sequencing a route over a leg matrix: the order, its bound, and the lazy rounds around them.
+
+:class:`Solver` builds the route's problem from the legs (:mod:`weldpath.sequencing.route`) and
+runs the chosen sequencer; everything it hands out is in route lengths. :func:`sequence` and
+:func:`prove` are the pipeline's sequence and bound stages.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import time
+from concurrent.futures import Executor
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from weldpath.errors import NoPathError
+from weldpath.legs.lazy import refine_legs, tighten_bound
+from weldpath.legs.matrix import LegMatrix, Pair
+from weldpath.sequencing.base import SequenceProblem, SequenceResult, missing_legs
+from weldpath.sequencing.route import Route, route_problem, start_offset, true_result
+
+if TYPE_CHECKING:
+    from weldpath.config import PlanParams
+    from weldpath.environment import Environment
+
+
+def proves_optimality(p: PlanParams, nodes: int) -> bool:
+    """Will the chosen sequencer prove its order optimal on ``nodes`` nodes?"""
+    from weldpath.sequencing.registry import SEQUENCERS
+
+    if SEQUENCERS[p.sequencer].exact:
+        return True
+    return p.sequencer == "auto" and nodes <= getattr(p.sequencer_params, "max_exact", 0)
+
+
+class Solver:
+    """Builds the route's sequencing problem from a leg matrix and runs the chosen sequencer.
+
+    Problems, results and bounds it returns are in route lengths (the start surcharge of
+    :func:`~weldpath.sequencing.route.start_offset` stays inside ``__call__``)."""
+
+    def __init__(self, route: Route, p: PlanParams, seed: int, lower_bounds: bool = True) -> None:
+        self.route, self.p, self.seed = route, p, seed
+        self.lower_bounds = lower_bounds  #: sequence unplanned pairs on their lower bounds
+        self.time_s = 0.0
+        self.rounds = 0
+        self.last: tuple[SequenceProblem, SequenceResult] | None = None
+
+    def view(self, legs: LegMatrix) -> LegMatrix:
+        """The matrix the objective is measured on (lengths here; times in a subclass)."""
+        return legs
+
+    def problem(
+        self, legs: LegMatrix, bounds: bool = False, settle: bool = False
+    ) -> SequenceProblem:
+        """The route's problem on ``legs``; ``bounds``: on the matrix of lower bounds (planned
+        lengths, straight lines elsewhere) that plan bounds are computed on; ``settle``: on
+        planned legs only (see ``LegParams.explore_rounds``)."""
+        v = self.view(legs)
+        d = v.dist if bounds else v.sequencing_matrix(self.lower_bounds, settle)
+        return route_problem(self.route, d, self.p.closed)
+
+    def __call__(self, legs: LegMatrix) -> tuple[SequenceProblem, SequenceResult]:
+        """Sequence on ``legs``; from the second call on, starting from the last order."""
+        from weldpath.sequencing.registry import solve_sequence
+
+        v = self.view(legs)
+        settle = not self.lower_bounds and self.rounds >= self.p.legs.explore_rounds
+        t0 = time.perf_counter()
+        offset = start_offset(self.route, v.sequencing_matrix(self.lower_bounds))
+        for planned_only in (True, False) if settle else (False,):
+            d = v.sequencing_matrix(self.lower_bounds, planned_only)
+            problem = route_problem(self.route, d, self.p.closed, offset)
+            if self.last is not None and self.last[0].n == problem.n:
+                problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
+            result = solve_sequence(
+                problem,
+                self.p.sequencer,
+                self.p.sequencer_params,
+                np.random.default_rng(self.seed),
+                allow_missing=True,
+            )
+            if not result.stats.get("missing_legs"):  # (settling failed: explore once more)
+                break
+        self.time_s += time.perf_counter() - t0
+        self.rounds += 1
+        if offset:
+            problem = route_problem(self.route, d, self.p.closed)
+            result = true_result(result, offset)
+        self.last = (problem, result)
+        return problem, result
+
+    def used_pairs(self, legs: LegMatrix) -> list[Pair]:
+        """Lazy mode: the point pairs of the order found on ``legs``."""
+        problem, result = self(legs)
+        nodes = list(result.order)
+        if problem.closed:
+            nodes.append(nodes[0])
+        return list(itertools.pairwise(nodes))
+
+    def bound(self, legs: LegMatrix, result: SequenceResult) -> tuple[float, bool]:
+        """(lower bound, proven optimal) of the route over ``legs``: the optimum when the
+        sequencer proved it on the matrix of lower bounds, else the 1-tree bound of that matrix
+        (exact DP for small problems, which may prove it too). Estimates and capped legs never
+        enter it: unplanned and capped pairs count at their straight-line length."""
+        same = self.lower_bounds and not legs.capped
+        if same and result.optimal and math.isfinite(result.length):
+            return result.length, True
+        from weldpath.sequencing.bound import lower_bound
+
+        lb = lower_bound(self.problem(legs, bounds=True))
+        proven = lb.optimal and math.isclose(lb.value, result.length, rel_tol=1e-9)
+        return max(float(lb.value), 0.0), proven
+
+    def bound_pairs(self, legs: LegMatrix, iterations: int = 100) -> list[Pair]:
+        """The unplanned pairs (``i < j``) that the 1-tree bound on ``legs`` rests on: their
+        straight-line lengths are what keeps the bound low (``LegParams.bound_rounds``)."""
+        from weldpath.sequencing.bound import lower_bound
+
+        if legs.n <= 12:  # the bound is the exact DP there: no tree to tighten
+            return []
+        lb = lower_bound(self.problem(legs, bounds=True), method="1-tree", iterations=iterations)
+        return legs.unplanned((int(a), int(b)) for a, b in lb.edges)
+
+
+def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegMatrix) -> None:
+    """Raise :class:`NoPathError` if the order needs a leg without a collision-free path."""
+    used = missing_legs(problem, result.order)
+    if not used:
+        return
+    pairs = legs.missing_pairs()
+    listed = ", ".join(f"{a}-{b}" for a, b in pairs[:20]) + (" ..." if len(pairs) > 20 else "")
+    capped = (
+        f" ({len(legs.capped)} of them because the planner's search budget ran out: "
+        "raise its max_expansions)"
+        if legs.capped
+        else ""
+    )
+    raise NoPathError(
+        f"no collision-free path for {len(pairs)} joint pair(s) ({listed}){capped} and no weld "
+        f"order avoids them (the best order still needs "
+        f"{', '.join(f'{a}-{b}' for a, b in used)}); "
+        "check those joints, lower the clearance or use a finer cell",
+        pairs=pairs,
+    )
+
+
+def sequence(
+    env: Environment | None,
+    legs: LegMatrix,
+    solve: Solver,
+    lazy: bool,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> tuple[LegMatrix, SequenceProblem, SequenceResult]:
+    """The sequence stage: the order over ``legs`` (in lazy mode after planning the legs it
+    uses until it uses only planned ones); raises :class:`NoPathError` if it needs a leg
+    without a path."""
+    p = solve.p
+    if lazy:
+        legs = refine_legs(
+            env,
+            legs,
+            solve.used_pairs,
+            p.local,
+            p.local_params,
+            solve.seed,
+            p.legs,
+            executor=executor,
+            progress=progress,
+        )
+    # refine_legs stops after a round that planned nothing: its last solve is on these legs
+    problem, result = solve.last if lazy and solve.last else solve(legs)
+    check_reachable(problem, result, legs)
+    return legs, problem, result
+
+
+def prove(
+    env: Environment | None,
+    legs: LegMatrix,
+    solve: Solver,
+    result: SequenceResult,
+    lazy: bool,
+    executor: Executor | None = None,
+    progress: bool = False,
+) -> tuple[LegMatrix, float, bool]:
+    """The bound stage: (legs, lower bound, proven optimal); in lazy mode without a proof it
+    first plans the legs the bound rests on (:func:`~weldpath.legs.lazy.tighten_bound`)."""
+    p = solve.p
+    if lazy and not result.optimal:
+        legs = tighten_bound(
+            env,
+            legs,
+            solve.bound_pairs,
+            p.local,
+            p.local_params,
+            solve.seed,
+            p.legs,
+            executor=executor,
+            progress=progress,
+        )
+    bound, optimal = solve.bound(legs, result)
+    return legs, bound, optimal
