@@ -61,7 +61,8 @@ def plan(
 
 @dataclass(frozen=True)
 class Stages:
-    """Every intermediate result of one run (for the demo, experiments and debugging)."""
+    """Every intermediate result of one run (for the demo, experiments and debugging);
+    ``problem`` and ``result`` are the last sequencing, in route lengths."""
 
     plan: Plan
     environment: Environment | None
