@@ -123,8 +123,7 @@ class _Ompl:
         ou.setLogLevel(ou.LOG_ERROR)
         ou.RNG.setSeed(1)  # once, before any sampling (OMPL refuses later changes)
         self.ob, self.ou = ob, ou
-        arrays = motion_index(env.checker, env.clearance, env.grid.cell).arrays()
-        tris, _, _, start, items, bmin, bsize, dims, cap2, _, _ = arrays
+        mesh = motion_index(env.checker, env.clearance, env.grid.cell).mesh
         clearance = float(env.clearance)
         lim2 = (clearance - 1e-9) ** 2
         g = env.grid
@@ -142,13 +141,11 @@ class _Ompl:
 
         class Validity(ob.StateValidityChecker):
             def isValid(self, s: Any) -> bool:
-                return (
-                    point_min_dist2(point(s), tris, start, items, bmin, bsize, dims, cap2) >= lim2
-                )
+                return point_min_dist2(point(s), mesh) >= lim2
 
         class Motion(ob.MotionValidator):
             def checkMotion(self, s1: Any, s2: Any) -> bool:
-                return bool(segment_acceptable(point(s1), point(s2), clearance, *arrays))
+                return bool(segment_acceptable(point(s1), point(s2), clearance, mesh))
 
         self._keep = (Validity(si), Motion(si))  # keep the Python objects alive
         si.setStateValidityChecker(self._keep[0])

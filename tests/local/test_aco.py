@@ -46,7 +46,7 @@ def six_connected_optimum(env: Environment, a: np.ndarray, b: np.ndarray) -> flo
     """Shortest 6-connected grid path under the shared motion rule (scipy csgraph BFS)."""
     g = env.grid
     free = np.argwhere((g.flags & BLOCKED) == 0)
-    args = (g.origin, g.cell, env.clearance, *env.checker.arrays())
+    args = (g.origin, g.cell, env.clearance, env.checker.mesh)
     rows, cols = [], []
     shape = np.array(g.shape)
     for i, j, k in free:

@@ -143,7 +143,7 @@ def test_astar_is_optimal_under_the_exact_move_rule() -> None:
     edges :func:`move_legal` accepts, and every move of the path is legal."""
     env = _pillar()
     g = env.grid
-    arrays = env.checker.arrays()
+    mesh = env.checker.mesh
     lo = g.world_to_index(np.array([-45.0, -45.0, -2.0]))
     hi = g.world_to_index(np.array([45.0, 45.0, 2.0])) + 1
     sub = np.ascontiguousarray(g.flags[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]])
@@ -157,7 +157,7 @@ def test_astar_is_optimal_under_the_exact_move_rule() -> None:
             a, b, c = i + d[0], j + d[1], k + d[2]
             if not (0 <= a < nx and 0 <= b < ny and 0 <= c < nz):
                 continue
-            if move_legal(sub, i, j, k, *d, origin, g.cell, env.clearance, *arrays):
+            if move_legal(sub, i, j, k, *d, origin, g.cell, env.clearance, mesh):
                 rows.append((i * ny + j) * nz + k)
                 cols.append((a * ny + b) * nz + c)
                 w.append(g.cell * float(np.linalg.norm(d)))
@@ -174,7 +174,7 @@ def test_astar_is_optimal_under_the_exact_move_rule() -> None:
         length = polyline_length(res.cells.astype(float) * g.cell)
         assert length == pytest.approx(ref, abs=1e-9)
         for u, v in zip(res.cells[:-1], res.cells[1:]):
-            assert move_legal(sub, *u, *(v - u), origin, g.cell, env.clearance, *arrays)
+            assert move_legal(sub, *u, *(v - u), origin, g.cell, env.clearance, mesh)
 
 
 def test_statuses() -> None:

@@ -57,7 +57,7 @@ def env() -> Environment:
 
 
 def _accept(env: Environment, a: np.ndarray, b: np.ndarray) -> bool:
-    return bool(segment_acceptable(a, b, env.clearance, *env.checker.arrays()))
+    return bool(segment_acceptable(a, b, env.clearance, env.checker.mesh))
 
 
 coord = st.floats(-32.0, 32.0, allow_nan=False)
@@ -97,7 +97,7 @@ def test_chord_dip_round_a_convex_edge_is_rejected(env: Environment) -> None:
 def test_near_moves_that_dip_are_illegal(env: Environment) -> None:
     """Every 26-move whose chord dips below the clearance is illegal, and such moves exist."""
     g = env.grid
-    arrays = env.checker.arrays()
+    mesh = env.checker.mesh
     near = np.argwhere((g.flags & NEAR) != 0)
     dips = legal_near = 0
     for idx in near:
@@ -114,7 +114,7 @@ def test_near_moves_that_dip_are_illegal(env: Environment) -> None:
                 continue
             a, b = g.index_to_world(idx), g.index_to_world(j)
             dist = env.checker.segment_distance(a, b)
-            legal = move_legal(g.flags, *idx, *d, g.origin, g.cell, env.clearance, *arrays)
+            legal = move_legal(g.flags, *idx, *d, g.origin, g.cell, env.clearance, mesh)
             if dist < env.clearance - 1e-6:
                 dips += 1
                 assert not legal
@@ -128,11 +128,11 @@ def test_no_corner_cutting_on_a_bare_grid() -> None:
     flags = np.zeros((3, 3, 3), dtype=np.uint8)
     flags[1, 0, 0] = OBSTACLE
     flags[0, 2, 2] = SEALED
-    arrays = empty_checker().arrays()
+    mesh = empty_checker().mesh
     origin = np.zeros(3)
 
     def legal(i: int, j: int, k: int, di: int, dj: int, dk: int) -> bool:
-        return bool(move_legal(flags, i, j, k, di, dj, dk, origin, 1.0, 0.5, *arrays))
+        return bool(move_legal(flags, i, j, k, di, dj, dk, origin, 1.0, 0.5, mesh))
 
     assert not legal(0, 0, 0, 1, 1, 0)  # face diagonal past the obstacle
     assert not legal(0, 0, 0, 1, 1, 1)  # body diagonal: all six side cells must be free
@@ -142,13 +142,13 @@ def test_no_corner_cutting_on_a_bare_grid() -> None:
     assert not legal(0, 1, 1, 0, 1, 1)  # box holds the sealed cell (0, 2, 2)
     assert not legal(0, 2, 2, 1, 0, 0)  # from a sealed cell
     # line of sight is not a cell walk: only the end cells must be traversable
-    assert line_of_sight(flags, 0, 0, 0, 2, 0, 0, origin, 1.0, 0.5, *arrays)
-    assert not line_of_sight(flags, 0, 0, 0, 0, 2, 2, origin, 1.0, 0.5, *arrays)
+    assert line_of_sight(flags, 0, 0, 0, 2, 0, 0, origin, 1.0, 0.5, mesh)
+    assert not line_of_sight(flags, 0, 0, 0, 0, 2, 2, origin, 1.0, 0.5, mesh)
 
 
 def test_search_kernel_move_masks_equal_move_legal(env: Environment) -> None:
     g = env.grid
-    arrays = env.checker.arrays()
+    mesh = env.checker.mesh
     flags = np.ascontiguousarray(g.flags)
     memo = np.zeros(slot_dims(flags.shape)[2], dtype=np.uint64)  # one entry per cell slot
     index = motion_index(env.checker, env.clearance, g.cell)
@@ -159,17 +159,16 @@ def test_search_kernel_move_masks_equal_move_legal(env: Environment) -> None:
     cells = np.concatenate([trav[rng.choice(len(trav), 150)], near[rng.choice(len(near), 150)]])
     for idx in cells:
         mask = int(
-            cell_moves(flags, memo, *idx, every, g.origin, g.cell, env.clearance, index.arrays())
+            cell_moves(flags, memo, *idx, every, g.origin, g.cell, env.clearance, index.mesh)
         )
         for d in range(26):
             j = idx + MOVES[d]
             expect = bool(g.contains_index(j)) and bool(
-                move_legal(g.flags, *idx, *MOVES[d], g.origin, g.cell, env.clearance, *arrays)
+                move_legal(g.flags, *idx, *MOVES[d], g.origin, g.cell, env.clearance, mesh)
             )
             assert bool(mask & (1 << d)) == expect
             assert (
-                move_ok(flags, memo, *idx, d, g.origin, g.cell, env.clearance, index.arrays())
-                == expect
+                move_ok(flags, memo, *idx, d, g.origin, g.cell, env.clearance, index.mesh) == expect
             )  # the memoised answer
 
 
@@ -213,7 +212,7 @@ def test_motion_index_decides_like_the_reference_rule(a: tuple, b: tuple, rule: 
     e = _pillar() if rule == "distance" else _paper_pillar()
     pa, pb = np.array(a), np.array(b)
     index = motion_index(e.checker, e.clearance, e.grid.cell)
-    assert segment_acceptable(pa, pb, e.clearance, *index.arrays()) == _accept(e, pa, pb)
+    assert segment_acceptable(pa, pb, e.clearance, index.mesh) == _accept(e, pa, pb)
 
 
 @functools.lru_cache(maxsize=1)
@@ -229,7 +228,7 @@ def test_motion_index_on_grid_moves(env: Environment) -> None:
     for idx in near[::7]:
         for d in MOVES:
             a, b = g.index_to_world(idx), g.index_to_world(idx + d)
-            assert segment_acceptable(a, b, env.clearance, *index.arrays()) == _accept(env, a, b)
+            assert segment_acceptable(a, b, env.clearance, index.mesh) == _accept(env, a, b)
             checked += 1
     assert checked > 1000
     assert motion_index(env.checker, env.clearance, g.cell) is index  # cached

@@ -17,11 +17,30 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from weldpath.environment.geometry import point_triangle_dist2, segment_triangle_dist2
+
+
+class BucketedMesh(NamedTuple):
+    """The triangles bucketed for exact distance queries, as the Numba kernels take them
+    (:attr:`ClearanceChecker.mesh`; fields read by name inside ``@njit`` code)."""
+
+    tris: np.ndarray  #: (m, 3, 3) triangles, mm
+    centres: np.ndarray  #: (m, 3) bounding-sphere centres
+    radii: np.ndarray  #: (m,) bounding-sphere radii
+    start: np.ndarray  #: (buckets + 1,) int64: bucket b holds ``items[start[b]:start[b + 1]]``
+    items: np.ndarray  #: int32 triangle indices, bucket by bucket
+    bmin: np.ndarray  #: (3,) corner of the bucket grid
+    bsize: float  #: bucket edge, mm
+    dims: np.ndarray  #: (3,) int64 buckets per axis
+    cap2: float  #: squared registration radius: distances beyond it are reported as it
+    seen: np.ndarray  #: (m,) int64 stamp of the last query that tested each triangle
+    stamp: np.ndarray  #: (1,) int64 query counter
 
 
 @njit(cache=True)
@@ -66,19 +85,12 @@ def _walk(
     q: np.ndarray,
     stop2: float,
     best: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    seen: np.ndarray,
-    stamp: np.ndarray,
+    mesh: BucketedMesh,
 ) -> float:
     """``min(best, d2)`` over the triangles of the buckets segment ``pq`` crosses; returns as
     soon as the running minimum drops below ``stop2``."""
+    tris, centres, radii, start, items = mesh.tris, mesh.centres, mesh.radii, mesh.start, mesh.items
+    bmin, bsize, dims, seen, stamp = mesh.bmin, mesh.bsize, mesh.dims, mesh.seen, mesh.stamp
     stamp[0] += 1
     token = stamp[0]
     dx, dy, dz = q[0] - p[0], q[1] - p[1], q[2] - p[2]
@@ -156,128 +168,46 @@ def _walk(
 
 
 @njit(cache=True)
-def segment_min_dist2(
-    p: np.ndarray,
-    q: np.ndarray,
-    stop2: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-    seen: np.ndarray,
-    stamp: np.ndarray,
-) -> float:
-    """Smallest squared distance from segment ``pq`` to the triangles, capped at ``cap2``
-    (the squared registration radius). Returns early once a value below ``stop2`` is found.
-    The arguments after ``stop2`` are :meth:`ClearanceChecker.arrays`."""
-    return _walk(
-        p, q, stop2, cap2, tris, centres, radii, start, items, bmin, bsize, dims, seen, stamp
-    )
+def segment_min_dist2(p: np.ndarray, q: np.ndarray, stop2: float, mesh: BucketedMesh) -> float:
+    """Smallest squared distance from segment ``pq`` to the triangles of ``mesh``, capped at
+    ``mesh.cap2`` (the squared registration radius). Returns early once a value below ``stop2``
+    is found."""
+    return _walk(p, q, stop2, mesh.cap2, mesh)
 
 
 @njit(cache=True, inline="always")
-def segment_closer(
-    p: np.ndarray,
-    q: np.ndarray,
-    thr2: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-    seen: np.ndarray,
-    stamp: np.ndarray,
-) -> float:
+def segment_closer(p: np.ndarray, q: np.ndarray, thr2: float, mesh: BucketedMesh) -> float:
     """A value below ``thr2`` (the squared distance of the first triangle found closer than
     ``sqrt(thr2)``, an upper bound of the minimum) iff some triangle comes that close to segment
-    ``pq``; ``min(thr2, cap2)`` otherwise. The cheapest question the walk answers: triangles are
-    only tested against ``thr2``. Exact for ``thr2 <= cap2``."""
-    return _walk(
-        p,
-        q,
-        thr2,
-        min(thr2, cap2),
-        tris,
-        centres,
-        radii,
-        start,
-        items,
-        bmin,
-        bsize,
-        dims,
-        seen,
-        stamp,
-    )
+    ``pq``; ``min(thr2, mesh.cap2)`` otherwise. The cheapest question the walk answers:
+    triangles are only tested against ``thr2``. Exact for ``thr2 <= mesh.cap2``."""
+    return _walk(p, q, thr2, min(thr2, mesh.cap2), mesh)
 
 
 @njit(cache=True)
-def point_min_dist2(
-    p: np.ndarray,
-    tris: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-) -> float:
-    """Smallest squared distance from point ``p`` to the triangles, capped at ``cap2``."""
-    best = cap2
+def point_min_dist2(p: np.ndarray, mesh: BucketedMesh) -> float:
+    """Smallest squared distance from point ``p`` to the triangles of ``mesh``, capped at
+    ``mesh.cap2``."""
+    best = mesh.cap2
+    dims = mesh.dims
     b = 0
     for ax in range(3):
-        c = int(np.floor((p[ax] - bmin[ax]) / bsize))
+        c = int(np.floor((p[ax] - mesh.bmin[ax]) / mesh.bsize))
         if c < 0 or c >= dims[ax]:
             return best
         b = b * dims[ax] + c
-    for s in range(start[b], start[b + 1]):
+    tris, items = mesh.tris, mesh.items
+    for s in range(mesh.start[b], mesh.start[b + 1]):
         t = tris[items[s]]
         best = min(best, point_triangle_dist2(p, t[0], t[1], t[2]))
     return best
 
 
 @njit(cache=True)
-def _polyline_min_dist2(
-    pts: np.ndarray,
-    stop2: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-    seen: np.ndarray,
-    stamp: np.ndarray,
-) -> np.ndarray:
+def _polyline_min_dist2(pts: np.ndarray, stop2: float, mesh: BucketedMesh) -> np.ndarray:
     out = np.empty(max(pts.shape[0] - 1, 0))
     for i in range(pts.shape[0] - 1):
-        out[i] = _walk(
-            pts[i],
-            pts[i + 1],
-            stop2,
-            cap2,
-            tris,
-            centres,
-            radii,
-            start,
-            items,
-            bmin,
-            bsize,
-            dims,
-            seen,
-            stamp,
-        )
+        out[i] = _walk(pts[i], pts[i + 1], stop2, mesh.cap2, mesh)
     return out
 
 
@@ -286,7 +216,7 @@ class ClearanceChecker:
     """Exact distance queries of points and segments against the workpiece triangles.
 
     Distances are exact up to ``radius``; anything farther is reported as ``radius`` (the
-    triangles are only registered that far out). Use :meth:`arrays` to call the Numba kernels
+    triangles are only registered that far out). Pass :attr:`mesh` to the Numba kernels
     (:func:`segment_min_dist2`, :func:`segment_closer`, the segment rule of
     :mod:`weldpath.environment.motion`) from other compiled code.
     """
@@ -371,10 +301,10 @@ class ClearanceChecker:
             self._rebucketed[key] = hit
         return hit
 
-    def arrays(self) -> tuple:
-        """Arguments after ``stop2`` of :func:`segment_min_dist2` (``tris, centres, radii,
-        start, items, bmin, bsize, dims, cap2, seen, stamp``)."""
-        return (
+    @cached_property
+    def mesh(self) -> BucketedMesh:
+        """The arrays of this checker as the Numba kernels take them."""
+        return BucketedMesh(
             self.triangles,
             self.centres,
             self.radii,
@@ -391,29 +321,13 @@ class ClearanceChecker:
     def point_distance(self, points: np.ndarray) -> np.ndarray:
         """(n,) distance of each point (n, 3) to the mesh, capped at ``radius``."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        cap2 = self.radius * self.radius
-        return np.sqrt(
-            np.array(
-                [
-                    point_min_dist2(
-                        p,
-                        self.triangles,
-                        self.start,
-                        self.items,
-                        self.bmin,
-                        self.bsize,
-                        self.dims,
-                        cap2,
-                    )
-                    for p in pts
-                ]
-            )
-        )
+        mesh = self.mesh
+        return np.sqrt(np.array([point_min_dist2(p, mesh) for p in pts]))
 
     def segment_distance(self, a: np.ndarray, b: np.ndarray) -> float:
         """Exact distance from segment ``ab`` to the mesh, capped at ``radius``."""
         d2 = segment_min_dist2(
-            np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), -1.0, *self.arrays()
+            np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), -1.0, self.mesh
         )
         return math.sqrt(d2)
 
@@ -421,14 +335,14 @@ class ClearanceChecker:
         """True if every point of segment ``ab`` is at least ``clearance`` from the mesh."""
         c2 = clearance * clearance
         d2 = segment_closer(
-            np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), c2, *self.arrays()
+            np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), c2, self.mesh
         )
         return d2 >= c2
 
     def polyline_distances(self, points: np.ndarray) -> np.ndarray:
         """(k-1,) exact distance of each segment of the polyline (k, 3), capped at ``radius``."""
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-        return np.sqrt(_polyline_min_dist2(pts, -1.0, *self.arrays()))
+        return np.sqrt(_polyline_min_dist2(pts, -1.0, self.mesh))
 
     def polyline_clearance(self, points: np.ndarray) -> float:
         """Smallest distance from any point of the polyline to the mesh (capped at radius)."""

@@ -23,7 +23,8 @@ loops): :func:`move_legal` memoised per environment (:func:`move_memo`). :func:`
 joins a world-space start or goal to its cell.
 
 All kernels are ``@njit`` and take the flags array, the grid frame (``origin``, ``cell``) and the
-checker arrays (``ClearanceChecker.arrays()``), so they also run on a bare grid without a mesh
+bucketed mesh (:class:`~weldpath.environment.clearance.BucketedMesh`,
+``ClearanceChecker.mesh``), so they also run on a bare grid without a mesh
 (:func:`empty_checker`). The segment queries are those of
 :mod:`weldpath.environment.clearance` (one bucket walk with per-query stamps and bounding
 spheres); :func:`motion_index` gives the planners the environment's triangles re-bucketed for the
@@ -42,7 +43,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from weldpath.environment.clearance import ClearanceChecker, point_min_dist2, segment_closer
+from weldpath.environment.clearance import (
+    BucketedMesh,
+    ClearanceChecker,
+    point_min_dist2,
+    segment_closer,
+)
 from weldpath.environment.labelling import BLOCKED, NEAR
 
 if TYPE_CHECKING:
@@ -63,35 +69,22 @@ def segment_acceptable(
     p: np.ndarray,
     q: np.ndarray,
     clearance: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-    seen: np.ndarray,
-    stamp: np.ndarray,
+    mesh: BucketedMesh,
 ) -> bool:
     """The exact segment rule for ``pq``: min distance >= min(clearance, d(p), d(q)) - TOL, and
-    the segment does not touch the mesh. The arguments after ``clearance`` are
-    :meth:`ClearanceChecker.arrays`.
+    the segment does not touch the mesh (``mesh``: :attr:`ClearanceChecker.mesh`).
 
     The common case costs one early-exit segment query; endpoint distances are only computed
     when the segment comes closer than the clearance.
     """
     lim = max(clearance - TOL, 0.0)
     lim2 = max(lim * lim, _TOUCH2)
-    d2 = segment_closer(
-        p, q, lim2, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
-    )
+    d2 = segment_closer(p, q, lim2, mesh)
     if d2 >= lim2:
         return True
     # Closer than the clearance somewhere: allowed only down to the closer end's distance.
-    dp = math.sqrt(point_min_dist2(p, tris, start, items, bmin, bsize, dims, cap2))
-    dq = math.sqrt(point_min_dist2(q, tris, start, items, bmin, bsize, dims, cap2))
+    dp = math.sqrt(point_min_dist2(p, mesh))
+    dq = math.sqrt(point_min_dist2(q, mesh))
     t = min(clearance, dp, dq)
     if t >= clearance:
         return False
@@ -99,9 +92,7 @@ def segment_acceptable(
     tlim2 = max(tlim * tlim, _TOUCH2)
     if d2 < tlim2:  # the early-exit value is an upper bound of the minimum
         return False
-    d2 = segment_closer(
-        p, q, tlim2, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
-    )
+    d2 = segment_closer(p, q, tlim2, mesh)
     return d2 >= tlim2
 
 
@@ -172,17 +163,7 @@ def move_legal(
     origin: np.ndarray,
     cell: float,
     clearance: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-    seen: np.ndarray,
-    stamp: np.ndarray,
+    mesh: BucketedMesh,
 ) -> bool:
     """Grid move from cell ``(i, j, k)`` by ``(di, dj, dk)`` (each in -1..1): every cell of the
     move's bounding box traversable (no corner cutting) and, if either end is NEAR, the exact
@@ -193,9 +174,7 @@ def move_legal(
     p = np.empty(3)
     q = np.empty(3)
     _move_ends(p, q, origin, cell, i, j, k, di, dj, dk)
-    return segment_acceptable(
-        p, q, clearance, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
-    )
+    return segment_acceptable(p, q, clearance, mesh)
 
 
 @njit(cache=True)
@@ -210,17 +189,7 @@ def line_of_sight(
     origin: np.ndarray,
     cell: float,
     clearance: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-    seen: np.ndarray,
-    stamp: np.ndarray,
+    mesh: BucketedMesh,
 ) -> bool:
     """Line of sight between two cell centres: both cells traversable and the exact segment
     rule holds (no cell walk)."""
@@ -228,47 +197,20 @@ def line_of_sight(
         return False
     p = cell_centre(np.empty(3), origin, cell, ia, ja, ka)
     q = cell_centre(np.empty(3), origin, cell, ib, jb, kb)
-    return segment_acceptable(
-        p, q, clearance, tris, centres, radii, start, items, bmin, bsize, dims, cap2, seen, stamp
-    )
+    return segment_acceptable(p, q, clearance, mesh)
 
 
 @njit(cache=True)
 def polyline_acceptable(
     points: np.ndarray,
     clearance: float,
-    tris: np.ndarray,
-    centres: np.ndarray,
-    radii: np.ndarray,
-    start: np.ndarray,
-    items: np.ndarray,
-    bmin: np.ndarray,
-    bsize: float,
-    dims: np.ndarray,
-    cap2: float,
-    seen: np.ndarray,
-    stamp: np.ndarray,
+    mesh: BucketedMesh,
 ) -> np.ndarray:
     """(k-1,) bool: the segment rule for every segment of the polyline ``points`` (k, 3)."""
     n = max(points.shape[0] - 1, 0)
     out = np.empty(n, dtype=np.bool_)
     for s in range(n):
-        out[s] = segment_acceptable(
-            points[s],
-            points[s + 1],
-            clearance,
-            tris,
-            centres,
-            radii,
-            start,
-            items,
-            bmin,
-            bsize,
-            dims,
-            cap2,
-            seen,
-            stamp,
-        )
+        out[s] = segment_acceptable(points[s], points[s + 1], clearance, mesh)
     return out
 
 
@@ -283,7 +225,7 @@ def segments_acceptable(
 ) -> np.ndarray:
     """(k-1,) bool: the segment rule for each segment of the polyline ``points`` (k, 3) mm."""
     pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-    return polyline_acceptable(pts, float(clearance), *checker.arrays())
+    return polyline_acceptable(pts, float(clearance), checker.mesh)
 
 
 def motion_index(checker: ClearanceChecker, clearance: float, cell: float) -> ClearanceChecker:
@@ -394,7 +336,7 @@ def cell_moves(
     origin: np.ndarray,
     cell: float,
     clearance: float,
-    mesh: tuple,
+    mesh: BucketedMesh,
 ) -> np.uint64:
     """Bit mask of the legal moves among ``sel`` (bit d: ``MOVES[d]``) out of cell
     ``(i, j, k)``: :func:`move_legal` for each, memoised in ``memo[cell slot]`` (bit 32 + d:
@@ -415,7 +357,7 @@ def cell_moves(
             ok = cells == 1
             if cells == 2:  # (the mesh is only touched here: passing it on costs refcounts)
                 _move_ends(p, q, origin, cell, i, j, k, di, dj, dk)
-                ok = segment_acceptable(p, q, clearance, *mesh)
+                ok = segment_acceptable(p, q, clearance, mesh)
             m |= (bit << np.uint64(32)) | (bit if ok else np.uint64(0))
         memo[u] = m
     return m & sel
@@ -432,10 +374,10 @@ def move_ok(
     origin: np.ndarray,
     cell: float,
     clearance: float,
-    mesh: tuple,
+    mesh: BucketedMesh,
 ) -> bool:
     """:func:`move_legal` for move ``MOVES[d]`` out of cell ``(i, j, k)``, memoised in
-    ``memo`` (:func:`move_memo`; ``mesh``: the checker's ``arrays()``)."""
+    ``memo`` (:func:`move_memo`; ``mesh``: :attr:`ClearanceChecker.mesh`)."""
     return (
         cell_moves(
             flags, memo, i, j, k, np.uint64(1) << np.uint64(d), origin, cell, clearance, mesh
@@ -487,13 +429,13 @@ def memo_used(flags: np.ndarray, expansions: int) -> None:
 def segment_acceptable_in(env: Environment, a: np.ndarray, b: np.ndarray) -> bool:
     """The segment rule for world points ``a``, ``b`` (3,) mm in ``env`` (on its
     :func:`motion_index`)."""
-    mesh = motion_index(env.checker, env.clearance, env.grid.cell).arrays()
+    mesh = motion_index(env.checker, env.clearance, env.grid.cell).mesh
     return bool(
         segment_acceptable(
             np.asarray(a, dtype=np.float64),
             np.asarray(b, dtype=np.float64),
             float(env.clearance),
-            *mesh,
+            mesh,
         )
     )
 

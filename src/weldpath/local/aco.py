@@ -180,7 +180,7 @@ def plan_aco(
         int(params.max_steps),
         params.pheromone == "edge",
         rng,
-        motion_index(env.checker, env.clearance, grid.cell).arrays(),
+        motion_index(env.checker, env.clearance, grid.cell).mesh,
         move_memo(flags, grid.origin, grid.cell, env.clearance, env.checker),
     )
     history = {"best": h_best.tolist(), "mean": h_mean.tolist(), "dead": h_dead.tolist()}

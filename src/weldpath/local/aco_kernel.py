@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
+from weldpath.environment.clearance import BucketedMesh
 from weldpath.environment.labelling import NEAR
 from weldpath.environment.motion import (
     MOVES,
@@ -106,13 +107,13 @@ def colony(
     max_steps: int,
     on_edges: bool,
     rng: np.random.Generator,
-    mesh: tuple,
+    mesh: BucketedMesh,
     memo: np.ndarray,
 ) -> tuple:
     """Run N iterations of M ants (steps 3-12). ``grid`` is the flags array (nx, ny, nz),
-    ``mesh`` the checker's ``arrays()`` and ``memo`` the environment's move memo
-    (:func:`weldpath.environment.motion.move_memo`). Pheromone is per directed move
-    (``on_edges``: tau_ij, 6 per cell) or per cell (tau_j).
+    ``mesh`` the checker's bucketed mesh (``ClearanceChecker.mesh``) and ``memo`` the
+    environment's move memo (:func:`weldpath.environment.motion.move_memo`). Pheromone is
+    per directed move (``on_edges``: tau_ij, 6 per cell) or per cell (tau_j).
 
     Returns (best route as flat cell indices, best length, per-iteration best, mean over
     arrived ants, dead ants, number of exact move tests run, ants stopped by ``max_steps``).

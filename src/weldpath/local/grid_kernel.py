@@ -18,6 +18,7 @@ from collections import OrderedDict
 import numpy as np
 from numba import njit
 
+from weldpath.environment.clearance import BucketedMesh
 from weldpath.environment.coarse import region_at
 from weldpath.environment.motion import (
     MOVES,
@@ -134,7 +135,7 @@ def search(
     origin: np.ndarray,
     cell: float,
     clearance: float,
-    mesh: tuple,
+    mesh: BucketedMesh,
     memo: np.ndarray,
     s_idx: np.ndarray,
     t_idx: np.ndarray,
@@ -158,14 +159,13 @@ def search(
     in ``parent`` (cell slots, :func:`weldpath.environment.motion.cell_slot`; the start is its
     own parent): the work arrays are indexed by slot, so a search makes resident memory for the
     blocks it touches only. ``mesh`` is the checker's
-    ``arrays()``, ``memo`` the environment's move memo
+    bucketed mesh (``ClearanceChecker.mesh``), ``memo`` the environment's move memo
     (:func:`weldpath.environment.motion.move_memo`). With ``use_guide`` the heuristic is raised
     to the coarse-level distance (``guide`` = (labels, offsets, block, distances, floor), see
     :func:`_guided`): it is then no longer admissible, but leads the search along the corridor
     the coarse level found instead of flooding every cell nearer the goal as the crow flies."""
     nx, ny, nz = flags.shape
     by, bz = (ny + 7) >> 3, (nz + 7) >> 3
-    tris, centres, radii, bstart, items, bmin, bsize, dims, cap2, seen_t, stamp_t = mesh
     sel = np.uint64(0)
     for e in range(dsel.shape[0]):
         sel |= np.uint64(1) << np.uint64(dsel[e])
@@ -201,17 +201,7 @@ def search(
                 cell_centre(p0, origin, cell, pi, pj, pk),
                 cell_centre(p1, origin, cell, ui, uj, uk),
                 clearance,
-                tris,
-                centres,
-                radii,
-                bstart,
-                items,
-                bmin,
-                bsize,
-                dims,
-                cap2,
-                seen_t,
-                stamp_t,
+                mesh,
             ):
                 # no line of sight: best expanded grid neighbour (one exists, since u was
                 # reached by a legal move from an expanded cell)

@@ -220,7 +220,7 @@ def search_grid(
     ws = workspace(slots)
     stamp = ws.next_stamp()
     memo = move_memo(flags, origin, cell, clearance, checker)
-    mesh = motion_index(checker, clearance, cell).arrays()
+    mesh = motion_index(checker, clearance, cell).mesh
     outcome, expansions, los, _ = search(
         flags,
         np.asarray(origin, dtype=np.float64),

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from weldpath.environment import ClearanceChecker, Environment
-from weldpath.environment.clearance import point_min_dist2
+from weldpath.environment.clearance import BucketedMesh, point_min_dist2
 from weldpath.environment.motion import motion_index, polyline_acceptable, segment_acceptable
 from weldpath.errors import ParameterError
 from weldpath.local.base import polyline_length
@@ -114,9 +114,9 @@ class ShortcutResult:
 
 
 @njit(cache=True)
-def _greedy_pass(route: np.ndarray, clearance: float, mesh: tuple) -> tuple[np.ndarray, int]:
+def _greedy_pass(route: np.ndarray, clearance: float, mesh: BucketedMesh) -> tuple[np.ndarray, int]:
     """Steps 1-7: greedy shortcut from the end of the route (``mesh``: the checker's
-    :meth:`~weldpath.environment.ClearanceChecker.arrays`)."""
+    :attr:`~weldpath.environment.ClearanceChecker.mesh`)."""
     k = route.shape[0]
     out = np.empty((k, 3))
     out[0] = route[0]
@@ -127,7 +127,7 @@ def _greedy_pass(route: np.ndarray, clearance: float, mesh: tuple) -> tuple[np.n
         q = k - 1
         while q > p + 1:
             tests += 1
-            if segment_acceptable(route[p], route[q], clearance, *mesh):
+            if segment_acceptable(route[p], route[q], clearance, mesh):
                 break
             q -= 1
         out[m] = route[q]
@@ -138,7 +138,7 @@ def _greedy_pass(route: np.ndarray, clearance: float, mesh: tuple) -> tuple[np.n
 
 @njit(cache=True)
 def _resample(
-    route: np.ndarray, step: float, clearance: float, mesh: tuple
+    route: np.ndarray, step: float, clearance: float, mesh: BucketedMesh
 ) -> tuple[np.ndarray, int]:
     """Step 9: split segments longer than ``step`` into equal pieces.
 
@@ -146,7 +146,6 @@ def _resample(
     cannot be lower than the whole segment's). When an end is closer than the clearance (paper
     rule), the pieces are tested and the segment is left whole if one fails.
     """
-    tris, _, _, start, items, bmin, bsize, dims, cap2, _, _ = mesh
     k = route.shape[0]
     counts = np.ones(k, dtype=np.int64)  # pieces per segment (last entry unused)
     tests = 0
@@ -160,8 +159,8 @@ def _resample(
         if length <= step * (1.0 + 1e-12):
             continue
         n = math.ceil(length / step - 1e-12)
-        da2 = point_min_dist2(a, tris, start, items, bmin, bsize, dims, cap2)
-        db2 = point_min_dist2(b, tris, start, items, bmin, bsize, dims, cap2)
+        da2 = point_min_dist2(a, mesh)
+        db2 = point_min_dist2(b, mesh)
         if min(da2, db2) < c2:
             ok = True
             for r in range(n):
@@ -169,7 +168,7 @@ def _resample(
                     piece_a[ax] = a[ax] + (b[ax] - a[ax]) * (r / n)
                     piece_b[ax] = a[ax] + (b[ax] - a[ax]) * ((r + 1) / n) if r + 1 < n else b[ax]
                 tests += 1
-                if not segment_acceptable(piece_a, piece_b, clearance, *mesh):
+                if not segment_acceptable(piece_a, piece_b, clearance, mesh):
                     ok = False
                     break
             if not ok:
@@ -207,11 +206,11 @@ def shortcut_waypoints(
     t0 = time.perf_counter()
     pts = np.ascontiguousarray(waypoints, dtype=np.float64).reshape(-1, 3)
     clearance = float(clearance)
-    mesh = motion_index(checker, clearance, step).arrays()
+    mesh = motion_index(checker, clearance, step).mesh
     step = float(params.step if params.step is not None else step)
     in_len = polyline_length(pts)
     if len(pts) < 3:
-        failed = int(np.count_nonzero(~polyline_acceptable(pts, clearance, *mesh)))
+        failed = int(np.count_nonzero(~polyline_acceptable(pts, clearance, mesh)))
         return ShortcutResult(
             pts.copy(), in_len, in_len, 0, len(pts) - 1, failed, time.perf_counter() - t0
         )
@@ -248,7 +247,7 @@ def shortcut_waypoints(
     if out_len > in_len:  # only possible through rounding: keep the input
         result, out_len = pts.copy(), in_len
     result[0], result[-1] = pts[0], pts[-1]
-    ok = polyline_acceptable(result, clearance, *mesh)
+    ok = polyline_acceptable(result, clearance, mesh)
     tests += len(ok)
     return ShortcutResult(
         result, out_len, in_len, passes, tests, int(np.count_nonzero(~ok)), time.perf_counter() - t0

@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from weldpath.environment import ClearanceChecker
+from weldpath.environment.clearance import BucketedMesh
 from weldpath.environment.motion import motion_index, polyline_acceptable, segment_acceptable
 from weldpath.errors import ParameterError
 from weldpath.local.base import polyline_length
@@ -68,10 +69,10 @@ class TightenParams:
 
 @njit(cache=True)
 def _cut_corners(
-    route: np.ndarray, bisection: int, min_cos: float, clearance: float, mesh: tuple
+    route: np.ndarray, bisection: int, min_cos: float, clearance: float, mesh: BucketedMesh
 ) -> tuple[np.ndarray, int]:
     """One sweep of corner cutting over the interior vertices of ``route`` (k, 3) (``mesh``: the
-    checker's :meth:`~weldpath.environment.ClearanceChecker.arrays`)."""
+    checker's :attr:`~weldpath.environment.ClearanceChecker.mesh`)."""
     k = route.shape[0]
     out = np.empty((2 * k, 3))
     out[0] = route[0]
@@ -108,7 +109,7 @@ def _cut_corners(
                 pa[ax] = v[ax] + (a[ax] - v[ax]) * (t / la)
                 pb[ax] = v[ax] + (b[ax] - v[ax]) * (t / lb)
             tests += 1
-            if segment_acceptable(pa, pb, clearance, *mesh):
+            if segment_acceptable(pa, pb, clearance, mesh):
                 lo = t
                 if it == 0:
                     break
@@ -166,8 +167,8 @@ def tighten_waypoints(
     t0 = time.perf_counter()
     pts = np.ascontiguousarray(waypoints, dtype=np.float64).reshape(-1, 3)
     in_len = polyline_length(pts)
-    mesh = motion_index(checker, float(clearance), cell).arrays()
-    if len(pts) < 3 or not polyline_acceptable(pts, float(clearance), *mesh).all():
+    mesh = motion_index(checker, float(clearance), cell).mesh
+    if len(pts) < 3 or not polyline_acceptable(pts, float(clearance), mesh).all():
         return TightenResult(pts.copy(), in_len, in_len, 0, 0, time.perf_counter() - t0)
     min_cos = math.cos(math.radians(params.min_turn_deg))
     route, length, tests, rounds = pts, in_len, 0, 0
