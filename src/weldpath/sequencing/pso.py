@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -152,36 +152,64 @@ class PSOParams:
             raise ParameterError(f"pso max_velocity must be >= 1, got {self.max_velocity}")
 
 
+class Swarm(NamedTuple):
+    """The swarm the kernel updates in place (``m`` particles over ``n`` joints)."""
+
+    pos: np.ndarray  #: (m, n) int64 positions (permutations)
+    vel: np.ndarray  #: (m, cap, 2) int64 velocities (transposition lists)
+    vlen: np.ndarray  #: (m,) int64 velocity lengths
+    pbest: np.ndarray  #: (m, n) int64 best position of each particle
+    pcost: np.ndarray  #: (m,) its cost
+    gbest: np.ndarray  #: (n,) int64 best position of the swarm
+    state: np.ndarray  #: (2,) gBest cost and the iteration it was found
+    history: np.ndarray  #: (iterations,) gBest cost after each iteration
+
+
+class Rule(NamedTuple):
+    """:class:`PSOParams` as the kernel reads them (the string choices as flags)."""
+
+    w: float
+    c1: float
+    c2: float
+    cap: int  #: most transpositions kept of a new velocity
+    simplify: bool
+    asynchronous: bool  #: gbest == "async"
+    per_component: bool  #: random == "component"
+    rounding: int  #: index into :data:`ROUNDINGS`
+    sequential: bool  #: order == "sequential"
+    clamp: bool  #: above_one == "clamp"
+    scatter: bool  #: difference == "random"
+    nodes: bool  #: swap == "nodes"
+
+    @classmethod
+    def of(cls, p: PSOParams, cap: int) -> Rule:
+        return cls(
+            float(p.w),
+            float(p.c1),
+            float(p.c2),
+            int(cap),
+            bool(p.simplify),
+            p.gbest == "async",
+            p.random == "component",
+            ROUNDINGS.index(p.rounding),
+            p.order == "sequential",
+            p.above_one == "clamp",
+            p.difference == "random",
+            p.swap == "nodes",
+        )
+
+
 @njit(cache=True)
 def _swarm(
-    d: np.ndarray,
-    closed: bool,
-    lo: int,
-    pos: np.ndarray,
-    vel: np.ndarray,
-    vlen: np.ndarray,
-    pbest: np.ndarray,
-    pcost: np.ndarray,
-    gbest: np.ndarray,
-    state: np.ndarray,
-    history: np.ndarray,
-    it0: int,
-    u: np.ndarray,
-    w: float,
-    c1: float,
-    c2: float,
-    cap: int,
-    simplify: bool,
-    asynchronous: bool,
-    per_component: bool,
-    rounding: int,
-    sequential: bool,
-    clamp: bool,
-    scatter: bool,
-    nodes: bool,
+    d: np.ndarray, closed: bool, lo: int, swarm: Swarm, it0: int, u: np.ndarray, rule: Rule
 ) -> None:  # pragma: no cover
-    """Run iterations ``it0 .. it0 + len(u) - 1`` in place; ``u[it, p]`` holds the uniforms of
-    particle ``p`` (r1, r2 first); ``state`` is (gBest cost, iteration it was found)."""
+    """Run iterations ``it0 .. it0 + len(u) - 1`` on ``swarm`` in place; ``u[it, p]`` holds
+    the uniforms of particle ``p`` (r1, r2 first)."""
+    pos, vel, vlen, pbest, pcost = swarm.pos, swarm.vel, swarm.vlen, swarm.pbest, swarm.pcost
+    gbest, state, history = swarm.gbest, swarm.state, swarm.history
+    w, c1, c2, cap, simplify = rule.w, rule.c1, rule.c2, rule.cap, rule.simplify
+    asynchronous, per_component, rounding = rule.asynchronous, rule.per_component, rule.rounding
+    sequential, clamp, scatter, nodes = rule.sequential, rule.clamp, rule.scatter, rule.nodes
     m, n = pos.shape
     buf = 2 * (cap + 2 * n) * (2 + int(max(w, c1, c2)))
     newv = np.empty((buf, 2), dtype=np.int64)
@@ -368,36 +396,11 @@ class PSOSequencer:
         history = np.empty(p.iterations)
         k = uniforms_per_step(p, n, cap)
         block = max(1, RANDOM_BLOCK // (k * p.particles))
-        rounding = ROUNDINGS.index(p.rounding)
+        swarm = Swarm(pos, vel, vlen, pbest, pcost, gbest, state, history)
+        rule = Rule.of(p, cap)
         for it0 in range(0, p.iterations, block):
             u = gen.random((min(block, p.iterations - it0), p.particles, k))
-            _swarm(
-                d,
-                problem.closed,
-                lo,
-                pos,
-                vel,
-                vlen,
-                pbest,
-                pcost,
-                gbest,
-                state,
-                history,
-                it0,
-                u,
-                p.w,
-                p.c1,
-                p.c2,
-                cap,
-                p.simplify,
-                p.gbest == "async",
-                p.random == "component",
-                rounding,
-                p.order == "sequential",
-                p.above_one == "clamp",
-                p.difference == "random",
-                p.swap == "nodes",
-            )
+            _swarm(d, problem.closed, lo, swarm, it0, u, rule)
         elapsed = time.perf_counter() - t0
         hist = [math.inf if h >= penalty else float(h) for h in history]
         return make_result(
