@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -84,7 +85,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def planner_params(args: argparse.Namespace) -> object:
+def planner_params(args: argparse.Namespace) -> Any:
     """The planner's parameters from the flags above (where the planner has such a field)
     and ``--set`` (any field; an unknown or ill-typed one is an error naming it), built and
     checked by the one parameter builder, :func:`weldpath.params.build`."""

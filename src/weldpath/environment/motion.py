@@ -35,10 +35,11 @@ which the rule decides exactly as on the environment's own checker (tested again
 from __future__ import annotations
 
 import contextlib
+import importlib
 import math
 import weakref
 from collections.abc import Iterator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -268,19 +269,20 @@ def small_pages() -> Iterator[None]:
     searches touch sparsely (the move memo, the search workspace) that makes every touched
     4 KiB page cost 2 MiB: a worker planning legs over a car body grew to 3 GB. Outside Linux
     (or an old NumPy) this does nothing."""
-    try:
-        from numpy._core.multiarray import _set_madvise_hugepage
-    except ImportError:  # pragma: no cover - NumPy < 2
-        try:
-            from numpy.core.multiarray import _set_madvise_hugepage
-        except ImportError:
-            yield
-            return
-    before = _set_madvise_hugepage(False)
+    multiarray: Any = None
+    for name in ("numpy._core.multiarray", "numpy.core.multiarray"):  # NumPy 2, NumPy 1
+        with contextlib.suppress(ImportError):
+            multiarray = importlib.import_module(name)
+            break
+    set_madvise = getattr(multiarray, "_set_madvise_hugepage", None)
+    if set_madvise is None:  # pragma: no cover - not in this NumPy
+        yield
+        return
+    before = set_madvise(False)
     try:
         yield
     finally:
-        _set_madvise_hugepage(before)
+        set_madvise(before)
 
 
 def slot_dims(shape: tuple[int, int, int]) -> tuple[int, int, int]:

@@ -25,7 +25,7 @@ from weldpath.environment.motion import (
 #: Index into ``motion.MOVES`` of the six axis directions +x, -x, +y, -y, +z, -z.
 _AXIS_MOVE = np.array(
     [
-        int(np.flatnonzero((m == MOVES).all(axis=1))[0])
+        int(np.flatnonzero(np.all(np.asarray(m) == MOVES, axis=1))[0])
         for m in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
     ],
     dtype=np.int64,

@@ -12,7 +12,7 @@ import numpy as np
 import trimesh
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
-from mpl_toolkits.mplot3d.art3d import (  # type: ignore[import-untyped]
+from mpl_toolkits.mplot3d.art3d import (
     Line3DCollection,
     Poly3DCollection,
 )

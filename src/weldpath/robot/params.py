@@ -24,7 +24,8 @@ def _vector(value: object, what: str) -> tuple[float, float, float]:
         raise ParameterError(
             f"{what} must be a non-zero vector of three finite numbers; got {value!r}"
         )
-    return v  # type: ignore[return-value]
+    x, y, z = v
+    return x, y, z
 
 
 @dataclass(frozen=True)
