@@ -21,6 +21,7 @@ from weldpath.legs import LegParams
 from weldpath.local import PLANNERS
 from weldpath.local.shortcut import ShortcutParams
 from weldpath.local.tighten import TightenParams
+from weldpath.outputs.export.program import ExportOptions, Frame
 from weldpath.params import build, check_types, coerce, hints, to_dict
 from weldpath.robot.params import PoseParams, RobotParams
 from weldpath.sequencing.registry import SEQUENCERS, make_params
@@ -39,6 +40,8 @@ SELF_CHECKING = sorted(
         PoseParams,
         ShortcutParams,
         TightenParams,
+        ExportOptions,
+        Frame,
     },
     key=lambda c: c.__name__,
 )

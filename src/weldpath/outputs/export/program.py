@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from weldpath.errors import ParameterError, PlanFileError
+from weldpath.params import check_types
 from weldpath.plan_data import Plan, PlanJoint, WeldPose
 from weldpath.robot.params import RobotParams
 from weldpath.robot.rotations import (
@@ -57,6 +58,9 @@ class Frame:
     rx: float = 0.0
     ry: float = 0.0
     rz: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_types(self)
 
     @classmethod
     def parse(cls, text: str) -> Frame:
@@ -108,6 +112,7 @@ class ExportOptions:
     linear_legs: bool = False
 
     def __post_init__(self) -> None:
+        check_types(self)
         if self.weld_template is not None:
             check_template(self.weld_template)
 
