@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -43,6 +44,29 @@ _SQ2, _SQ3 = math.sqrt(2.0), math.sqrt(3.0)
 _DLEN = np.sqrt((MOVES * MOVES).sum(axis=1)).astype(np.float64)
 _AXIS = np.flatnonzero(np.abs(MOVES).sum(axis=1) == 1).astype(np.int64)
 _ALL = np.arange(26, dtype=np.int64)
+
+
+class CoarseGuide(NamedTuple):
+    """The coarse level as the guided heuristic reads it (:func:`_guided`,
+    :class:`~weldpath.environment.coarse.CoarseGraph`)."""
+
+    labels: np.ndarray  #: (nx, ny, nz) region of each cell within its block (0: none)
+    offsets: np.ndarray  #: index of the first region of each block
+    block: int  #: block edge, cells
+    dist: np.ndarray  #: coarse distance of each region to the goal, mm
+    floor: float  #: the distance of regions the bounded coarse search did not settle
+
+
+class SearchArrays(NamedTuple):
+    """The per-slot work arrays of :func:`search` (valid where ``seen`` holds the stamp)."""
+
+    g: np.ndarray  #: cost from the start
+    f: np.ndarray  #: g plus the weighted heuristic
+    parent: np.ndarray  #: int64 parent slot (the start is its own parent)
+    seen: np.ndarray  #: int32 stamp of the search that reached the slot
+    closed: np.ndarray  #: int32 stamp of the search that expanded the slot
+    heap: np.ndarray  #: int64 open list (binary heap of slots)
+    hpos: np.ndarray  #: int64 position of each slot in the heap, -1 if not in it
 
 
 def move_set(mode: int) -> np.ndarray:
@@ -115,17 +139,16 @@ def _heuristic(mode: int, di: int, dj: int, dk: int, cell: float) -> float:
 
 
 @njit(cache=True, inline="always")
-def _guided(h: float, i: int, j: int, k: int, guide: tuple) -> float:
+def _guided(h: float, i: int, j: int, k: int, guide: CoarseGuide) -> float:
     """The heuristic ``h`` raised to the coarse-level distance of cell ``(i, j, k)``'s region
     to the goal (:mod:`weldpath.environment.coarse`); ``floor`` for regions the bounded coarse
     search did not settle."""
-    labels, offsets, block, gdist, floor = guide
-    r = region_at(labels, offsets, block, i, j, k)
+    r = region_at(guide.labels, guide.offsets, guide.block, i, j, k)
     if r < 0:
         return h
-    d = gdist[r]
+    d = guide.dist[r]
     if not d < np.inf:
-        d = floor
+        d = guide.floor
     return max(h, d)
 
 
@@ -143,29 +166,25 @@ def search(
     dsel: np.ndarray,
     weight: float,
     max_expansions: int,
-    g: np.ndarray,
-    f: np.ndarray,
-    parent: np.ndarray,
-    seen: np.ndarray,
-    closed: np.ndarray,
-    heap: np.ndarray,
-    hpos: np.ndarray,
+    work: SearchArrays,
     stamp: int,
-    guide: tuple,
+    guide: CoarseGuide,
     use_guide: bool,
 ) -> tuple[int, int, int, float]:
     """Best-first search from cell ``s_idx`` to ``t_idx`` over the moves ``MOVES[dsel]``;
     returns (outcome, expansions, line-of-sight tests, smallest f left open). The path is left
-    in ``parent`` (cell slots, :func:`weldpath.environment.motion.cell_slot`; the start is its
-    own parent): the work arrays are indexed by slot, so a search makes resident memory for the
-    blocks it touches only. ``mesh`` is the checker's
-    bucketed mesh (``ClearanceChecker.mesh``), ``memo`` the environment's move memo
+    in ``work.parent`` (cell slots, :func:`weldpath.environment.motion.cell_slot`; the start is
+    its own parent): the work arrays are indexed by slot, so a search makes resident memory for
+    the blocks it touches only. ``mesh`` is the checker's bucketed mesh
+    (``ClearanceChecker.mesh``), ``memo`` the environment's move memo
     (:func:`weldpath.environment.motion.move_memo`). With ``use_guide`` the heuristic is raised
-    to the coarse-level distance (``guide`` = (labels, offsets, block, distances, floor), see
-    :func:`_guided`): it is then no longer admissible, but leads the search along the corridor
-    the coarse level found instead of flooding every cell nearer the goal as the crow flies."""
+    to the coarse-level distance (``guide``, see :func:`_guided`): it is then no longer
+    admissible, but leads the search along the corridor the coarse level found instead of
+    flooding every cell nearer the goal as the crow flies."""
     nx, ny, nz = flags.shape
     by, bz = (ny + 7) >> 3, (nz + 7) >> 3
+    g, f, parent, seen, closed = work.g, work.f, work.parent, work.seen, work.closed
+    heap, hpos = work.heap, work.hpos
     sel = np.uint64(0)
     for e in range(dsel.shape[0]):
         sel |= np.uint64(1) << np.uint64(dsel[e])
@@ -296,20 +315,22 @@ class _Workspace:
 
     def __init__(self, n: int) -> None:
         with small_pages():  # touched sparsely: 4 KiB pages, not 2 MiB ones
-            self.g = np.empty(n)
-            self.f = np.empty(n)
-            self.parent = np.empty(n, dtype=np.int64)
-            self.seen = np.zeros(n, dtype=np.int32)
-            self.closed = np.zeros(n, dtype=np.int32)
-            self.heap = np.empty(n, dtype=np.int64)
-            self.hpos = np.empty(n, dtype=np.int64)
+            self.arrays = SearchArrays(
+                np.empty(n),
+                np.empty(n),
+                np.empty(n, dtype=np.int64),
+                np.zeros(n, dtype=np.int32),
+                np.zeros(n, dtype=np.int32),
+                np.empty(n, dtype=np.int64),
+                np.empty(n, dtype=np.int64),
+            )
         self.stamp = 0
         self.expansions = 0  #: expansions of all searches on it so far
 
     def next_stamp(self) -> int:
         if self.stamp >= 2**31 - 2:
-            self.seen[:] = 0
-            self.closed[:] = 0
+            self.arrays.seen[:] = 0
+            self.arrays.closed[:] = 0
             self.stamp = 0
         self.stamp += 1
         return self.stamp

@@ -49,6 +49,7 @@ from weldpath.local.grid_kernel import (
     MODE_NAMES,
     NO_PATH,
     STOPPED,
+    CoarseGuide,
     move_set,
     search,
     trace,
@@ -162,7 +163,9 @@ class AnyAngleParams:
 PROBE_EXPANSIONS = 20_000
 
 #: The ``guide`` argument of the kernel when the search is not guided (never read).
-_NO_GUIDE = (np.zeros((1, 1, 1), dtype=np.uint8), np.zeros(1, dtype=np.int64), 1, np.zeros(1), 0.0)
+_NO_GUIDE = CoarseGuide(
+    np.zeros((1, 1, 1), dtype=np.uint8), np.zeros(1, dtype=np.int64), 1, np.zeros(1), 0.0
+)
 
 
 @dataclass(frozen=True)
@@ -218,7 +221,7 @@ def search_grid(
         gdist, floor = coarse.distances(
             np.array([rt]), targets=np.array([rs]), slack=2.0 * coarse.block * cell
         )
-        guide = (coarse.labels, coarse.offsets, coarse.block, gdist, floor)
+        guide = CoarseGuide(coarse.labels, coarse.offsets, coarse.block, gdist, floor)
     by, bz, slots = slot_dims(flags.shape)
     ws = workspace(slots)
     stamp = ws.next_stamp()
@@ -237,13 +240,7 @@ def search_grid(
         move_set(mode),
         float(weight),
         int(max_expansions),
-        ws.g,
-        ws.f,
-        ws.parent,
-        ws.seen,
-        ws.closed,
-        ws.heap,
-        ws.hpos,
+        ws.arrays,
         stamp,
         guide,
         coarse is not None,
@@ -255,7 +252,8 @@ def search_grid(
         return GridSearchResult(status, np.empty((0, 3), dtype=np.int64), expansions, los)
     sf = int(cell_slot(s[0], s[1], s[2], by, bz))
     tf = int(cell_slot(t[0], t[1], t[2], by, bz))
-    return GridSearchResult(PathStatus.FOUND, trace(ws.parent, sf, tf, by, bz), expansions, los)
+    path = trace(ws.arrays.parent, sf, tf, by, bz)
+    return GridSearchResult(PathStatus.FOUND, path, expansions, los)
 
 
 def plan_grid(
