@@ -27,7 +27,7 @@ from weldpath import robot
 from weldpath.config import PlanParams
 from weldpath.environment import Environment, build_environment
 from weldpath.inputs import Joint, Workpiece, load_workpiece, read_joints
-from weldpath.legs import LegMatrix, first_legs
+from weldpath.legs import LegJob, LegMatrix, first_legs
 from weldpath.objective import make_solver, record_objective
 from weldpath.plan_assembly import assemble, plan_times
 from weldpath.plan_data import Plan
@@ -106,12 +106,13 @@ def _run_stages(
     route, lost = route_of(env, joints, p)
     exact = proves_optimality(p, len(route.ids))
     lazy = env is not None and p.legs.lazy(route.n, exact=exact)
-    legs = first_legs(env, route, p, seed, lazy, exact, executor, progress)
-    route, legs, isolated = drop_isolated(env, route, legs, p, seed, executor, progress)
+    job = LegJob.of(env, p, seed, executor, progress)
+    legs = first_legs(job, route, p, lazy, exact)
+    route, legs, isolated = drop_isolated(job, route, legs, p)
     solve = make_solver(route, p, seed, lower_bounds=exact or legs.estimate is None)
-    legs, problem, result = sequence(env, legs, solve, lazy, executor, progress)
+    legs, problem, result = sequence(job, legs, solve, lazy)
     t_bound = time.perf_counter()
-    legs, bound, optimal = prove(env, legs, solve, result, lazy, executor, progress)
+    legs, bound, optimal = prove(job, legs, solve, result, lazy)
     times = plan_times(t_env, legs, solve.time_s, time.perf_counter() - t_bound, t0)
     lost = in_joint_order(joints, (*lost, *isolated))
     order = route.joint_order(result, problem)

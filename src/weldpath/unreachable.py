@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from concurrent.futures import Executor
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from weldpath.config import PlanParams
-from weldpath.environment import Environment
 from weldpath.errors import JointError, UnreachableJointsError
 from weldpath.inputs import Joint
-from weldpath.legs import LegMatrix, plan_legs
+from weldpath.legs import LegJob, LegMatrix
 from weldpath.plan_data import REASON_NO_LEG, Unreachable
 
 if TYPE_CHECKING:
@@ -52,13 +50,7 @@ def isolated_joints(legs: LegMatrix, n: int) -> list[int]:
 
 
 def drop_isolated(
-    env: Environment | None,
-    route: Route,
-    legs: LegMatrix,
-    p: PlanParams,
-    seed: int,
-    executor: Executor | None = None,
-    progress: bool = False,
+    job: LegJob, route: Route, legs: LegMatrix, p: PlanParams
 ) -> tuple[Route, LegMatrix, tuple[Unreachable, ...]]:
     """Find the joints with no collision-free leg to any other joint and, with
     ``p.skip_unreachable``, take them out of the route and leg matrix (else raise
@@ -69,24 +61,12 @@ def drop_isolated(
     dropped joints (reason :data:`~weldpath.plan_data.REASON_NO_LEG`).
     """
     n = route.n
-    found = isolated_joints(legs, n) if env is not None and n > 1 else []
+    found = isolated_joints(legs, n) if job.env is not None and n > 1 else []
     todo = sorted(
         {(min(i, j), max(i, j)) for i in found for j in range(n) if j != i and not legs.exact[i, j]}
     )
     if todo:
-        legs = plan_legs(
-            env,
-            legs.points,
-            legs.ids,
-            p.local,
-            p.local_params,
-            seed,
-            p.legs,
-            pairs=todo,
-            base=legs,
-            executor=executor,
-            progress=progress,
-        )
+        legs = job.more(legs, todo)
         found = isolated_joints(legs, n)
     if not found:
         return route, legs, ()

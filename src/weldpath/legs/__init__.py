@@ -11,11 +11,12 @@ from weldpath.legs.estimate import coarse_estimates, nearest_pairs
 from weldpath.legs.lazy import first_legs, refine_legs, tighten_bound
 from weldpath.legs.matrix import Leg, LegMatrix, Pair, straight_matrix
 from weldpath.legs.params import LEG_MODES, LegParams
-from weldpath.legs.planning import leg_rng, plan_leg, plan_legs, straight_is_clear
+from weldpath.legs.planning import LegJob, leg_rng, plan_leg, plan_legs, straight_is_clear
 
 __all__ = [
     "LEG_MODES",
     "Leg",
+    "LegJob",
     "LegMatrix",
     "LegParams",
     "Pair",

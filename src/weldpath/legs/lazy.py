@@ -18,15 +18,12 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from weldpath.environment import Environment
 from weldpath.errors import ParameterError
 from weldpath.legs.estimate import coarse_estimates
 from weldpath.legs.matrix import LegMatrix, Pair, straight_matrix
-from weldpath.legs.params import LegParams
-from weldpath.legs.planning import plan_legs
+from weldpath.legs.planning import LegJob
 
 if TYPE_CHECKING:
     from weldpath.config import PlanParams
@@ -35,117 +32,54 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
-def first_legs(
-    env: Environment | None,
-    route: Route,
-    p: PlanParams,
-    seed: int,
-    lazy: bool,
-    exact: bool,
-    executor: Executor | None = None,
-    progress: bool = False,
-) -> LegMatrix:
+def first_legs(job: LegJob, route: Route, p: PlanParams, lazy: bool, exact: bool) -> LegMatrix:
     """The first round of legs between the route's points: every pair, or when ``lazy`` each
     joint's nearest neighbours (:meth:`~weldpath.sequencing.route.Route.initial_pairs`), by
     coarse estimates unless the sequencer is ``exact`` (estimates are not lower bounds)."""
     legs = straight_matrix(route.points, route.ids)
-    if lazy and env is not None and p.legs.estimates and not exact:
+    if lazy and job.env is not None and job.params.estimates and not exact:
         t0 = time.perf_counter()
-        legs.estimate = coarse_estimates(env, route.points)
+        legs.estimate = coarse_estimates(job.env, route.points)
         legs.stats["estimate_time_s"] = time.perf_counter() - t0
-    return plan_legs(
-        env,
-        route.points,
-        route.ids,
-        p.local,
-        p.local_params,
-        seed,
-        p.legs,
-        pairs=route.initial_pairs(p, legs) if lazy else None,
-        base=legs,
-        executor=executor,
-        progress=progress,
-        label="legs, round 1" if lazy else "legs",
-    )
+    pairs = route.initial_pairs(p, legs) if lazy else None
+    return job.more(legs, pairs, "legs, round 1" if lazy else "legs")
 
 
 def refine_legs(
-    env: Environment | None,
-    legs: LegMatrix,
-    used_pairs: Callable[[LegMatrix], list[Pair]],
-    planner: str,
-    planner_params: Any,
-    seed: int,
-    params: LegParams,
-    executor: Executor | None = None,
-    progress: bool = False,
+    job: LegJob, legs: LegMatrix, used_pairs: Callable[[LegMatrix], list[Pair]]
 ) -> LegMatrix:
     """Plan the legs an order actually uses until all of them are planned.
 
     ``used_pairs(legs)`` sequences on the current matrix and returns the pairs the order uses.
     """
-    for rounds in range(1, params.max_rounds + 1):
+    for rounds in range(1, job.params.max_rounds + 1):
         todo = legs.unplanned(used_pairs(legs))
         legs.stats["lazy_rounds"] = rounds
         if not todo:
             return legs
         log.info("lazy round %d: %d legs of the order are not planned yet", rounds, len(todo))
-        legs = plan_legs(
-            env,
-            legs.points,
-            legs.ids,
-            planner,
-            planner_params,
-            seed,
-            params,
-            pairs=todo,
-            base=legs,
-            executor=executor,
-            progress=progress,
-            label=f"legs, round {rounds + 1}",
-        )
+        legs = job.more(legs, todo, f"legs, round {rounds + 1}")
     raise ParameterError(
-        f"lazy leg planning did not settle in {params.max_rounds} rounds; "
+        f"lazy leg planning did not settle in {job.params.max_rounds} rounds; "
         "raise legs.max_rounds or use legs mode 'all'"
     )
 
 
 def tighten_bound(
-    env: Environment | None,
-    legs: LegMatrix,
-    bound_pairs: Callable[[LegMatrix], list[Pair]],
-    planner: str,
-    planner_params: Any,
-    seed: int,
-    params: LegParams,
-    executor: Executor | None = None,
-    progress: bool = False,
+    job: LegJob, legs: LegMatrix, bound_pairs: Callable[[LegMatrix], list[Pair]]
 ) -> LegMatrix:
     """Plan the unplanned legs the 1-tree bound rests on (``bound_pairs(legs)``),
-    ``params.bound_rounds`` times.
+    ``job.params.bound_rounds`` times.
 
     An unplanned pair counts at its straight-line length; on a car body the cheapest such
     pairs are welds on the two sides of a sheet, metres apart for the torch, and the 1-tree
     takes exactly those. Planning them raises the bound to what the legs really cost; it stays
     a bound, since a planned length is never below the straight line.
     """
-    for k in range(params.bound_rounds):
+    for k in range(job.params.bound_rounds):
         pairs = bound_pairs(legs)
         if not pairs:
             break
         log.info("bound round %d: the bound rests on %d unplanned legs", k + 1, len(pairs))
-        legs = plan_legs(
-            env,
-            legs.points,
-            legs.ids,
-            planner,
-            planner_params,
-            seed,
-            params,
-            pairs=pairs,
-            base=legs,
-            executor=executor,
-            progress=progress,
-            label=f"legs for the bound, round {k + 1}",
-        )
+        legs = job.more(legs, pairs, f"legs for the bound, round {k + 1}")
     return legs

@@ -27,7 +27,8 @@ import sys
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from weldpath.legs.matrix import Leg, LegMatrix, Pair, straight_matrix
 from weldpath.legs.params import LegParams
 from weldpath.legs.verify import leg_problem
 from weldpath.local import PLANNERS, PathStatus, polyline_length
+
+if TYPE_CHECKING:
+    from weldpath.config import PlanParams
 
 log = logging.getLogger(__name__)
 
@@ -84,6 +88,50 @@ def plan_leg(
         return Leg(math.inf, np.empty((0, 3)), source, res.iterations, time.perf_counter() - t0)
     pts = np.asarray(res.waypoints, dtype=np.float64).reshape(-1, 3)
     return Leg(float(res.length), pts, "planner", res.iterations, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class LegJob:
+    """What every round of leg planning in one run shares: the environment, the planner and
+    its parameters, the seed, the leg settings and where the batches run. Lazy rounds, bound
+    rounds and the isolated-joint check each plan a few more pairs with :meth:`more`."""
+
+    env: Environment | None
+    planner: str
+    planner_params: Any
+    seed: int
+    params: LegParams
+    executor: Executor | None = None
+    progress: bool = False
+
+    @classmethod
+    def of(
+        cls,
+        env: Environment | None,
+        p: PlanParams,
+        seed: int,
+        executor: Executor | None = None,
+        progress: bool = False,
+    ) -> LegJob:
+        """The job of a run with plan parameters ``p``."""
+        return cls(env, p.local, p.local_params, seed, p.legs, executor, progress)
+
+    def more(self, legs: LegMatrix, pairs: Iterable[Pair] | None, label: str = "legs") -> LegMatrix:
+        """``legs`` with ``pairs`` (``None``: all pairs) planned too."""
+        return plan_legs(
+            self.env,
+            legs.points,
+            legs.ids,
+            self.planner,
+            self.planner_params,
+            self.seed,
+            self.params,
+            pairs=pairs,
+            base=legs,
+            executor=self.executor,
+            progress=self.progress,
+            label=label,
+        )
 
 
 def plan_legs(

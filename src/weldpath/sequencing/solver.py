@@ -11,7 +11,6 @@ import dataclasses
 import itertools
 import math
 import time
-from concurrent.futures import Executor
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,12 +18,12 @@ import numpy as np
 from weldpath.errors import NoPathError
 from weldpath.legs.lazy import refine_legs, tighten_bound
 from weldpath.legs.matrix import LegMatrix, Pair
+from weldpath.legs.planning import LegJob
 from weldpath.sequencing.base import SequenceProblem, SequenceResult, missing_legs
 from weldpath.sequencing.route import Route, route_problem, start_offset, true_result
 
 if TYPE_CHECKING:
     from weldpath.config import PlanParams
-    from weldpath.environment import Environment
 
 
 def proves_optimality(p: PlanParams, nodes: int) -> bool:
@@ -149,29 +148,13 @@ def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegM
 
 
 def sequence(
-    env: Environment | None,
-    legs: LegMatrix,
-    solve: Solver,
-    lazy: bool,
-    executor: Executor | None = None,
-    progress: bool = False,
+    job: LegJob, legs: LegMatrix, solve: Solver, lazy: bool
 ) -> tuple[LegMatrix, SequenceProblem, SequenceResult]:
     """The sequence stage: the order over ``legs`` (in lazy mode after planning the legs it
     uses until it uses only planned ones); raises :class:`NoPathError` if it needs a leg
     without a path."""
-    p = solve.p
     if lazy:
-        legs = refine_legs(
-            env,
-            legs,
-            solve.used_pairs,
-            p.local,
-            p.local_params,
-            solve.seed,
-            p.legs,
-            executor=executor,
-            progress=progress,
-        )
+        legs = refine_legs(job, legs, solve.used_pairs)
     # refine_legs stops after a round that planned nothing: its last solve is on these legs
     problem, result = solve.last if lazy and solve.last else solve(legs)
     check_reachable(problem, result, legs)
@@ -179,28 +162,11 @@ def sequence(
 
 
 def prove(
-    env: Environment | None,
-    legs: LegMatrix,
-    solve: Solver,
-    result: SequenceResult,
-    lazy: bool,
-    executor: Executor | None = None,
-    progress: bool = False,
+    job: LegJob, legs: LegMatrix, solve: Solver, result: SequenceResult, lazy: bool
 ) -> tuple[LegMatrix, float, bool]:
     """The bound stage: (legs, lower bound, proven optimal); in lazy mode without a proof it
     first plans the legs the bound rests on (:func:`~weldpath.legs.lazy.tighten_bound`)."""
-    p = solve.p
     if lazy and not result.optimal:
-        legs = tighten_bound(
-            env,
-            legs,
-            solve.bound_pairs,
-            p.local,
-            p.local_params,
-            solve.seed,
-            p.legs,
-            executor=executor,
-            progress=progress,
-        )
+        legs = tighten_bound(job, legs, solve.bound_pairs)
     bound, optimal = solve.bound(legs, result)
     return legs, bound, optimal
