@@ -1,4 +1,5 @@
-"""``weldpath demo`` as a subprocess: self-contained output folder whose plan passes ``check``."""
+"""``weldpath demo``: self-contained output folder whose plan passes ``check`` (the paper scene
+as a subprocess, the rest in this process)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import run_cli, run_cli_subprocess
 
 
 @pytest.mark.parametrize("scene", ["paper", "fixture"])
@@ -16,7 +17,9 @@ def test_demo_writes_a_self_contained_plan_that_passes_check(
     monkeypatch.setenv("WELDPATH_CACHE", str(tmp_path / "cache"))  # not the user's cache
     out = tmp_path / "demo"
     # astar26 keeps the test quick (the default any-angle planner costs ~15 s of CPU here)
-    r = run_cli("demo", "--scene", scene, "--out", out, "--json", "--local", "astar26")
+    # `weldpath demo` on the paper scene end to end as a real process; the fixture in-process
+    run = run_cli_subprocess if scene == "paper" else run_cli
+    r = run("demo", "--scene", scene, "--out", out, "--json", "--local", "astar26")
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout)
     for name in (

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 import trimesh
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import run_cli, run_cli_subprocess
 
 
 @pytest.fixture
@@ -21,7 +21,8 @@ def job(tmp_path: Path) -> tuple[Path, Path]:
 
 def test_grid_json(job: tuple[Path, Path]) -> None:
     mesh, joints = job
-    r = run_cli("grid", "--mesh", mesh, "--joints", joints, "--json")
+    # the end-to-end `weldpath grid` process (the other cases run in this one)
+    r = run_cli_subprocess("grid", "--mesh", mesh, "--joints", joints, "--json")
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     for key in (

@@ -1,12 +1,15 @@
-"""``weldpath plan`` as a user runs it: files written, summary, config precedence, exit codes."""
+"""``weldpath plan`` as a user runs it: files written, summary, config precedence, exit codes
+(one run as a subprocess, the rest in this process)."""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import run_cli, run_cli_subprocess
 from tests.pipeline.scenes import ClampScene, write_clamp_scene
 
 
@@ -15,7 +18,7 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> ClampScene:
     return write_clamp_scene(tmp_path_factory.mktemp("plan-cli"))
 
 
-def _plan(scene: ClampScene, out: Path, *extra: str) -> dict:
+def _plan(scene: ClampScene, out: Path, *extra: str, run: Callable[..., Any] = run_cli) -> dict:
     meshes = [a for m in scene.meshes for a in ("--mesh", m)]
     args = [
         "plan",
@@ -30,14 +33,15 @@ def _plan(scene: ClampScene, out: Path, *extra: str) -> dict:
         "--json",
         *extra,
     ]
-    r = run_cli(*args)
+    r = run(*args)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
 
 def test_plan_writes_files_and_check_passes(scene: ClampScene, tmp_path: Path) -> None:
     out = tmp_path / "out"
-    summary = _plan(scene, out, "--global", "pso", "--start", "1")
+    # the one end-to-end `weldpath plan` as a real process (the others run in this one)
+    summary = _plan(scene, out, "--global", "pso", "--start", "1", run=run_cli_subprocess)
     assert summary["sequence"][0] == "1" and len(summary["sequence"]) == 6
     assert summary["sequencer"] == "pso"
     for name in ("plan.json", "plan.png", "plan.html", "convergence.png"):

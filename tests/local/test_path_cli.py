@@ -1,26 +1,21 @@
-"""``weldpath path`` through the command line, as a user runs it (subprocesses)."""
+"""``weldpath path`` through the command line: once as a subprocess, as a user runs it, the
+rest in this process (:func:`tests.cli.helpers.run_cli`)."""
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
+from tests.cli import helpers
 
 from weldpath.local import DEFAULT_PLANNER, polyline_length
 
 
-def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "weldpath.cli.main", "path", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+def run_cli(*args: str | Path) -> helpers.CliResult:
+    return helpers.run_cli("path", *args)
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +33,9 @@ def wall_files(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 
 def test_json_on_the_demo_scene(tmp_path: Path) -> None:
     png = tmp_path / "p.png"
-    res = run_cli("--demo", "paper", "--from", "3", "--to", "7", "--json", "--png", png)
+    res = helpers.run_cli_subprocess(
+        "path", "--demo", "paper", "--from", "3", "--to", "7", "--json", "--png", png
+    )
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert out["from"] == "3" and out["to"] == "7" and out["planner"] == DEFAULT_PLANNER

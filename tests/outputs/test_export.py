@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import run_cli, run_cli_subprocess
 from tests.outputs.readers import read_csv, read_krl, read_rapid, read_tp
 
 import weldpath
@@ -144,7 +144,7 @@ def test_frame_parse() -> None:
 
 def test_export_cli(home_plan: Plan, tmp_path: Path) -> None:
     plan_path = weldpath.write_plan(home_plan, tmp_path / "plan.json")
-    r = run_cli(
+    r = run_cli_subprocess(  # the end-to-end `weldpath export` process; errors in-process
         "export",
         plan_path,
         "--format",
