@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import base64
+import json
 import re
 from pathlib import Path
 
@@ -19,12 +21,12 @@ from weldpath.plan_data import CycleTime, Leg, Objective, Plan, PlanJoint, Unrea
 ROW = re.compile(r'<tr class="leg[ "]')
 
 
-@pytest.fixture
-def clamp_scene(tmp_path: Path) -> ClampScene:
-    return write_clamp_scene(tmp_path / "scene")
+@pytest.fixture(scope="module")
+def clamp_scene(tmp_path_factory: pytest.TempPathFactory) -> ClampScene:
+    return write_clamp_scene(tmp_path_factory.mktemp("report") / "scene")
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def clamp_plan(clamp_scene: ClampScene) -> Plan:
     return plan(
         clamp_scene.workpiece,
@@ -98,6 +100,64 @@ def test_report_has_summary_table_and_offline_plotly(
     assert f"{clamp_plan.cycle_time.total:.2f} s" in text
     assert text.count("plotly.js v") >= 1 and len(re.findall(r"<script[^>]*\ssrc=", text)) == 0
     assert not re.search(r"<link[^>]*href=\"https?:", text)
+
+
+def _figure(text: str, fig_id: str) -> dict:
+    """The plotly figure JSON embedded in the page as ``<script id=fig_id>``."""
+    start = text.index(f'<script type="application/json" id="{fig_id}">')
+    body = text[text.index(">", start) + 1 : text.index("</script>", start)]
+    return json.loads(body.replace("<\\/", "</"))
+
+
+def _values(v: object) -> np.ndarray:
+    """A plotly data array: a list, or its typed-array form ``{"dtype", "bdata"}``."""
+    if isinstance(v, dict):
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=v["dtype"])
+    return np.asarray(v)
+
+
+def test_written_report_names_joints_legs_length_and_sections(
+    clamp_plan: Plan, clamp_scene: ClampScene, tmp_path: Path
+) -> None:
+    out = write_plan_html(clamp_plan, clamp_scene.workpiece, tmp_path / "r.html", "job <7> & co")
+    assert out == tmp_path / "r.html" and [p.name for p in tmp_path.iterdir()] == ["r.html"]
+    text = out.read_text(encoding="utf-8")
+    assert text.startswith("<!DOCTYPE html>") and text.rstrip().endswith("</html>")
+    assert "<title>job &lt;7&gt; &amp; co</title>" in text
+    assert "<h1>job &lt;7&gt; &amp; co</h1>" in text
+    heads = ["<h2>Summary</h2>", "<h2>3D view</h2>", f"<h2>Legs ({len(clamp_plan.legs)})</h2>"]
+    heads.append("<h2>Convergence</h2>")
+    at = [text.index(h) for h in heads]
+    assert at == sorted(at)
+    total = f"{clamp_plan.total_length:.2f} mm"
+    assert f"<tr><th>length</th><td>{total}</td></tr>" in text
+    assert f"{len(clamp_plan.sequence)} welds, {total}" in text
+    n = len(clamp_plan.sequence)
+    assert f"<tr><th>route</th><td>{n} welds, {len(clamp_plan.legs)} legs" in text
+    for k, leg in enumerate(clamp_plan.legs, start=1):  # every leg, in order, with its ends
+        row = f"<td>{k}</td><td>{leg.from_id}</td><td>{leg.to_id}</td><td>{leg.length:.2f}</td>"
+        assert row in text, row
+    view = _figure(text, "fig-view")
+    (joints,) = [t for t in view["data"] if t.get("name") == "weld joints"]
+    order = {jid: k + 1 for k, jid in enumerate(clamp_plan.sequence)}
+    assert sorted(joints["text"]) == sorted(f"{j} (#{k})" for j, k in order.items())
+    names = {t.get("name") for t in view["data"]}
+    assert {"torch path", "plate", "clamp", "start"} <= names
+    has_history = bool(clamp_plan.statistics["sequencer"].get("history"))
+    assert ('<div id="convergence">' in text) == has_history
+    assert ('id="convergence-note"' in text) == (not has_history)
+
+
+def test_report_convergence_chart_from_the_history() -> None:
+    p = big_plan(n=40, per_leg=3)
+    text = report_html(p, None, convergence={"best": [3.0, 2.0, 1.0]})
+    conv = _figure(text, "fig-convergence")
+    assert [_values(t["y"]).tolist() for t in conv["data"]] == [[3.0, 2.0, 1.0]]
+    assert 'id="convergence-note"' not in text
+    # the sequence JSON carries the ids of the welds (up to 30 labels: here hover text only)
+    (joints,) = [t for t in _figure(text, "fig-view")["data"] if t.get("name") == "weld joints"]
+    assert "text" not in joints or joints["text"] is None
+    assert len(joints["hovertext"]) == 40 and joints["hovertext"][0] == "w0000 (#1)"
 
 
 def test_big_report_stays_small(tmp_path: Path) -> None:
