@@ -13,8 +13,6 @@ from weldpath.batch import INPUTS_KEY, read_jobs, run_batch, write_summary
 from weldpath.errors import InputError
 from weldpath.outputs.plan_file import read_plan
 
-NO_CACHE = {"legs": {"cache": False}}
-
 
 def test_jobs_file_paths_are_relative_to_it_and_layers_merge(jobs_file: Path) -> None:
     jobs = read_jobs(jobs_file)
@@ -53,7 +51,11 @@ def test_every_job_planned_a_failing_one_reported_and_unchanged_ones_skipped(
 ) -> None:
     out = tmp_path / "out"
     jobs = read_jobs(jobs_file)
-    first = run_batch(jobs, out, NO_CACHE)
+    # a leg cache of this test's own: the re-planned jobs below (what is under test is which
+    # jobs are planned, not the legs) take their legs from it; cache and cache_dir are
+    # execution knobs (batch.EXECUTION_KEYS), so the "no cache" run below must still skip
+    cached = {"legs": {"cache": True, "cache_dir": str(tmp_path / "cache")}}
+    first = run_batch(jobs, out, cached)
     assert [r.status for r in first] == ["planned", "planned", "failed"]
     assert "missing.csv" in (first[2].error or "")
     plan = read_plan(out / "paper" / "plan.json")
@@ -66,18 +68,18 @@ def test_every_job_planned_a_failing_one_reported_and_unchanged_ones_skipped(
     assert rows[0]["cycle_time_s"] and rows[0]["unreachable"] == "0"
     assert "broken" in files["html"].read_text(encoding="utf-8")
 
-    again = run_batch(jobs, out, NO_CACHE)
+    again = run_batch(jobs, out, cached)
     assert [r.status for r in again] == ["skipped", "skipped", "failed"]
     assert again[0].plan is not None and again[0].plan.total_length == plan.total_length
     # execution knobs do not make a job stale; the parameters and the joint file do
     assert run_batch(jobs, out, {"legs": {"cache": False, "workers": 1}})[0].status == "skipped"
-    assert (
-        run_batch(jobs, out, {"legs": {"cache": False}, "plan": {"seed": 5}})[0].status == "planned"
-    )
+    seed5 = run_batch(jobs, out, {"legs": cached["legs"], "plan": {"seed": 5}})
+    assert seed5[0].status == "planned"
+    assert seed5[0].plan is not None and seed5[0].plan.parameters["seed"] == 5
     joints = jobs_file.parent / "paper" / "joints.csv"
     joints.write_text(joints.read_text(encoding="utf-8") + "\n", encoding="utf-8")
-    assert [r.status for r in run_batch(jobs, out, NO_CACHE)][:2] == ["planned", "planned"]
-    assert run_batch(jobs, out, NO_CACHE, force=True)[1].status == "planned"
+    assert [r.status for r in run_batch(jobs, out, cached)][:2] == ["planned", "planned"]
+    assert run_batch(jobs, out, cached, force=True)[1].status == "planned"
 
 
 def test_cli_writes_the_figures_and_the_summary(jobs_file: Path, tmp_path: Path) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.cli.helpers import run_cli
 from tests.pipeline.scenes import ClampScene, write_clamp_scene
 
 from weldpath.cli.main import main
@@ -18,15 +19,14 @@ Cli = Callable[..., tuple[int, str, str]]
 
 
 @pytest.fixture
-def cli(capsys: pytest.CaptureFixture[str]) -> Cli:
-    """Run ``weldpath ARGS`` in this process: (exit code, stdout, stderr)."""
+def cli() -> Cli:
+    """Run ``weldpath ARGS`` in this process (:func:`tests.cli.helpers.run_cli`): (exit code,
+    stdout, stderr); the log lines are in stderr as a user sees them, and in ``caplog``."""
 
     def run(*args: object) -> tuple[int, str, str]:
-        capsys.readouterr()
-        code = main([str(a) for a in args])
-        out, err = capsys.readouterr()
-        assert "Traceback" not in err
-        return code, out, err
+        r = run_cli(*map(str, args))
+        assert "Traceback" not in r.stderr
+        return r.returncode, r.stdout, r.stderr
 
     return run
 

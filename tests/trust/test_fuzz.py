@@ -12,11 +12,9 @@ import os
 import string
 from pathlib import Path
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from weldpath.cli.main import main
+from tests.cli.helpers import run_cli
 
 settings.register_profile(
     "weldpath-fuzz",
@@ -48,10 +46,9 @@ _cell_text = st.one_of(
 )
 
 
-def _run(capsys: pytest.CaptureFixture[str], *args: object) -> tuple[int, str]:
-    capsys.readouterr()
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
+def _run(*args: object) -> tuple[int, str]:
+    r = run_cli(*map(str, args))
+    code, out, err = r.returncode, r.stdout, r.stderr
     assert "Traceback" not in err and "Traceback" not in out
     assert code in (0, 1, 2, 3), (code, err)
     if code == 2:
@@ -71,12 +68,11 @@ def _no_half_written(folder: Path) -> None:
         ["id,x,y,z", "id,x,y,z,nx,ny,nz", "id,x,x,y,z", "x,y,z", "", "id,x,y,z,ax,ay,az"]
     ),
 )
-def test_fuzz_csv_joints(capsys, scene_dir, tmp_path_factory, rows, header) -> None:
+def test_fuzz_csv_joints(scene_dir, tmp_path_factory, rows, header) -> None:
     tmp = tmp_path_factory.mktemp("csv")
     f = tmp / "j.csv"
     f.write_text(header + "\n" + "\n".join(",".join(r) for r in rows) + "\n")
     _run(
-        capsys,
         "plan",
         "--mesh",
         scene_dir.meshes[0],
@@ -112,12 +108,11 @@ def test_fuzz_csv_joints(capsys, scene_dir, tmp_path_factory, rows, header) -> N
         ),
     )
 )
-def test_fuzz_json_joints(capsys, scene_dir, tmp_path_factory, data) -> None:
+def test_fuzz_json_joints(scene_dir, tmp_path_factory, data) -> None:
     tmp = tmp_path_factory.mktemp("json")
     f = tmp / "j.json"
     f.write_text(json.dumps(data))
     _run(
-        capsys,
         "plan",
         "--mesh",
         scene_dir.meshes[0],
@@ -191,7 +186,7 @@ _toml_keys = st.sampled_from(
     ),
     raw=st.one_of(st.none(), st.binary(max_size=40)),
 )
-def test_fuzz_config(capsys, scene_dir, tmp_path_factory, sections, raw) -> None:
+def test_fuzz_config(scene_dir, tmp_path_factory, sections, raw) -> None:
     tmp = tmp_path_factory.mktemp("cfg")
     f = tmp / "c.toml"
     if raw is not None:
@@ -204,7 +199,6 @@ def test_fuzz_config(capsys, scene_dir, tmp_path_factory, sections, raw) -> None
             )
         )
     _run(
-        capsys,
         "plan",
         "--mesh",
         scene_dir.meshes[0],
@@ -257,7 +251,7 @@ _paths = st.sampled_from(
     leg_edit=st.one_of(st.none(), st.tuples(st.integers(0, 5), st.integers(0, 3), _json)),
     tokens=st.booleans(),
 )
-def test_fuzz_plan_files(capsys, plan_path, tmp_path_factory, edits, leg_edit, tokens) -> None:
+def test_fuzz_plan_files(plan_path, tmp_path_factory, edits, leg_edit, tokens) -> None:
     data = json.loads(plan_path.read_text())
     for (key,), value in edits:
         if key in ("clearance", "cell"):
@@ -279,8 +273,8 @@ def test_fuzz_plan_files(capsys, plan_path, tmp_path_factory, edits, leg_edit, t
     f = plan_path.with_name(f"fuzz-{abs(hash(text)) % 10**12}.json")
     f.write_text(text)
     try:
-        _run(capsys, "check", f)
-        _run(capsys, "check", f, "--json")
+        _run("check", f)
+        _run("check", f, "--json")
     finally:
         f.unlink()
 
@@ -291,7 +285,7 @@ def test_fuzz_plan_files(capsys, plan_path, tmp_path_factory, edits, leg_edit, t
     flips=st.lists(st.tuples(st.integers(0, 2000), st.integers(0, 255)), max_size=8),
     suffix=st.sampled_from([".stl", ".obj", ".ply"]),
 )
-def test_fuzz_meshes(capsys, scene_dir, tmp_path_factory, cut, flips, suffix) -> None:
+def test_fuzz_meshes(scene_dir, tmp_path_factory, cut, flips, suffix) -> None:
     import trimesh
 
     tmp = tmp_path_factory.mktemp("mesh")
@@ -303,7 +297,6 @@ def test_fuzz_meshes(capsys, scene_dir, tmp_path_factory, cut, flips, suffix) ->
             raw[pos % len(raw)] = byte
     src.write_bytes(bytes(raw[: max(cut, 0) if cut < len(raw) else len(raw)]))
     _run(
-        capsys,
         "plan",
         "--mesh",
         src,
