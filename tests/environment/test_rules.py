@@ -89,15 +89,38 @@ def test_segment_distance_is_min_over_samples(t: np.ndarray, p: np.ndarray, q: n
     assert exact >= sampled - step - 1e-9  # ... and sampling can only miss by the sample step
 
 
+def ref_paper_many(ps: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """:func:`ref_paper` for many points (k, 3) at once: the same NumPy steps, one
+    least-squares solve with k right-hand sides."""
+    n = np.cross(t[1] - t[0], t[2] - t[0])
+    n = n / np.linalg.norm(n)
+    h = (ps - t[0]) @ n
+    proj = ps - h[:, None] * n
+    m = np.column_stack([t[1] - t[0], t[2] - t[0]])
+    (v, w), *_ = np.linalg.lstsq(m, (proj - t[0]).T, rcond=None)
+    inside = (v >= 0) & (w >= 0) & (v + w <= 1)
+    return np.where(inside, np.abs(h), np.inf)
+
+
+def test_ref_paper_many_is_ref_paper() -> None:
+    rng = np.random.default_rng(3)
+    for t in rng.uniform(-15, 15, size=(20, 3, 3)):
+        ps = rng.uniform(-20, 20, size=(200, 3))
+        want = np.array([ref_paper(p, t) for p in ps])
+        got = ref_paper_many(ps, t)
+        assert np.isinf(want).sum() > 0 and np.isfinite(want).sum() > 0
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
 def brute_force_obstacles(
     tris: np.ndarray, centres: np.ndarray, clearance: float, rule: str
 ) -> np.ndarray:
     out = np.zeros(len(centres), dtype=bool)
     for t in tris:
-        for i, c in enumerate(centres):
-            if rule == "paper":
-                out[i] |= ref_paper(c, t) < clearance
-            else:
+        if rule == "paper":
+            out |= ref_paper_many(centres, t) < clearance
+        else:
+            for i, c in enumerate(centres):
                 out[i] |= np.sqrt(point_triangle_dist2(c, t[0], t[1], t[2])) < clearance
     return out
 

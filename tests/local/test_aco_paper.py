@@ -44,9 +44,10 @@ def test_so_aco_3_to_7_matches_the_default_planner(paper_env: Environment) -> No
 
 
 def test_cli_table3_defaults_to_the_paper_scene(paper_env: Environment, tmp_path: Path) -> None:
-    from tests.cli.helpers import run_cli
+    from tests.cli.helpers import run_cli_subprocess
 
-    proc = run_cli(
+    # the end-to-end `weldpath experiment` process (test_table3.py runs it in-process)
+    proc = run_cli_subprocess(
         "experiment", "table3", "--sizes", "4", "--runs", "2", "--out", tmp_path, "--json"
     )
     assert proc.returncode == 0, proc.stderr

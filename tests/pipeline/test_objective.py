@@ -81,18 +81,19 @@ def test_time_objective_on_points_is_the_time_optimum() -> None:
     assert by_time.objective.unit == "s" and by_time.objective.optimal
     assert by_time.lower_bound is None and by_time.optimal is None
     assert by_time.cycle_time.legs <= by_len.cycle_time.legs + 1e-9
-    # the optimum by brute force on times
-    pos = {j.id: j.position for j in joints}
+    # the optimum by brute force on times: every order (each of its two directions), its
+    # legs' times from the pairwise stop-time table
+    pos = [j.position for j in joints]
     robot = RobotParams()
-    ids = list(pos)
-    best = min(
-        sum(
-            stop_time(float(np.linalg.norm(pos[a] - pos[b])), robot)
-            for a, b in itertools.pairwise(order)
-        )
-        for order in itertools.permutations(ids)
-        if order[0] < order[-1]
+    n = len(pos)
+    t = np.array(
+        [
+            [stop_time(float(np.linalg.norm(pos[a] - pos[b])), robot) for b in range(n)]
+            for a in range(n)
+        ]
     )
+    orders = np.array(list(itertools.permutations(range(n))), dtype=np.intp)
+    best = float(t[orders[:, :-1], orders[:, 1:]].sum(axis=1).min())
     assert by_time.objective.total == pytest.approx(best, rel=1e-9)
     assert by_time.objective.lower_bound == pytest.approx(best, rel=1e-9)
     # a heuristic sequencer: the bound (exact DP at this size) is on times, not re-converted

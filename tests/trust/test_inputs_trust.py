@@ -21,10 +21,15 @@ def _plan_args(scene, out: Path, *extra: object) -> list[object]:
     return plan_args(scene, out, "--no-cache", *extra)
 
 
+#: Log lines on stderr (the CLI's logging format); the message is what follows them.
+LOG_LINES = ("weldpath: DEBUG:", "weldpath: INFO:", "weldpath: WARNING:")
+
+
 def _input_error(result: tuple[int, str, str], *words: str) -> None:
     code, _, err = result
     assert code == 2, err
-    assert err.startswith(("weldpath: error:", "usage:")), err
+    message = "\n".join(ln for ln in err.splitlines() if not ln.startswith(LOG_LINES))
+    assert message.startswith(("weldpath: error:", "usage:")), err
     for w in words:
         assert w in err, err
 
