@@ -13,12 +13,18 @@ from weldpath.outputs.plan_file import plan_to_dict
 from weldpath.scenes import get_scene
 
 NO_CACHE = {"legs": {"cache": False}}
+KEEP = ("1", "3", "5", "7", "9", "11")
 
 
 def test_jobs_on_the_cluster_match_jobs_here(dask_client: Any, tmp_path: Path) -> None:
     scene = get_scene("fixture")
-    for f in (*scene.meshes, scene.joints):
+    for f in scene.meshes:
         shutil.copy(f, tmp_path / Path(f).name)
+    # six of the fifteen joints (3 -> 7 goes round a clamp): 15 legs a job instead of 105
+    rows = scene.joints.read_text(encoding="utf-8").splitlines()
+    keep = [r for r in rows[1:] if r.split(",")[0] in KEEP]
+    assert len(keep) == len(KEEP)
+    (tmp_path / "joints.csv").write_text("\n".join([rows[0], *keep]) + "\n", encoding="utf-8")
     (tmp_path / "jobs.toml").write_text(
         "[defaults.params]\nlegs = { mode = 'all' }\n"
         "[[job]]\nname = 'fixture'\nmeshes = ['part.stl', 'clamps.stl']\njoints = 'joints.csv'\n"

@@ -8,12 +8,13 @@ import sys
 from pathlib import Path
 
 import pytest
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import run_cli_subprocess
 from tests.cluster.conftest import strip_timings
 
 from weldpath.cli.main import main
 from weldpath.distributed import require_distributed
 from weldpath.errors import MissingDependencyError
+from weldpath.scenes import get_scene
 
 COMMON = (
     "--demo",
@@ -27,11 +28,28 @@ COMMON = (
 
 
 def test_plan_on_a_local_dask_cluster_matches_the_pool(tmp_path: Path) -> None:
-    dask = run_cli(
-        "plan", *COMMON, "--executor", "dask", "--workers", "2", "--out", tmp_path / "dask"
+    # the paper part with six of its joints (3 -> 7 among them): 15 legs instead of 105
+    scene = get_scene("paper")
+    rows = scene.joints.read_text(encoding="utf-8").splitlines()
+    keep = [r for r in rows[1:] if r.split(",")[0] in ("1", "3", "5", "7", "9", "11")]
+    joints = tmp_path / "joints.csv"
+    joints.write_text("\n".join([rows[0], *keep]) + "\n", encoding="utf-8")
+    # (serial_below=1: 15 legs go to the pool too, not planned in the main process)
+    job = (
+        "--mesh",
+        scene.meshes[0],
+        "--joints",
+        joints,
+        *COMMON[2:],
+        "--set",
+        "legs.serial_below=1",
+    )
+    # real processes: Dask's own cluster, its logging and the pool as a user gets them
+    dask = run_cli_subprocess(
+        "plan", *job, "--executor", "dask", "--workers", "2", "--out", tmp_path / "dask"
     )
     assert dask.returncode == 0, dask.stderr
-    pool = run_cli("plan", *COMMON, "--workers", "2", "--out", tmp_path / "pool")
+    pool = run_cli_subprocess("plan", *job, "--workers", "2", "--out", tmp_path / "pool")
     assert pool.returncode == 0, pool.stderr
     a, b = (json.loads((tmp_path / d / "plan.json").read_text()) for d in ("dask", "pool"))
     assert strip_timings(a) == strip_timings(b)
