@@ -15,9 +15,11 @@ import logging
 import os
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TextIO
 
 
 @dataclass(frozen=True)
@@ -44,23 +46,24 @@ def run_cli(
     and ``env`` (variables set for the call) are undone afterwards, and so is everything the
     CLI changed on the root logger. A ``SystemExit`` is turned into its exit code like the
     interpreter would; any other exception propagates (a subprocess would print a traceback).
+    Only the calling thread's output is captured (:class:`_ThreadCapture`).
     """
     from weldpath.cli.main import main
 
     argv = [str(a) for a in args]
-    out, err = io.StringIO(), io.StringIO()
+    out, err = _ThreadCapture(sys.stdout), _ThreadCapture(sys.stderr)
     with (
         _environ(env),
         _cwd(cwd),
         _fresh_root_logger(),
-        contextlib.redirect_stdout(out),
-        contextlib.redirect_stderr(err),
+        contextlib.redirect_stdout(out),  # type: ignore[type-var]
+        contextlib.redirect_stderr(err),  # type: ignore[type-var]
     ):
         try:
             code = main(argv)
         except SystemExit as exc:
-            code = _exit_code(exc.code, err)
-    return CliResult(argv, int(code), out.getvalue(), err.getvalue())
+            code = _exit_code(exc.code, err.buffer)
+    return CliResult(argv, int(code), out.buffer.getvalue(), err.buffer.getvalue())
 
 
 def run_cli_subprocess(
@@ -78,6 +81,37 @@ def run_cli_subprocess(
         env=None if env is None else {**os.environ, **env},
         timeout=timeout,
     )
+
+
+class _ThreadCapture(io.TextIOBase):
+    """A text stream that keeps what the calling thread writes, and passes what other
+    threads write (e.g. a Dask cluster of an earlier test, still running in this process,
+    logging through the CLI's handler) on to the stream it replaces: a real process of the
+    CLI would not have those threads."""
+
+    def __init__(self, other: TextIO) -> None:
+        self.buffer = io.StringIO()
+        self.other = other
+        self.owner = threading.get_ident()
+
+    def write(self, text: str) -> int:
+        if threading.get_ident() == self.owner:
+            return self.buffer.write(text)
+        return self.other.write(text)
+
+    def flush(self) -> None:
+        if threading.get_ident() != self.owner:
+            self.other.flush()
+
+    @property
+    def encoding(self) -> str:  # type: ignore[override]
+        return "utf-8"
+
+    def isatty(self) -> bool:  # as with a pipe: no progress bars
+        return False
+
+    def writable(self) -> bool:
+        return True
 
 
 def _exit_code(code: object, err: io.StringIO) -> int:
