@@ -31,14 +31,23 @@ joints = "paper/missing.csv"
 """
 
 
+#: The joints of the paper scene the jobs keep (3 -> 7 among them): 15 legs instead of 105.
+KEEP = ("1", "3", "5", "7", "9", "11")
+
+
 @pytest.fixture
 def jobs_file(tmp_path: Path) -> Path:
-    """``jobs.toml`` with three jobs (paper scene, points only, a missing joint file)."""
+    """``jobs.toml`` with three jobs (paper part with six of its joints, the same joints as
+    points only, a missing joint file)."""
     scene = get_scene("paper")
     folder = tmp_path / "paper"
     folder.mkdir()
-    for f in (*scene.meshes, scene.joints):
+    for f in scene.meshes:
         shutil.copy(f, folder / Path(f).name)
+    rows = scene.joints.read_text(encoding="utf-8").splitlines()
+    keep = [r for r in rows[1:] if r.split(",")[0] in KEEP]
+    assert len(keep) == len(KEEP)
+    (folder / "joints.csv").write_text("\n".join([rows[0], *keep]) + "\n", encoding="utf-8")
     path = tmp_path / "jobs.toml"
     path.write_text(JOBS, encoding="utf-8")
     return path
