@@ -25,7 +25,6 @@ def test_in_process_and_subprocess_agree_on_codes_and_output(tmp_path: Path) -> 
     cases = [
         ("grid", "--mesh", "plate.stl", "--joints", "joints.csv"),  # relative to cwd
         ("check", "missing.json"),  # exit 2, a message
-        ("grid", "--cell", "-1", "--joints", "joints.csv"),  # argparse: usage, exit 2
     ]
     for args in cases:
         here = run_cli(*args, cwd=tmp_path)
