@@ -67,10 +67,10 @@ def test_second_run_is_served_from_the_cache(env: Environment, tmp_path: Path) -
     assert _files(cache) == [path]  # nothing new written
 
 
-def _moved_wall(scene: ClampScene) -> Workpiece:
-    """The same scene with the clamp wall 1 mm further along x (a changed mesh)."""
+def _moved_wall(scene: ClampScene, dx: float) -> Workpiece:
+    """The same scene with the clamp wall ``dx`` mm further along x (a changed mesh)."""
     clamp = trimesh.creation.box(extents=(4, 60, 40))
-    clamp.apply_translation((1, 0, 22))
+    clamp.apply_translation((dx, 0, 22))
     tri = np.concatenate([scene.workpiece.triangles[:12], clamp.triangles])
     return Workpiece.from_triangles(tri, name="moved")
 
@@ -82,12 +82,17 @@ def test_another_context_is_not_served(env: Environment, scene: ClampScene, tmp_
     finer = build_environment(
         scene.workpiece, scene.joints, EnvironmentParams(grid=GridParams(cell=4.0))
     )
-    moved = build_environment(_moved_wall(scene), scene.joints)
+    moved = build_environment(_moved_wall(scene, 1.0), scene.joints)
+    # moved by a hair: the same grid labels and virtual joints, only the triangles differ
+    nudged = build_environment(_moved_wall(scene, 0.01), scene.joints)
+    assert np.array_equal(nudged.grid.flags, env.grid.flags)
+    np.testing.assert_array_equal(nudged.virtual_positions(), env.virtual_positions())
     default = PLANNERS[PLANNER].default_params()
     other_params = dataclasses.replace(default, shortcut=not default.shortcut)
     for label, run in (
         ("grid cell", lambda: _legs(finer, cache)),
         ("mesh", lambda: _legs(moved, cache)),
+        ("mesh, same grid", lambda: _legs(nudged, cache)),
         ("planner parameters", lambda: _legs(env, cache, pparams=other_params)),
         ("planner", lambda: _legs(env, cache, planner="astar6")),
     ):
