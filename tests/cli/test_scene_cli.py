@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 from pathlib import Path
 
@@ -63,14 +62,11 @@ def test_scene_biw_in_process(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         ["scene", "biw", "--welds", "many"],
     ],
 )
-def test_scene_bad_arguments_exit_2(
-    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    from weldpath.cli.main import main
-
-    with contextlib.suppress(SystemExit):  # argparse's own errors exit 2 by SystemExit
-        assert main([*argv, "--out", str(tmp_path / "x")]) == 2
-    err = capsys.readouterr().err
+def test_scene_bad_arguments_exit_2(argv: list[str], tmp_path: Path) -> None:
+    # (run_cli turns a SystemExit into its code: the exit code is checked either way)
+    r = run_cli(*argv, "--out", tmp_path / "x")
+    assert r.returncode == 2
+    err = r.stderr
     assert "error" in err and "Traceback" not in err
     assert not (tmp_path / "x").exists()
 
