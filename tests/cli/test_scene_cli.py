@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import run_cli, run_cli_subprocess
 
 from weldpath.environment import build_environment
 from weldpath.environment.labelling import BLOCKED
@@ -18,7 +17,7 @@ from weldpath.scenes import get_scene
 
 def test_scene_command_writes_a_job_grid_can_read(tmp_path: Path) -> None:
     out = tmp_path / "fix"
-    r = run_cli("scene", "fixture", "--out", out)
+    r = run_cli_subprocess("scene", "fixture", "--out", out)  # end to end, as a real process
     assert r.returncode == 0, r.stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == ["clamps.stl", "joints.csv", "part.stl"]
@@ -63,14 +62,11 @@ def test_scene_biw_in_process(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         ["scene", "biw", "--welds", "many"],
     ],
 )
-def test_scene_bad_arguments_exit_2(
-    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    from weldpath.cli.main import main
-
-    with contextlib.suppress(SystemExit):  # argparse's own errors exit 2 by SystemExit
-        assert main([*argv, "--out", str(tmp_path / "x")]) == 2
-    err = capsys.readouterr().err
+def test_scene_bad_arguments_exit_2(argv: list[str], tmp_path: Path) -> None:
+    # (run_cli turns a SystemExit into its code: the exit code is checked either way)
+    r = run_cli(*argv, "--out", tmp_path / "x")
+    assert r.returncode == 2
+    err = r.stderr
     assert "error" in err and "Traceback" not in err
     assert not (tmp_path / "x").exists()
 
