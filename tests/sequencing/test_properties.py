@@ -72,6 +72,16 @@ def test_deterministic_sequencers_repeat(name: str) -> None:
     assert (a.order, a.length, a.history) == (b.order, b.length, b.history)
 
 
+@pytest.mark.parametrize("name", [n for n, s in SEQUENCERS.items() if s.deterministic])
+def test_without_a_generator_the_same_call_gives_the_same_order(name: str) -> None:
+    """No ``rng`` means seed 0, never fresh entropy: same seed, same result (issue 10)."""
+    p = random_problem(12 if SEQUENCERS[name].exact else 30, 3)  # (30: seeds give other orders)
+    a, b = solve_sequence(p, name), solve_sequence(p, name)
+    assert (a.order, a.length) == (b.order, b.length)
+    c = SEQUENCERS[name](p, None, None)
+    assert c.order == a.order
+
+
 def test_auto_selects_by_size() -> None:
     small = solve_sequence(random_problem(16, 0), "auto", rng=0)
     assert small.stats["selected"] == "exact" and small.optimal

@@ -109,7 +109,8 @@ def solve_sequence(
     """Run sequencer ``name`` on ``problem``.
 
     ``params`` may be the sequencer's params object or a dict of overrides; ``rng`` a Generator
-    or a seed. Unless ``allow_missing``, an order that needs a missing leg raises
+    or a seed (``None``: seed 0, so the same call gives the same order). Unless
+    ``allow_missing``, an order that needs a missing leg raises
     :class:`~weldpath.errors.NoPathError` naming the legs (proven unavoidable when the result
     is optimal).
     """
@@ -120,7 +121,7 @@ def solve_sequence(
         raise ParameterError(
             f"sequencer {name!r} takes {seq.params_type.__name__}, got {type(params).__name__}"
         )
-    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng or 0)
     result = seq(problem, params, gen)
     if result.stats.get("missing_legs") and not allow_missing:
         legs = missing_legs(problem, result.order)
