@@ -21,12 +21,15 @@ def test_shipped_data_equals_generator_output() -> None:
         assert shipped == built[name], f"regenerate with python -m tools.scenegen ({name})"
 
 
-def test_generator_cli_rebuilds_the_package_data(tmp_path) -> None:
-    assert DATA_DIR.is_dir() and get_scene("paper").joints.parent.parent.samefile(DATA_DIR)
+def test_generator_cli_rebuilds_the_package_data(tmp_path: Path) -> None:
+    """The command writes what the package ships (installed, or this checkout's source tree
+    for an editable install) and what the source tree holds (its default output)."""
+    shipped = get_scene("paper").joints.parent.parent
     assert main(["--out", str(tmp_path)]) == 0
     written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
     assert len(written) == 5
     for rel in written:
+        assert (tmp_path / rel).read_bytes() == (shipped / rel).read_bytes(), rel
         assert (tmp_path / rel).read_bytes() == (DATA_DIR / rel).read_bytes(), rel
 
 
