@@ -78,21 +78,18 @@ def _run(browser: str, *args: str, tmp: Path) -> subprocess.CompletedProcess[str
     return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, check=False)
 
 
-def load(browser: str, page: Path, tmp: Path) -> Loaded:
-    """Load ``page`` (its scripts run) and return its DOM and console messages."""
-    r = _run(browser, "--dump-dom", page.resolve().as_uri(), tmp=tmp)
+def load(
+    browser: str, page: Path, tmp: Path, screenshot: Path | None = None, size: str = "1280,1600"
+) -> Loaded:
+    """Load ``page`` (its scripts run) and return its DOM and console messages; with
+    ``screenshot``, the same run also writes a PNG of the page at window ``size`` after its
+    timers have run (up to 20 s of virtual time). One browser start for both: a start costs
+    seconds on 2 cores."""
+    shot = (
+        ("--virtual-time-budget=20000", f"--window-size={size}", f"--screenshot={screenshot}")
+        if screenshot is not None
+        else ()
+    )
+    r = _run(browser, "--dump-dom", *shot, page.resolve().as_uri(), tmp=tmp)
     console = [line for line in r.stderr.splitlines() if ":CONSOLE" in line]
     return Loaded(r.stdout, console)
-
-
-def screenshot(browser: str, page: Path, out: Path, tmp: Path, size: str = "1280,1600") -> Path:
-    """A PNG of ``page`` at window ``size`` (waits for the page's timers up to 20 s)."""
-    _run(
-        browser,
-        "--virtual-time-budget=20000",
-        f"--window-size={size}",
-        f"--screenshot={out}",
-        page.resolve().as_uri(),
-        tmp=tmp,
-    )
-    return out

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-from tests.outputs.browser import load, require_browser, screenshot
+from tests.outputs.browser import load, require_browser
 from tests.pipeline.scenes import ClampScene, detour_planner, quick_legs, write_clamp_scene
 
 from weldpath.config import PlanParams
@@ -181,13 +181,13 @@ def test_report_in_a_headless_browser(
 ) -> None:
     browser = require_browser()
     page = write_plan_html(clamp_plan, clamp_scene.workpiece, tmp_path / "plan.html")
-    seen = load(browser, page, tmp_path)
+    shot = tmp_path / "plan.png"
+    seen = load(browser, page, tmp_path, screenshot=shot)
     assert seen.body("data-report") == "ready", (seen.body("data-report"), seen.console)
     assert seen.body("data-errors") == "0", seen.console
     assert not seen.uncaught(), seen.uncaught()
     assert len(ROW.findall(seen.dom)) == len(clamp_plan.legs)
     assert "js-plotly-plot" in seen.dom  # plotly drew into the view
-    shot = screenshot(browser, page, tmp_path / "plan.png", tmp_path)
     img = np.asarray(Image.open(shot).convert("RGB"))
     assert img.shape[0] > 500 and img.std() > 10
     colours = len(np.unique(img.reshape(-1, 3), axis=0))
