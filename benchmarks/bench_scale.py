@@ -232,8 +232,8 @@ def main() -> None:
         ],
         rows,
     )
-    img = ROOT / "docs" / "img" / "scale.png"
-    plot(results, img)
+    if not args.no_write:  # --no-write keeps the figure too
+        plot(results, ROOT / "docs" / "img" / "scale.png")
     targets = "; ".join(f"{n} welds in at most {t / 60:.0f} min" for n, t in TARGETS.items())
     body = (
         "`weldpath plan --skip-unreachable` on `weldpath scene biw --welds N` (4.4 x 1.8 x 1.4 m "
