@@ -33,3 +33,12 @@ def thick_block() -> Workpiece:
     """A 60 mm closed cube: its interior is free by the clearance rule but sealed from outside."""
     box = trimesh.creation.box(extents=(60.0, 60.0, 60.0))
     return Workpiece.from_triangles(box.triangles, name="block")
+
+
+#: The few tests that take ten seconds or more (real processes: Ctrl-C at random moments, a
+#: browser, a Dask cluster). They run first, so the parallel workers do not end waiting on one.
+LONG = ("test_sigint.py::", "test_report_in_a_headless_browser", "test_dask_cli.py::")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    items.sort(key=lambda item: not any(key in item.nodeid for key in LONG))
