@@ -181,7 +181,9 @@ def test_metres_are_refused_with_a_hint_and_read_with_units(cli: Cli, tmp_path: 
         "--workers",
         "1",
     ]
-    _input_error(cli(*base, "--out", tmp_path / "o"), "--units m")
+    refused = cli(*base, "--out", tmp_path / "o")
+    _input_error(refused, "--units m")
+    assert "WARNING" not in refused[2], refused[2]  # one message, not a warning before it
     code, out, err = cli(*base, "--out", tmp_path / "o", "--units", "m", "--json")
     assert code == 0, err
     assert json.loads(out)["total_length"] == pytest.approx(60.0 - 0.0, abs=10.0)

@@ -204,7 +204,7 @@ def load_inputs(args: argparse.Namespace) -> Inputs:
     joints = read_joints(
         joints_path, units=units, max_joints=getattr(args, "max_joints", MAX_JOINTS)
     )
-    workpiece = load_workpiece(list(meshes), units=units) if meshes else None
+    workpiece = load_workpiece(list(meshes), units=units, warn_small=False) if meshes else None
     check_extent(workpiece, np.array([j.position for j in joints]).reshape(-1, 3))
     return Inputs(
         workpiece, joints, tuple(Path(m) for m in meshes), Path(joints_path), args.demo, units

@@ -131,9 +131,13 @@ def _short(exc: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
-def load_workpiece(paths: Sequence[str | os.PathLike[str]], units: str = "mm") -> Workpiece:
+def load_workpiece(
+    paths: Sequence[str | os.PathLike[str]], units: str = "mm", warn_small: bool = True
+) -> Workpiece:
     """Read and merge the workpiece meshes (part, fixtures, clamps), scaled from ``units``
-    (``mm``, ``m`` or ``in``) to mm."""
+    (``mm``, ``m`` or ``in``) to mm. ``warn_small``: log a warning when the workpiece is so
+    small it is probably in metres (callers that refuse such jobs with
+    :func:`check_extent` turn it off, so the user reads one message, not two)."""
     from weldpath.inputs.joints import check_units
 
     scale = check_units(units)
@@ -152,7 +156,7 @@ def load_workpiece(paths: Sequence[str | os.PathLike[str]], units: str = "mm") -
         index.append(np.full(tri.shape[0], i, dtype=np.int32))
     work = Workpiece(np.concatenate(tris), tuple(sources), np.concatenate(index))
     extent = float(np.max(work.bounds[1] - work.bounds[0]))
-    if extent < METRES_SUSPECT_EXTENT:
+    if warn_small and extent < METRES_SUSPECT_EXTENT:
         log.warning(
             "workpiece is only %.3g mm across: are the meshes in metres? weldpath expects mm",
             extent,
