@@ -3,6 +3,7 @@ environment sent once per job, retries and lost workers."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -96,8 +97,13 @@ def test_a_lost_worker_keeps_the_broadcast_environment(dask_client: Any, tmp_pat
 
     s = get_scene("paper")
     env = build_environment(load_workpiece(list(s.meshes)), read_joints(s.joints))
+    dask_client.wait_for_workers(2, timeout=60)
     ex = DaskLegExecutor(dask_client)
     handle = ex.ship_environment(env)
+    # a copy on both workers, still there after Dask's memory manager would have run (every 2 s
+    # by default, dropping all replicas but one; weldpath's local cluster turns it off)
+    time.sleep(3)
+    assert len(dask_client.who_has([handle])[handle.key]) == 2
     fut = ex.submit(_NS["die_once_with"], str(tmp_path / "m"), handle)
     assert fut.result(timeout=120) == len(env.joints)
     assert ex.ship_environment(env) is handle and ex.stats["scatters"] == 1

@@ -16,6 +16,11 @@ log = logging.getLogger(__name__)
 #: Seconds to wait for a remote scheduler before giving up.
 CONNECT_TIMEOUT_S = 10.0
 
+#: Dask's Active Memory Manager (on by default) drops every replica of scattered data but one
+#: within about 2 s, so the broadcast environment would be fetched again for every batch and
+#: lost with the one worker holding it. Off on the local clusters weldpath starts.
+AMM_KEY = "distributed.scheduler.active-memory-manager.start"
+
 
 def _quiet_dask_logs() -> None:
     """Dask logs every connection at INFO; keep that for ``-vv`` only."""
@@ -36,7 +41,8 @@ def dask_client(
     ``scheduler`` (``tcp://HOST:8786``): connect to a running cluster (closed again on exit,
     the cluster keeps running). Without it: start a ``LocalCluster`` of ``n_workers``
     processes (default: CPU count) with ``threads_per_worker`` threads each, listening on
-    127.0.0.1 only (its HTTP endpoint on a free port, not 8787); it is shut down on exit.
+    127.0.0.1 only (its HTTP endpoint on a free port, not 8787), returned once every worker
+    has registered; it is shut down on exit.
     Dask's own INFO messages are silenced unless weldpath logs at DEBUG (``-vv``).
     """
     distributed = require_distributed()
@@ -62,15 +68,18 @@ def dask_client(
             client.close()
         return
     workers = n_workers or os.cpu_count() or 1
+    import dask
+
     try:
-        cluster = distributed.LocalCluster(
-            n_workers=workers,
-            threads_per_worker=threads_per_worker,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address="127.0.0.1:0",
-            silence_logs=logging.ERROR,
-        )
+        with dask.config.set({AMM_KEY: False}):  # the scheduler reads it when it starts
+            cluster = distributed.LocalCluster(
+                n_workers=workers,
+                threads_per_worker=threads_per_worker,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                silence_logs=logging.ERROR,
+            )
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise ClusterError(f"cannot start a local Dask cluster: {exc}") from None
     log.info(
@@ -80,6 +89,9 @@ def dask_client(
     )
     try:
         with distributed.Client(cluster) as client:
+            # every worker registered before the first scatter: the environment is broadcast
+            # to all of them, so losing one worker never loses it
+            client.wait_for_workers(workers, timeout=timeout)
             yield client
     finally:
         cluster.close()

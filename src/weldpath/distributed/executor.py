@@ -20,6 +20,7 @@ every worker holding the environment is lost at once does the job fail.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import weakref
 from collections.abc import Callable
@@ -27,6 +28,7 @@ from concurrent.futures import Executor, Future
 from typing import Any, ClassVar
 
 from weldpath.distributed import require_distributed
+from weldpath.distributed.cluster import AMM_KEY
 
 log = logging.getLogger(__name__)
 
@@ -92,6 +94,13 @@ class DaskLegExecutor(Executor):
                 "environment sent to %d Dask worker(s)",
                 len(self.client.scheduler_info().get("workers", {})),
             )
+            if _memory_manager_on(self.client):
+                log.warning(
+                    "the Dask scheduler's Active Memory Manager is on: it keeps one copy of "
+                    "the environment, so workers fetch it again for each batch and a lost "
+                    "worker can lose it; start the scheduler with %s: false",
+                    AMM_KEY,
+                )
         return fut
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
@@ -105,3 +114,10 @@ class DaskLegExecutor(Executor):
         self._envs.clear()
         if cancel_futures:
             self.client.cancel(list(self._inner._futures))
+
+
+def _memory_manager_on(client: Any) -> bool:
+    """Is the scheduler's Active Memory Manager running (it drops broadcast replicas)?"""
+    with contextlib.suppress(AttributeError, OSError, TimeoutError):
+        return bool(client.amm.running())
+    return False
