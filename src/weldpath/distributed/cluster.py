@@ -17,7 +17,7 @@ log = logging.getLogger(__name__)
 CONNECT_TIMEOUT_S = 10.0
 
 #: Dask's Active Memory Manager (on by default) drops every replica of scattered data but one
-#: within about 2 s, so the broadcast environment would be fetched again for every batch and
+#: within about 2 s, so the broadcast environment would be fetched again for later batches and
 #: lost with the one worker holding it. Off on the local clusters weldpath starts.
 AMM_KEY = "distributed.scheduler.active-memory-manager.start"
 

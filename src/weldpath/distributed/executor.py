@@ -97,7 +97,7 @@ class DaskLegExecutor(Executor):
             if _memory_manager_on(self.client):
                 log.warning(
                     "the Dask scheduler's Active Memory Manager is on: it keeps one copy of "
-                    "the environment, so workers fetch it again for each batch and a lost "
+                    "the environment, so workers fetch it again for later batches and a lost "
                     "worker can lose it; start the scheduler with %s: false",
                     AMM_KEY,
                 )
