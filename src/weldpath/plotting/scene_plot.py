@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -55,19 +56,9 @@ def render_scene(
             # small faces make matplotlib's painter's-algorithm depth sort much more reliable
             vertices, faces = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, 12.0)
             mesh = trimesh.Trimesh(vertices, faces, process=False)
-            shade = 0.55 + 0.45 * np.abs(mesh.face_normals @ light)
-            base = np.array(to_rgb(colour))
             triangles.append(mesh.triangles)
-            colours.append(np.clip(shade[:, None] * base, 0, 1))
-        # one collection, so that faces of different meshes are depth-sorted together
-        ax.add_collection3d(
-            Poly3DCollection(
-                np.concatenate(triangles),
-                facecolors=np.concatenate(colours),
-                edgecolors="none",
-                linewidths=0.0,
-            )
-        )
+            colours.append(_shaded(mesh, colour, light, 0.55, 0.45))
+        _add_faces(ax, triangles, colours)
         ax.add_collection3d(
             Line3DCollection(np.concatenate(edges), colors=(0, 0, 0, 0.45), linewidths=0.5)
         )
@@ -127,18 +118,9 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
                 # which cannot order the skin and the sections 10 mm behind it reliably
                 vertices = vertices + np.array([0.0, 40.0 * np.sign(vertices[0, 1]), 0.0])
             mesh = trimesh.Trimesh(vertices, faces, process=False)
-            shade = 0.5 + 0.5 * np.abs(mesh.face_normals @ light)
-            base = np.array(to_rgb(colours[kind]))
             triangles.append(mesh.triangles)
-            shades.append(np.clip(shade[:, None] * base, 0, 1))
-        ax.add_collection3d(
-            Poly3DCollection(
-                np.concatenate(triangles),
-                facecolors=np.concatenate(shades),
-                edgecolors="none",
-                linewidths=0.0,
-            )
-        )
+            shades.append(_shaded(mesh, colours[kind], light, 0.5, 0.5))
+        _add_faces(ax, triangles, shades)
         if cut:
             reach = points.positions[~points.sealed]
             ax.scatter(
@@ -175,3 +157,23 @@ def render_biw(path: Path, welds: int = 300, seed: int = 0) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp)
     return Path(path)
+
+
+def _shaded(
+    mesh: trimesh.Trimesh, colour: str, light: np.ndarray, ambient: float, diffuse: float
+) -> np.ndarray:
+    """(m, 3) face colours: ``colour`` lit by the unit vector ``light`` on both sides."""
+    shade = ambient + diffuse * np.abs(mesh.face_normals @ light)
+    return np.clip(shade[:, None] * np.array(to_rgb(colour)), 0, 1)
+
+
+def _add_faces(ax: Any, triangles: list[np.ndarray], colours: list[np.ndarray]) -> None:
+    """Every mesh's faces as one collection, so that they are depth-sorted together."""
+    ax.add_collection3d(
+        Poly3DCollection(
+            np.concatenate(triangles),
+            facecolors=np.concatenate(colours),
+            edgecolors="none",
+            linewidths=0.0,
+        )
+    )
