@@ -23,7 +23,6 @@ TOML layout (every key optional; see docs/configuration.md)::
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 import tomllib
@@ -35,7 +34,15 @@ from weldpath.environment import EnvironmentParams, GridParams
 from weldpath.errors import InputError, ParameterError, WeldpathError
 from weldpath.legs import LegParams
 from weldpath.local import DEFAULT_PLANNER, PLANNERS
-from weldpath.params import build, check_keys, check_types, coerce_values, hints, to_dict
+from weldpath.params import (
+    build,
+    check_keys,
+    check_types,
+    coerce_values,
+    hints,
+    suggestion,
+    to_dict,
+)
 from weldpath.robot.params import RobotParams
 
 #: The sequencer used when none is named.
@@ -277,8 +284,8 @@ class PlanParams:
         for key, value in options.items():
             where = [s for s, names in owners.items() if key in names]
             if not where:
-                close = difflib.get_close_matches(key, set().union(*owners.values()), n=1)
-                hint = f"; did you mean {close[0]!r}?" if close else ""
+                close = suggestion(key, set().union(*owners.values()))
+                hint = f"; {close}" if close else ""
                 raise ParameterError(
                     f"unknown option {key!r} (not a plan, grid, legs, robot, {planner} or {seq} "
                     f"parameter{hint})"

@@ -82,10 +82,16 @@ def check_keys(
     valid = sorted(valid)
     for key in values:
         if key not in valid:
-            close = difflib.get_close_matches(str(key), valid, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            close = suggestion(key, valid)
+            hint = f" ({close})" if close else ""
             listed = ", ".join(valid) if valid else "none"
             raise error(f"unknown key {key!r} in {section}{hint}; valid: {listed}", source)
+
+
+def suggestion(key: object, valid: Iterable[str]) -> str:
+    """``"did you mean 'cell'?"`` for the valid name closest to a mistyped ``key``, or ``""``."""
+    close = difflib.get_close_matches(str(key), sorted(valid), n=1)
+    return f"did you mean {close[0]!r}?" if close else ""
 
 
 def coerce_values(

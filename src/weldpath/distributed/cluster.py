@@ -91,7 +91,12 @@ def dask_client(
         with distributed.Client(cluster) as client:
             # every worker registered before the first scatter: the environment is broadcast
             # to all of them, so losing one worker never loses it
-            client.wait_for_workers(workers, timeout=timeout)
+            try:
+                client.wait_for_workers(workers, timeout=timeout)
+            except (TimeoutError, OSError) as exc:
+                raise ClusterError(
+                    f"the local Dask cluster's {workers} workers did not all start: {exc}"
+                ) from None
             yield client
     finally:
         cluster.close()
