@@ -190,7 +190,16 @@ def cli() -> None:
     code = main()
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if code == EXIT_INTERRUPTED:
+        # Ctrl-C inside a library's C call can leave an object half made (seen: llvmlite's
+        # ObjectRef while Numba loads a kernel); its finaliser then fails at shutdown and Python
+        # prints "Exception ignored ... Traceback" after our one line. Nothing is left to report.
+        sys.unraisablehook = _ignore_unraisable
     sys.exit(code)
+
+
+def _ignore_unraisable(unraisable: Any) -> None:
+    """``sys.unraisablehook`` after an interruption: finaliser errors are not reported."""
 
 
 if __name__ == "__main__":
