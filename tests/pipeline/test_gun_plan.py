@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -401,12 +402,13 @@ def test_a_leg_no_profile_or_retreat_clears_gets_the_pose_space_repair(
 def test_without_a_pose_space_repair_the_leg_stays_unproven(
     scene: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """With the repair switched off (``repair_iterations = 0``) nothing is claimed: the leg is
+    """With the repair and rerouting switched off (``repair_iterations = 0``,
+    ``reroute_rounds = 0``) nothing is claimed: the leg is
     listed in ``gun.unproven_legs``, keeps no TCP poses, and the check passes with a
     warning."""
     from weldpath.environment.gun_rrt import PoseRepairParams
 
-    gun = GunParams("c-gun", repair=PoseRepairParams(repair_iterations=0))
+    gun = GunParams("c-gun", repair=PoseRepairParams(repair_iterations=0), reroute_rounds=0)
     p, refused = _plan_with_the_first_leg_refused(scene, monkeypatch, gun)
     assert refused
     assert p.gun is not None and len(p.gun.unproven_legs) == 1
@@ -439,3 +441,89 @@ def test_repair_params_in_the_gun_section() -> None:
     assert PlanParams.from_dict(p.to_dict()) == p
     with pytest.raises(weldpath.errors.WeldpathError, match="repair_bias"):
         PlanParams.from_options(gun="c-gun", gun_params={"repair_bias": 2.0})
+
+
+def _plan_with_pairs_refused(
+    scene: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    refuse: Callable[[str, str], bool],
+    rounds: int = 3,
+) -> Plan:
+    """Plan the flange with every TCP path between welds ``a`` and ``b`` for which
+    ``refuse(a, b)`` refused by the gun's test, and no retreat or pose-space repair."""
+    import weldpath.environment.gun_moves as moves
+    import weldpath.pipeline.gun as stage
+    from weldpath.environment.gun_rrt import PoseRepairParams
+
+    at = {f"w{i}": np.array([0.0, y, 0.0]) for i, y in enumerate(WELDS_Y)}
+    real = moves.check_tcp_path
+
+    def weld(point: np.ndarray) -> str:
+        return next((j for j, q in at.items() if np.allclose(point, q)), "")
+
+    def refused(scene_: object, path: object, welds: object, params: object) -> object:
+        rows = np.asarray(path)
+        res = real(scene_, rows, welds, params)  # type: ignore[arg-type]
+        a, b = weld(rows[0, :3]), weld(rows[-1, :3])
+        if a and b and refuse(a, b):  # (a leg: weld pose to weld pose)
+            return dataclasses.replace(res, ok=False)
+        return res
+
+    monkeypatch.setattr(moves, "check_tcp_path", refused)
+    monkeypatch.setattr(stage, "_retreat", lambda *args: None)  # (it would be refused too)
+    gun = GunParams("c-gun", repair=PoseRepairParams(repair_iterations=0), reroute_rounds=rounds)
+    params = PlanParams(legs=quick_legs(), gun=gun, skip_unreachable=True)
+    work = load_workpiece([scene / "flange.stl"])
+    p = plan_job(work, weldpath.read_joints(scene / "joints.csv"), params)
+    monkeypatch.undo()
+    return p
+
+
+def _adjacent(plan: Plan, a: str, b: str) -> bool:
+    return any({leg.from_id, leg.to_id} == {a, b} for leg in plan.legs)
+
+
+def test_a_pair_the_gun_cannot_be_proven_along_is_routed_around(
+    scene: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """A leg between neighbouring welds that no test proves clear for the gun: the order is
+    sought again without that pair, every leg of the new route is proven, the check passes, and
+    the plan file records the reroute. With rerouting off the leg stays unproven."""
+
+    def w1_w2(a: str, b: str) -> bool:
+        return {a, b} == {"w1", "w2"}
+
+    kept = _plan_with_pairs_refused(scene, monkeypatch, w1_w2, rounds=0)
+    assert _adjacent(kept, "w1", "w2")  # the shortest order joins the neighbours
+    assert kept.gun is not None and len(kept.gun.unproven_legs) == 1 and kept.gun.reroutes == 0
+    p = _plan_with_pairs_refused(scene, monkeypatch, w1_w2)
+    assert p.gun is not None and not p.gun.unproven_legs
+    assert not _adjacent(p, "w1", "w2")
+    assert p.gun.reroutes == 1 and p.gun.avoided == (("w1", "w2"),)
+    assert sorted(p.sequence) == sorted(kept.sequence)
+    assert all(leg.tcp_poses is not None for leg in p.legs)
+    assert p.total_length > kept.total_length  # the detour round the pair costs length
+    assert p.lower_bound is not None and p.lower_bound <= p.total_length + 1e-9
+    report = check_plan(p)
+    assert report.ok, report.failures
+    again = weldpath.load_plan(weldpath.write_plan(p, tmp_path / "plan.json"))
+    assert again.gun is not None
+    assert again.gun.reroutes == 1 and again.gun.avoided == (("w1", "w2"),)
+
+
+def test_rerouting_stops_when_no_order_avoids_the_pairs(
+    scene: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every leg to or from w2 refused: the round avoids the two pairs the first order used
+    and keeps the order that needs one of them only (w2 at an end); the plan lists that leg as
+    unproven and claims nothing for it (the check passes with its warning)."""
+    p = _plan_with_pairs_refused(scene, monkeypatch, lambda a, b: "w2" in (a, b), rounds=1)
+    assert p.gun is not None and len(p.gun.unproven_legs) == 1
+    assert p.gun.reroutes == 1 and len(p.gun.avoided) == 2
+    assert p.sequence[0] == "w2" or p.sequence[-1] == "w2"
+    assert all("w2" in pair for pair in p.gun.avoided)
+    for k in p.gun.unproven_legs:
+        assert "w2" in (p.legs[k].from_id, p.legs[k].to_id)
+        assert p.legs[k].tcp_poses is None
+    report = check_plan(p)
+    assert report.ok, report.failures

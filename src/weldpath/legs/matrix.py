@@ -13,6 +13,10 @@ For a pair the matrix holds one of four states:
   ``estimate`` (when set) a collision-aware estimate from the coarse level
   (:mod:`weldpath.legs.estimate`) that guides the sequencer but bounds nothing.
 
+A planned pair may also be **avoided** (``avoid``): a later stage could not prove its leg
+(the whole gun along it), so sequencers see ``inf`` there while ``dist`` keeps the planned
+length.
+
 ``dist`` is therefore always a lower bound of what the leg would cost, and is what plan bounds
 are computed on; :meth:`LegMatrix.sequencing_matrix` is what sequencers see.
 """
@@ -76,6 +80,10 @@ class LegMatrix:
     capped: set[Pair] = field(default_factory=set)
     #: one entry per planning call (lazy mode: per round)
     rounds: list[LegRound] = field(default_factory=list)
+    #: planned pairs a later stage could not prove (a leg not proven clear for the whole gun):
+    #: the sequencer must not use them again, while bounds still count their planned length
+    #: (a lower bound of any leg between them)
+    avoid: set[Pair] = field(default_factory=set)
 
     @property
     def n(self) -> int:
@@ -138,20 +146,21 @@ class LegMatrix:
             None if self.estimate is None else self.estimate[sel].copy(),
             {(new[a], new[b]) for a, b in self.capped if a in new and b in new},
             list(self.rounds),
+            {(new[a], new[b]) for a, b in self.avoid if a in new and b in new},
         )
 
     def sequencing_matrix(self, lower_bounds: bool, planned_only: bool = False) -> np.ndarray:
-        """The (n, n) matrix a sequencer works on: planned lengths, ``inf`` for capped pairs,
-        and for unplanned pairs the straight-line lower bound (``lower_bounds``: a sequencer
-        that proves optimality needs them) or else the collision-aware estimate, or ``inf``
-        (``planned_only``: the order may only use planned legs)."""
+        """The (n, n) matrix a sequencer works on: planned lengths, ``inf`` for capped and
+        avoided pairs, and for unplanned pairs the straight-line lower bound (``lower_bounds``:
+        a sequencer that proves optimality needs them) or else the collision-aware estimate,
+        or ``inf`` (``planned_only``: the order may only use planned legs)."""
         d = self.dist.copy()
         if planned_only:
             np.copyto(d, np.inf, where=~self.exact)
         elif not lower_bounds and self.estimate is not None:
             guess = np.maximum(d, self.estimate)
             np.copyto(d, guess, where=~self.exact)
-        for a, b in self.capped:
+        for a, b in self.capped | self.avoid:
             d[a, b] = d[b, a] = math.inf
         return d
 

@@ -223,6 +223,10 @@ class GunRecord:
     #: legs whose ``tcp_poses`` are not proven clear for the gun (indices into ``legs``)
     unproven_legs: tuple[int, ...] = ()
     gun: Any = None
+    #: times the order was sought again around legs not proven clear for the gun
+    reroutes: int = 0
+    #: the joint pairs (route ids) whose legs were not proven clear, never used again
+    avoided: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,8 @@ def gun_to_dict(g: GunRecord, base_dir: str | os.PathLike[str] | None) -> dict[s
         "tilt_rings": g.tilt_rings,
         "tilt_directions": g.tilt_directions,
         "unproven_legs": list(g.unproven_legs),
+        "reroutes": g.reroutes,
+        "avoided_pairs": [[a, b] for a, b in g.avoided],
         "welds": [
             {
                 "id": w.id,
@@ -127,6 +129,12 @@ def gun_from_dict(d: Any, base_dir: str | os.PathLike[str] | None) -> GunRecord 
         isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in unproven
     ):
         raise PlanFileError("gun.unproven_legs: expected a list of leg indices")
+    avoided = d.get("avoided_pairs", [])
+    if not isinstance(avoided, list) or not all(
+        isinstance(pair, list) and len(pair) == 2 and all(isinstance(x, str) for x in pair)
+        for pair in avoided
+    ):
+        raise PlanFileError("gun.avoided_pairs: expected a list of [id, id] pairs")
 
     def count(key: str, lo: int, hi: int) -> int:
         v = d.get(key)
@@ -157,6 +165,8 @@ def gun_from_dict(d: Any, base_dir: str | os.PathLike[str] | None) -> GunRecord 
         tilt_directions=count("tilt_directions", 1, 72),
         welds=tuple(welds),
         unproven_legs=tuple(unproven),
+        reroutes=count("reroutes", 0, 1000) if "reroutes" in d else 0,
+        avoided=tuple((a, b) for a, b in avoided),
     )
 
 

@@ -83,7 +83,7 @@ _ARM_COLLISION_KEYS = (
     "torch_clearance",
 )
 #: [gun] keys beside the search parameters
-_GUN_KEYS = ("name", "workers")
+_GUN_KEYS = ("name", "workers", "reroute_rounds")
 _ENV_KEYS = ("max_snap", "far_warning_cells", "coarse_block")
 #: Flat option names that mean the same in two sections and set both.
 _SHARED: dict[str, tuple[str, ...]] = {"straight_first": ("legs", "local")}
@@ -221,6 +221,7 @@ class PlanParams:
                     "gun": {
                         "name": self.gun.name,
                         "workers": self.gun.workers,
+                        "reroute_rounds": self.gun.reroute_rounds,
                         **_fields(self.gun.access),
                         **_fields(self.gun.repair),
                     }

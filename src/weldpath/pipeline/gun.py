@@ -80,19 +80,28 @@ class GunParams:
     repair
         The pose-space repair of legs no orientation profile or retreat clears
         (:class:`~weldpath.environment.gun_rrt.PoseRepairParams`, the ``repair_*`` keys).
+    reroute_rounds
+        While legs of the route are not proven clear for the gun, the order is sought again
+        without the pairs of those legs (their legs are never used again) and the new legs
+        are proven, at most this many times; the plan with the fewest unproven legs, then the
+        shortest, is kept (0: off). Not in the paper (its torch is a point); 3 rounds took a
+        1,000-weld biw run from 11 to 0 unproven legs (BENCHMARKS.md "Gun legs").
     """
 
     name: str | None = None
     access: GunAccessParams = field(default_factory=GunAccessParams)
     workers: int | None = None
     repair: PoseRepairParams = field(default_factory=PoseRepairParams)
+    reroute_rounds: int = 3
 
     def __post_init__(self) -> None:
         check_types(self)
-        if self.workers is not None and self.workers < 1:
-            from weldpath.errors import ParameterError
+        from weldpath.errors import ParameterError
 
+        if self.workers is not None and self.workers < 1:
             raise ParameterError(f"gun workers must be >= 1, got {self.workers}")
+        if self.reroute_rounds < 0:
+            raise ParameterError(f"gun reroute_rounds must be >= 0, got {self.reroute_rounds}")
 
 
 @dataclass
@@ -364,75 +373,31 @@ def gun_legs(
     robot: Any = None,
     repair: PoseRepairParams | None = None,
     seed: int = 0,
+    memo: dict[tuple[str, str, bytes], tuple[Any, str]] | None = None,
 ) -> Plan:
     """Step 3: every leg's TCP poses, proven clear (where the slerped grid path is not and
     ``env`` is given: after a retreat repair, then a pose-space repair with ``repair``, its
     generator seeded by ``(seed, leg index)``) or listed as unproven. A repaired leg is
     longer: the plan's length, times (``robot``: the
     :class:`~weldpath.robot.params.RobotParams`) and bound flags are updated, and it no
-    longer claims optimality."""
-    from weldpath.environment.gun_moves import check_tcp_path
-
+    longer claims optimality. ``memo`` keeps every leg's outcome (by its ends and waypoints)
+    across calls of one run, so a re-sequenced route proves only its new legs."""
     repair = repair if repair is not None else PoseRepairParams()
     welds = np.array([j.position for j in plan.joints if j.id in stage.poses], dtype=np.float64)
     welds = welds.reshape(-1, 3)
+    memo = {} if memo is None else memo
     legs = []
     unproven = []
     repaired = 0
     for k, leg in enumerate(plan.legs):
-        rows = _leg_rows(stage, leg.from_id, leg.to_id, leg.waypoints)
-        res = check_tcp_path(stage.scene, rows, welds, stage.params)
-        fixed = None if res.ok or env is None else _retreat(stage, env, leg, welds)
-        how = "gun-repair"
-        if not res.ok and fixed is None and env is not None:
-            rng = np.random.default_rng([seed, k])
-            fixed, found = _pose_repair(stage, env, leg, welds, repair, rng)
-            how = "gun-rrt"
-            log.info(
-                "leg %d (%s -> %s): pose-space repair %s (%s after %d iterations, %d nodes, "
-                "%d path nodes of %d after shortcuts, %d distance queries, %.1f s)",
-                k,
-                leg.from_id,
-                leg.to_id,
-                "found a proven path" if fixed is not None else "found none",
-                found.stopped,
-                found.iterations,
-                found.nodes,
-                0 if found.path is None else len(found.path),
-                found.raw_nodes,
-                found.evaluations,
-                found.seconds,
-            )
-        if res.ok:
-            legs.append(dataclasses.replace(leg, tcp_poses=rows))
-        elif fixed is not None:
-            wp, rows = fixed
-            length = float(np.linalg.norm(np.diff(wp, axis=0), axis=1).sum())
-            clear = env.checker.polyline_clearance(wp) if env is not None else None
-            legs.append(
-                dataclasses.replace(
-                    leg,
-                    waypoints=wp,
-                    length=length,
-                    tcp_poses=rows,
-                    min_clearance=clear,
-                    planner=f"{leg.planner}+{how}",
-                )
-            )
-            repaired += 1
-        else:
-            f = res.faults[0] if res.faults else None
-            log.warning(
-                "leg %d (%s -> %s): the open gun is not proven clear along the TCP path%s",
-                k,
-                leg.from_id,
-                leg.to_id,
-                ""
-                if f is None
-                else f" ({f.part} {f.distance:.1f} mm from {f.obstacle}, needs {f.need:.1f} mm)",
-            )
+        key = (leg.from_id, leg.to_id, np.ascontiguousarray(leg.waypoints).tobytes())
+        if key not in memo:
+            memo[key] = _gun_leg(stage, env, leg, k, welds, repair, seed)
+        out_leg, status = memo[key]
+        legs.append(out_leg)
+        if status == "unproven":
             unproven.append(k)
-            legs.append(leg)
+        repaired += status == "repaired"
     if unproven:
         log.warning(
             "%d of %d legs are not proven clear for the gun (listed in gun.unproven_legs)",
@@ -444,6 +409,70 @@ def gun_legs(
         log.info("%d leg(s) repaired for the gun (retreat or pose-space repair)", repaired)
         out = _retotal(out, robot)
     return out
+
+
+def _gun_leg(
+    stage: GunStage,
+    env: Environment | None,
+    leg: Any,
+    k: int,
+    welds: np.ndarray,
+    repair: PoseRepairParams,
+    seed: int,
+) -> tuple[Any, str]:
+    """One leg of :func:`gun_legs` (the ``k``-th of the route): (the leg, ``"proven"``,
+    ``"repaired"`` or ``"unproven"``)."""
+    from weldpath.environment.gun_moves import check_tcp_path
+
+    rows = _leg_rows(stage, leg.from_id, leg.to_id, leg.waypoints)
+    res = check_tcp_path(stage.scene, rows, welds, stage.params)
+    fixed = None if res.ok or env is None else _retreat(stage, env, leg, welds)
+    how = "gun-repair"
+    if not res.ok and fixed is None and env is not None:
+        rng = np.random.default_rng([seed, k])
+        fixed, found = _pose_repair(stage, env, leg, welds, repair, rng)
+        how = "gun-rrt"
+        log.info(
+            "leg %d (%s -> %s): pose-space repair %s (%s after %d iterations, %d nodes, "
+            "%d path nodes of %d after shortcuts, %d distance queries, %.1f s)",
+            k,
+            leg.from_id,
+            leg.to_id,
+            "found a proven path" if fixed is not None else "found none",
+            found.stopped,
+            found.iterations,
+            found.nodes,
+            0 if found.path is None else len(found.path),
+            found.raw_nodes,
+            found.evaluations,
+            found.seconds,
+        )
+    if res.ok:
+        return dataclasses.replace(leg, tcp_poses=rows), "proven"
+    if fixed is not None:
+        wp, rows = fixed
+        length = float(np.linalg.norm(np.diff(wp, axis=0), axis=1).sum())
+        clear = env.checker.polyline_clearance(wp) if env is not None else None
+        new = dataclasses.replace(
+            leg,
+            waypoints=wp,
+            length=length,
+            tcp_poses=rows,
+            min_clearance=clear,
+            planner=f"{leg.planner}+{how}",
+        )
+        return new, "repaired"
+    f = res.faults[0] if res.faults else None
+    log.warning(
+        "leg %d (%s -> %s): the open gun is not proven clear along the TCP path%s",
+        k,
+        leg.from_id,
+        leg.to_id,
+        ""
+        if f is None
+        else f" ({f.part} {f.distance:.1f} mm from {f.obstacle}, needs {f.need:.1f} mm)",
+    )
+    return leg, "unproven"
 
 
 def _retotal(plan: Plan, robot: Any) -> Plan:

@@ -76,11 +76,11 @@ class TimeSolver(Solver):
     def __init__(self, route: Route, p: Any, seed: int, lower_bounds: bool = True) -> None:
         super().__init__(route, p, seed, lower_bounds)
         self._memo: dict[Pair, tuple[np.ndarray, float]] = {}
-        self._view: tuple[LegMatrix, int, LegMatrix] | None = None
+        self._view: tuple[LegMatrix, tuple[int, int, int], LegMatrix] | None = None
 
     def times(self, legs: LegMatrix) -> LegMatrix:
         """The time view of ``legs`` (rebuilt when legs were planned since the last call)."""
-        key = len(legs.paths) + int(legs.exact.sum())
+        key = (len(legs.paths), int(legs.exact.sum()), len(legs.avoid))
         if self._view is None or self._view[0] is not legs or self._view[1] != key:
             self._view = (legs, key, time_matrix(legs, self.p.robot, self._memo))
         return self._view[2]

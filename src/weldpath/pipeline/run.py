@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import math
 import os
 import time
@@ -31,7 +32,7 @@ import numpy as np
 
 from weldpath import robot
 from weldpath.environment import Environment, build_environment
-from weldpath.errors import ParameterError
+from weldpath.errors import NoPathError, ParameterError
 from weldpath.inputs import Joint, Workpiece, load_workpiece, read_joints
 from weldpath.legs import LegJob, LegMatrix, first_legs
 from weldpath.model.plan import REASON_APPROACH, REASON_NO_LEG, REASONS, Plan, Unreachable
@@ -49,6 +50,8 @@ from weldpath.sequencing.base import SequenceProblem, SequenceResult
 
 #: reasons found by the environment's snap (the others: approach move, no leg)
 SNAP_REASONS = tuple(r for r in REASONS if r not in (REASON_APPROACH, REASON_NO_LEG))
+
+log = logging.getLogger(__name__)
 
 __all__ = ["HOME", "Route", "Solver", "Stages", "plan", "plan_job", "run_stages"]
 
@@ -143,20 +146,103 @@ def _run_stages(
     t_bound = time.perf_counter()
     legs, problem, result, bound, optimal = prove(job, legs, solve, problem, result, lazy)
     times = plan_times(t_env, legs, solve.time_s, time.perf_counter() - t_bound, t0)
-    order = route.joint_order(result, problem)
-    plan_ = assemble(
-        env, joints, route, legs, order, result, bound, optimal, p, seed, times, workpiece, skipped
-    )
     triangles = workpiece.triangles if workpiece is not None else None
-    plan_ = robot.annotate(plan_, p.robot, {j.id: j.reference for j in joints}, triangles)
+    memo: dict[tuple[str, str, bytes], tuple[Any, str]] = {}
+
+    def finish(
+        legs: LegMatrix,
+        problem: SequenceProblem,
+        result: SequenceResult,
+        bound: float,
+        optimal: bool,
+    ) -> Plan:
+        """The plan of one order: assembled, the robot's poses, the gun along its legs."""
+        order = route.joint_order(result, problem)
+        plan_ = assemble(
+            env,
+            joints,
+            route,
+            legs,
+            order,
+            result,
+            bound,
+            optimal,
+            p,
+            seed,
+            times,
+            workpiece,
+            skipped,
+        )
+        plan_ = robot.annotate(plan_, p.robot, {j.id: j.reference for j in joints}, triangles)
+        if gun is not None:
+            plan_ = gun_legs(weld_poses(plan_, gun), gun, env, p.robot, p.gun.repair, seed, memo)
+        return plan_
+
+    plan_ = finish(legs, problem, result, bound, optimal)
     if gun is not None:
-        plan_ = gun_legs(weld_poses(plan_, gun), gun, env, p.robot, p.gun.repair, seed)
+        plan_, legs, problem, result = reroute_gun(
+            plan_, route, job, legs, solve, lazy, p.gun.reroute_rounds, (problem, result), finish
+        )
     if arm is not None:
         plan_ = arm_poses(plan_, arm)
         scene = legs_validity(arm, workpiece, gun)
         plan_ = arm_legs(plan_, arm, seed, scene, p.arm.legs, p.robot)
     plan_ = record_objective(plan_, p.objective, bound, optimal, arm=arm is not None)
     return Stages(plan_, env, route, legs, problem, result, solve)
+
+
+def reroute_gun(
+    plan_: Plan,
+    route: Route,
+    job: LegJob,
+    legs: LegMatrix,
+    solve: Solver,
+    lazy: bool,
+    rounds: int,
+    last: tuple[SequenceProblem, SequenceResult],
+    finish: Any,
+) -> tuple[Plan, LegMatrix, SequenceProblem, SequenceResult]:
+    """While legs of ``plan_`` are not proven clear for the gun: the order again without their
+    pairs (``legs.avoid``; in lazy mode planning the new legs it uses), its bound, and the plan
+    of it by ``finish(legs, problem, result, bound, optimal)``, at most ``rounds`` times. Keeps the
+    plan with the fewest unproven legs, then the shortest; its gun record lists the avoided
+    pairs. Stops early when no order avoids them (:class:`NoPathError`)."""
+    assert plan_.gun is not None
+    at = {jid: i for i, jid in enumerate(route.ids)}
+    best, (problem, result) = plan_, last
+    done = 0
+    while best.gun is not None and best.gun.unproven_legs and done < rounds:
+        for k in plan_.gun.unproven_legs if plan_.gun is not None else ():
+            a, b = at[plan_.legs[k].from_id], at[plan_.legs[k].to_id]
+            legs.avoid.add((min(a, b), max(a, b)))
+        done += 1
+        lazy_rounds = legs.stats.lazy_rounds or 0
+        try:
+            legs, p2, r2 = sequence(job, legs, solve, lazy)
+        except NoPathError as exc:
+            log.info("gun: no order avoids the %d unproven pair(s): %s", len(legs.avoid), exc)
+            break
+        legs.stats.lazy_rounds = lazy_rounds + (legs.stats.lazy_rounds or 0)
+        b2, o2 = solve.bound(legs, r2)
+        bound = max(b2, best.lower_bound or 0.0)
+        plan_ = finish(legs, p2, r2, bound, o2 or math.isclose(r2.length, bound, rel_tol=1e-9))
+        assert plan_.gun is not None
+        log.info(
+            "gun reroute %d: %d legs not proven clear (was %d), route %.1f mm (was %.1f)",
+            done,
+            len(plan_.gun.unproven_legs),
+            len(best.gun.unproven_legs),
+            plan_.total_length,
+            best.total_length,
+        )
+        key = (len(plan_.gun.unproven_legs), plan_.total_length)
+        if key < (len(best.gun.unproven_legs), best.total_length):
+            best, problem, result = plan_, p2, r2
+    if done and best.gun is not None:
+        avoided = tuple(sorted((route.ids[a], route.ids[b]) for a, b in legs.avoid))
+        gun_record = dataclasses.replace(best.gun, reroutes=done, avoided=avoided)
+        best = dataclasses.replace(best, gun=gun_record)
+    return best, legs, problem, result
 
 
 def with_gun_margin(p: PlanParams) -> PlanParams:

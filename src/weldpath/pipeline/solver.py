@@ -107,8 +107,9 @@ class Solver:
         """(lower bound, proven optimal) of the route over ``legs``: the optimum when the
         sequencer proved it on the matrix of lower bounds, else the 1-tree bound of that matrix
         (exact DP for small problems, which may prove it too). Estimates and capped legs never
-        enter it: unplanned and capped pairs count at their straight-line length."""
-        same = self.lower_bounds and not legs.capped
+        enter it: unplanned and capped pairs count at their straight-line length, avoided ones
+        at their planned length (the sequencer's optimum without them bounds nothing)."""
+        same = self.lower_bounds and not legs.capped and not legs.avoid
         if same and result.optimal and math.isfinite(result.length):
             return result.length, True
         from weldpath.sequencing.bound import lower_bound
