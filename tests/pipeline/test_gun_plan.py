@@ -27,6 +27,7 @@ import weldpath
 from weldpath.check import CheckReport, check_plan
 from weldpath.inputs import load_workpiece
 from weldpath.model.plan import REASON_GUN, Plan, Unreachable
+from weldpath.model.summary import PlanSummary
 from weldpath.pipeline import plan as plan_job
 from weldpath.pipeline.config import PlanParams
 from weldpath.pipeline.gun import GunParams
@@ -204,6 +205,16 @@ def test_plan_cli_with_a_gun(scene: Path, tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
     assert summary["unreachable"] == [{"id": "wall", "reason": REASON_GUN}]
+    written = weldpath.load_plan(tmp_path / "out" / "plan.json")
+    assert summary["gun"] == {
+        "name": "c-gun",
+        "welds": len(WELDS_Y),
+        "legs_proven": len(written.legs),
+        "legs_repaired": sum("+gun-" in leg.planner for leg in written.legs),
+        "legs_unproven": 0,
+        "reroutes": 0,
+        "avoided_pairs": 0,
+    }
     assert run_cli("check", tmp_path / "out" / "plan.json").returncode == 0
     r = run_cli(
         "plan",
@@ -509,6 +520,9 @@ def test_a_pair_the_gun_cannot_be_proven_along_is_routed_around(
     again = weldpath.load_plan(weldpath.write_plan(p, tmp_path / "plan.json"))
     assert again.gun is not None
     assert again.gun.reroutes == 1 and again.gun.avoided == (("w1", "w2"),)
+    gun = PlanSummary.of(again).gun
+    assert gun is not None and gun.legs_unproven == 0 and gun.legs_proven == len(p.legs)
+    assert gun.line().endswith("0 unproven; order sought again 1 time around 1 pair")
 
 
 def test_rerouting_stops_when_no_order_avoids_the_pairs(

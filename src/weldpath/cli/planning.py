@@ -388,6 +388,8 @@ def print_summary(done: Outputs) -> None:
             + how
         )
     print(f"total        {s.total_length:.2f} mm{s.bound_text()}")
+    if s.gun is not None:
+        print(f"gun          {s.gun.line()}")
     o = s.objective
     if o is not None and o.name == "time":
         note = (

@@ -32,6 +32,48 @@ class LegCounts:
 
 
 @dataclass(frozen=True)
+class GunSummary:
+    """The gun's part of a plan made with one (the plan file's ``gun``)."""
+
+    name: str
+    welds: int  #: welds the gun reaches with a clear approach and welds in this plan
+    legs_proven: int  #: legs with ``tcp_poses`` proven clear for the open gun
+    legs_repaired: int  #: of those, legs the planned path did not clear (``+gun-`` planners)
+    legs_unproven: int  #: legs listed in ``gun.unproven_legs`` (no programs are written)
+    reroutes: int  #: times the order was sought again around unproven legs
+    avoided_pairs: int  #: joint pairs the route was kept off
+
+    @classmethod
+    def of(cls, plan: Plan) -> GunSummary | None:
+        g = plan.gun
+        if g is None:
+            return None
+        unproven = len(g.unproven_legs)
+        return cls(
+            name=g.name,
+            welds=len(g.welds),
+            legs_proven=len(plan.legs) - unproven,
+            legs_repaired=sum("+gun-" in leg.planner for leg in plan.legs),
+            legs_unproven=unproven,
+            reroutes=int(g.reroutes),
+            avoided_pairs=len(g.avoided),
+        )
+
+    def line(self) -> str:
+        """``c-gun: 17 welds; 9 legs proven clear (2 repaired), 0 unproven; ...``."""
+        text = (
+            f"{self.name}: {self.welds} welds; {self.legs_proven} legs proven clear "
+            f"({self.legs_repaired} repaired), {self.legs_unproven} unproven"
+        )
+        if self.reroutes:
+            text += (
+                f"; order sought again {self.reroutes} time{'s' if self.reroutes != 1 else ''}"
+                f" around {self.avoided_pairs} pair{'s' if self.avoided_pairs != 1 else ''}"
+            )
+        return text
+
+
+@dataclass(frozen=True)
 class PlanSummary:
     """The headline facts of a plan, in the plan's units (mm, s)."""
 
@@ -55,6 +97,7 @@ class PlanSummary:
     local: str | None = None
     objective: Objective | None = None
     unreachable: tuple[Unreachable, ...] = ()
+    gun: GunSummary | None = None
 
     @classmethod
     def of(cls, plan: Plan) -> PlanSummary:
@@ -87,6 +130,7 @@ class PlanSummary:
             local=plan.parameters.get("local") if isinstance(plan.parameters, dict) else None,
             objective=plan.objective,
             unreachable=tuple(plan.unreachable),
+            gun=GunSummary.of(plan),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -107,6 +151,7 @@ class PlanSummary:
             if self.objective is None
             else {**dataclasses.asdict(self.objective), "gap": self.objective.gap},
             "unreachable": [{"id": u.id, "reason": u.reason} for u in self.unreachable],
+            **({} if self.gun is None else {"gun": dataclasses.asdict(self.gun)}),
         }
 
     def unreachable_line(self, shown: int = 10) -> str:

@@ -206,7 +206,8 @@ def reroute_gun(
     pairs (``legs.avoid``; in lazy mode planning the new legs it uses), its bound, and the plan
     of it by ``finish(legs, problem, result, bound, optimal)``, at most ``rounds`` times. Keeps the
     plan with the fewest unproven legs, then the shortest; its gun record lists the avoided
-    pairs. Stops early when no order avoids them (:class:`NoPathError`)."""
+    pairs. Stops early after a round that did not lower the number of unproven legs, and
+    when no order avoids the pairs (:class:`NoPathError`)."""
     assert plan_.gun is not None
     at = {jid: i for i, jid in enumerate(route.ids)}
     best, (problem, result) = plan_, last
@@ -235,9 +236,12 @@ def reroute_gun(
             plan_.total_length,
             best.total_length,
         )
+        fewer = len(plan_.gun.unproven_legs) < len(best.gun.unproven_legs)
         key = (len(plan_.gun.unproven_legs), plan_.total_length)
         if key < (len(best.gun.unproven_legs), best.total_length):
             best, problem, result = plan_, p2, r2
+        if not fewer:  # (no progress: the same welds' legs fail again, as in a closed pocket)
+            break
     if done and best.gun is not None:
         avoided = tuple(sorted((route.ids[a], route.ids[b]) for a, b in legs.avoid))
         gun_record = dataclasses.replace(best.gun, reroutes=done, avoided=avoided)
