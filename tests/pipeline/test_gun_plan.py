@@ -523,6 +523,11 @@ def test_a_pair_the_gun_cannot_be_proven_along_is_routed_around(
     gun = PlanSummary.of(again).gun
     assert gun is not None and gun.legs_unproven == 0 and gun.legs_proven == len(p.legs)
     assert gun.line().endswith("0 unproven; order sought again 1 time around 1 pair")
+    from weldpath.outputs.html import summary_rows
+
+    rows = dict(summary_rows(again))
+    assert "every leg proven clear" in rows["gun"]
+    assert "not proven clear" in dict(summary_rows(kept))["gun"]
 
 
 def test_rerouting_stops_when_no_order_avoids_the_pairs(

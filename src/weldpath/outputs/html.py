@@ -443,6 +443,14 @@ def summary_rows(plan: Plan) -> list[tuple[str, str]]:
         )
     else:
         rows.append(("unreachable", "none: every joint is welded"))
+    if s.gun is not None:
+        g = s.gun
+        state = (
+            f"<b>{g.legs_unproven} legs not proven clear</b> (no robot program is written)"
+            if g.legs_unproven
+            else "every leg proven clear"
+        )
+        rows.append(("gun", f"{e(g.line())}; {state}"))
     if s.leg_stats:
         n = s.legs
         rows.append(
