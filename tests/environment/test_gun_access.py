@@ -278,8 +278,43 @@ def test_a_clear_pose_is_found_where_one_exists(
     ds, dt = oracle.distances(acc.pose, rects, oracle.near_weld(rects, weld, params.exempt_radius))
     assert ds >= params.gun_clearance - 1e-6 and dt >= TOUCH - 1e-9
     assert acc.margin == pytest.approx(ds - params.gun_clearance, abs=HS)
-    np.testing.assert_allclose(acc.pose[:3, 2], -normal, atol=1e-9)
+    # (flip: the axis round +normal where that side is chosen)
+    np.testing.assert_allclose(acc.pose[:3, 2], normal if acc.flipped else -normal, atol=1e-9)
     np.testing.assert_allclose(acc.pose[:3, 3], weld)
+
+
+def test_flip_welds_from_the_other_side(oracle: Oracle) -> None:
+    """A plate 120 mm over the flange leaves room for the gun only with its axis pointing
+    down: a weld whose normal points down is unreachable without flip and reached with it
+    (axis round +normal, ``flipped``), the brute force confirming the pose."""
+    rects = [*flange_scene(), rect((60.0, 0.0, 120.0), (100, 0, 0), (0, 400, 0))]
+    scene = scene_of(rects)
+    down = np.array([[0.0, 0.0, -1.0]])
+    strict = gun_access(scene, ["w"], np.zeros((1, 3)), down, GunAccessParams(flip=False))[0]
+    assert not strict.reachable
+    params = GunAccessParams()
+    acc = gun_access(scene, ["w"], np.zeros((1, 3)), down, params)[0]
+    assert acc.reachable and acc.flipped and acc.pose is not None
+    np.testing.assert_allclose(acc.pose[:3, 2], [0.0, 0.0, -1.0], atol=1e-9)
+    ds, dt = oracle.distances(acc.pose, rects, oracle.near_weld(rects, np.zeros(3), 10.0))
+    assert ds >= params.gun_clearance - 1e-6 and dt >= TOUCH - 1e-9
+
+
+def test_neighbours_with_opposite_normals_keep_the_gun_on_one_side() -> None:
+    """Three welds along one flange whose normals alternate (as biw's two-sided flanges
+    pick them): with flip the gun keeps one axis for all three (the middle one flipped), so
+    the legs between them need not turn it over; without flip it turns over twice."""
+    scene = scene_of(flange_scene())
+    pos = np.array([[0.0, -45.0, 0.0], [0.0, 0.0, 0.0], [0.0, 45.0, 0.0]])
+    normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
+    acc = gun_access(scene, ["a", "b", "c"], pos, normals, GunAccessParams())
+    assert all(a.pose is not None for a in acc)
+    z = np.array([a.pose[:3, 2] for a in acc if a.pose is not None])
+    np.testing.assert_allclose(z, np.tile(z[0], (3, 1)), atol=1e-9)
+    assert [a.flipped for a in acc] in ([False, True, False], [True, False, True])
+    strict = gun_access(scene, ["a", "b", "c"], pos, normals, GunAccessParams(flip=False))
+    zs = np.array([a.pose[:3, 2] for a in strict if a.pose is not None])
+    np.testing.assert_allclose(zs, -normals, atol=1e-9)
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])

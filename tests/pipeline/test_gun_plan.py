@@ -119,6 +119,25 @@ def test_a_weld_pose_turned_into_the_wall_fails(planned: tuple[Plan, Path]) -> N
     assert any(f.check == "gun" and w.id in f.message for f in report.failures), report.failures
 
 
+def test_a_flip_the_plan_does_not_allow_or_make_fails(planned: tuple[Plan, Path]) -> None:
+    """A weld declared flipped (axis round +normal) whose pose is round -normal fails the pose
+    checks; a flipped weld in a plan whose gun was searched without flip fails the gun
+    check."""
+    p, _ = planned
+    assert p.gun is not None and p.gun.flip
+    assert check_plan(p).ok
+    welds = list(p.gun.welds)
+    assert not welds[0].flipped  # (the flange's welds all face one way)
+    welds[0] = dataclasses.replace(welds[0], flipped=True)
+    gun = dataclasses.replace(p.gun, welds=tuple(welds))
+    report = check_plan(dataclasses.replace(p, gun=gun))
+    assert any(f.check == "poses" and "+normal" in f.message for f in report.failures)
+    assert any(f.check == "gun" and "+normal" in f.message for f in report.failures)
+    strict = dataclasses.replace(p, gun=dataclasses.replace(gun, flip=False))
+    report = check_plan(strict)
+    assert any("searched without flip" in f.message for f in report.failures), report.failures
+
+
 def test_a_leg_pose_through_the_flange_fails(planned: tuple[Plan, Path]) -> None:
     """A TCP pose moved below the flange, between two clear ones: the samples between them
     see the gun cross the sheet."""

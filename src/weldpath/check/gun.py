@@ -55,6 +55,7 @@ def access_params(g: GunRecord) -> Any:
         gun_clearance=g.clearance,
         exempt_radius=g.exempt_radius,
         approach=g.approach,
+        flip=g.flip,
     )
 
 
@@ -114,6 +115,13 @@ def _weld_poses(plan: Plan, gun: Any, scene: Any, params: Any, report: CheckRepo
 
     poses = {p.id: p for p in plan.poses}
     welds = {w.id for w in plan.gun.welds} if plan.gun is not None else set()
+    flipped = {w.id for w in plan.gun.welds if w.flipped} if plan.gun is not None else set()
+    if flipped and not params.flip:
+        report.fail(
+            "gun",
+            f"{len(flipped)} weld(s) have the electrode axis round +normal (flipped: "
+            f"{sorted(flipped)[:10]}), but the plan's gun was searched without flip",
+        )
     checked = 0
     for jid in plan.sequence:
         pose = poses.get(jid)
@@ -123,12 +131,13 @@ def _weld_poses(plan: Plan, gun: Any, scene: Any, params: Any, report: CheckRepo
             report.fail("gun", f"joint {jid}: welded, but the plan's gun has no entry for it")
         t = _matrix(np.concatenate([pose.position, pose.quaternion]))
         z, n = t[:3, 2], np.asarray(pose.normal, dtype=np.float64)
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(-z @ n)))))
+        sign = -1.0 if jid in flipped else 1.0
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(-z @ n) * sign))))
         if tilt > params.tilt_max + 1e-6:
             report.fail(
                 "gun",
-                f"joint {jid}: the electrode axis is {tilt:.3f} deg from -normal, more than "
-                f"tilt_max {params.tilt_max:g}",
+                f"joint {jid}: the electrode axis is {tilt:.3f} deg from "
+                f"{'+' if sign < 0 else '-'}normal, more than tilt_max {params.tilt_max:g}",
                 joint=jid,
             )
         verdict = verify_weld_pose(scene, gun, t, np.asarray(pose.position), params)
@@ -266,7 +275,7 @@ def _unreachable(
             continue
         searches = [
             search_weld(scene, np.asarray(j.position, dtype=np.float64), n, params)
-            for n in _sides(j, triangles)
+            for n in _sides(j, triangles)[: 1 if params.flip else 2]  # (flip: both sides)
         ]
         done += 1
         choices = [choose_pose(s, None, params) for s in searches]

@@ -56,6 +56,9 @@ def check_poses(plan: Plan, triangles: np.ndarray | None, report: CheckReport) -
     from weldpath.robot.poses import nearest_normals, rotation_deg
 
     tilt_max = plan.gun.tilt_max if plan.gun is not None else 0.0
+    # (with the gun's flip a weld may have its axis round +normal; the gun check refuses a
+    # flipped weld in a plan made without flip)
+    flipped = {w.id for w in plan.gun.welds if w.flipped} if plan.gun is not None else set()
 
     joints = {j.id: j for j in plan.joints}
     seen: set[str] = set()
@@ -135,16 +138,18 @@ def check_poses(plan: Plan, triangles: np.ndarray | None, report: CheckReport) -
                 joint=pose.id,
             )
         r = _quat_matrix(q)
+        side = -n if pose.id in flipped else n  # (the axis points along -side)
         if tilt_max > 0:  # with a gun the axis may tilt within tilt_max of -normal
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(-r[:, 2] @ n)))))
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(-r[:, 2] @ side)))))
             bad_axis = tilt > tilt_max + 1e-6
         else:
-            bad_axis = float(np.linalg.norm(r[:, 2] + n)) > UNIT_TOL
+            bad_axis = float(np.linalg.norm(r[:, 2] + side)) > UNIT_TOL
         if bad_axis:
             report.fail(
                 "poses",
-                f"joint {pose.id}: tool z axis {r[:, 2].tolist()} is not -normal (the electrode "
-                "would not point into the sheet)",
+                f"joint {pose.id}: tool z axis {r[:, 2].tolist()} is not "
+                f"{'+' if pose.id in flipped else '-'}normal (the electrode would not point "
+                "into the sheet)",
                 joint=pose.id,
             )
             continue

@@ -3,9 +3,12 @@ to use.
 
 At a weld the TCP is at the joint and the electrode axis (the TCP z axis) is within
 ``tilt_max`` of ``-normal``, so the fixed tip sits on the normal side and the moving tip on
-the other side of the sheet. The search turns the gun about its axis over the full turn
-(``rotations`` steps) for the untilted axis and for each tilt ring (``tilt_rings`` rings up to
-``tilt_max``, ``tilt_directions`` directions each), and tests every candidate with exact
+the other side of the sheet; with ``flip`` (the default) also within ``tilt_max`` of
+``+normal``: the gun closes on the sheets from the other side (a spot weld can be made from
+either side, and joint files often carry an arbitrary normal sign). The search turns the gun
+about its axis over the full turn (``rotations`` steps) for the untilted axis and for each
+tilt ring (``tilt_rings`` rings up to ``tilt_max``, ``tilt_directions`` directions each), and
+tests every candidate with exact
 mesh-mesh queries (:mod:`weldpath.environment.collision`) under the gun rule
 (:mod:`weldpath.environment.rules`): the open gun and the closed gun (moving parts shifted
 by ``-opening``) both.
@@ -17,6 +20,7 @@ pose; :func:`gun_access` does both for a list of welds along a route.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections import Counter
@@ -81,6 +85,16 @@ class GunAccessParams:
     turn_weight
         mm of margin a 1-degree turn from the previous weld's orientation is worth (0.02: a
         90-degree turn is worth 1.8 mm, so a roomier pose wins over a small turn).
+    flip
+        Also search the electrode axis round ``+normal`` (the gun on the other side of the
+        sheets). Not in issue 15, whose axis is round ``-normal``: on ``biw`` (two-sided
+        flanges pick their normal's side at random) it raises the C-gun's reachable welds
+        from 42 to 60 of 970, and neighbours on one flange no longer flip the gun over.
+    flip_weight
+        mm of margin a reversal of the electrode axis from the previous weld's costs in the
+        choice (default ``margin_cap``: the gun turns over between neighbours only where its
+        side is blocked or much tighter; a leg that turns the gun over beside a flange rarely
+        proves clear).
     """
 
     rotations: int = 36
@@ -92,6 +106,8 @@ class GunAccessParams:
     approach: float = 50.0
     margin_cap: float = 20.0
     turn_weight: float = 0.02
+    flip: bool = True
+    flip_weight: float = 20.0
 
     def __post_init__(self) -> None:
         check_types(self)
@@ -112,8 +128,8 @@ class GunAccessParams:
             )
         if not 0 < self.approach <= 10000:
             raise ParameterError(f"approach must be in (0, 10000] mm, got {self.approach:g}")
-        if self.margin_cap <= 0 or self.turn_weight < 0:
-            raise ParameterError("margin_cap must be > 0 and turn_weight >= 0")
+        if self.margin_cap <= 0 or self.turn_weight < 0 or self.flip_weight < 0:
+            raise ParameterError("margin_cap must be > 0, turn_weight and flip_weight >= 0")
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,11 +231,29 @@ class Candidates:
     tilt: np.ndarray
     tilt_direction: np.ndarray
     rotation_index: np.ndarray
+    #: per candidate, True where the axis is round ``+normal`` (``flip``), angles measured
+    #: in that side's frame (:func:`base_frame` of ``-normal``)
+    flipped: np.ndarray
 
 
 def candidate_rotations(normal: np.ndarray, params: GunAccessParams) -> Candidates:
     """Every orientation the search tries at a weld with unit ``normal``: the untilted axis
-    first, then each tilt ring, each with ``params.rotations`` turns about the axis."""
+    first, then each tilt ring, each with ``params.rotations`` turns about the axis; with
+    ``params.flip`` then the same round ``+normal``."""
+    one = _side_candidates(np.asarray(normal, dtype=np.float64), params, False)
+    if not params.flip:
+        return one
+    other = _side_candidates(-np.asarray(normal, dtype=np.float64), params, True)
+    return Candidates(
+        *(
+            np.concatenate([getattr(one, f.name), getattr(other, f.name)])
+            for f in dataclasses.fields(Candidates)
+        )
+    )
+
+
+def _side_candidates(normal: np.ndarray, params: GunAccessParams, flipped: bool) -> Candidates:
+    """The candidates round ``-normal`` (:func:`candidate_rotations`, one side)."""
     r0 = base_frame(normal)
     tilts: list[tuple[float, float]] = [(0.0, 0.0)]
     if params.tilt_max > 0:
@@ -247,6 +281,7 @@ def candidate_rotations(normal: np.ndarray, params: GunAccessParams) -> Candidat
         np.repeat([t for t, _ in tilts], params.rotations),
         np.repeat([phi for _, phi in tilts], params.rotations),
         np.tile(k, n).astype(np.int64),
+        np.full(n * params.rotations, flipped),
     )
 
 
@@ -382,7 +417,8 @@ def choose_pose(
 ) -> int | None:
     """Index of the chosen clear candidate, or ``None``: the largest capped margin minus
     ``turn_weight`` per degree of turn from ``previous`` (the last weld's 3x3 rotation, if
-    any); ties go to the larger margin, then to the first candidate."""
+    any) and ``flip_weight`` where the electrode axis reverses from the previous one's; ties
+    go to the larger margin, then to the first candidate."""
     idx = np.flatnonzero(w.clear)
     if len(idx) == 0:
         return None
@@ -390,7 +426,9 @@ def choose_pose(
     if previous is None:
         score = m
     else:
-        score = m - params.turn_weight * rotation_angle_deg(previous, w.candidates.rotations[idx])
+        rot = w.candidates.rotations[idx]
+        score = m - params.turn_weight * rotation_angle_deg(previous, rot)
+        score = score - params.flip_weight * (rot[:, :, 2] @ previous[:, 2] < 0.0)
     best = np.flatnonzero(score >= score.max() - 1e-9)
     return int(idx[best[np.argmax(m[best])]])
 
@@ -427,9 +465,10 @@ class GunAccess:
 
     ``pose``: the chosen TCP pose (4x4, part frame) or ``None``; ``margin``: its clearance
     margin beyond ``gun_clearance``, mm (exact distance, not capped); ``rotation``, ``tilt``,
-    ``tilt_direction``: its angles, degrees; ``free_intervals``: the free rotation angles
-    (:func:`free_intervals`), ``free_degrees`` their total (samples x step); ``reason``,
-    ``best_clearance``, ``part``, ``obstacle``: why a weld is unreachable.
+    ``tilt_direction``: its angles, degrees, in its side's frame; ``free_intervals``: the free
+    rotation angles of its side (:func:`free_intervals`), ``free_degrees`` their total
+    (samples x step); ``reason``, ``best_clearance``, ``part``, ``obstacle``: why a weld is
+    unreachable.
     """
 
     id: str
@@ -446,6 +485,7 @@ class GunAccess:
     best_clearance: float = math.nan
     part: str | None = None
     obstacle: str | None = None
+    flipped: bool = False  #: the axis is round ``+normal`` (``GunAccessParams.flip``)
 
     @property
     def reachable(self) -> bool:
@@ -470,11 +510,13 @@ def summarise(
     choice: int | None,
     params: GunAccessParams,
 ) -> GunAccess:
-    """The :class:`GunAccess` of weld ``joint_id`` for candidate ``choice`` of ``w``."""
-    intervals = free_intervals(w, params.rotations)
-    n_free = len(np.unique(w.candidates.rotation_index[w.clear]))
-    free_deg = n_free * 360.0 / params.rotations
+    """The :class:`GunAccess` of weld ``joint_id`` for candidate ``choice`` of ``w`` (the free
+    rotations are those of the chosen candidate's side)."""
     c = w.candidates
+    side = w if choice is None else _one_side(w, bool(c.flipped[choice]))
+    intervals = free_intervals(side, params.rotations)
+    n_free = len(np.unique(side.candidates.rotation_index[side.clear]))
+    free_deg = n_free * 360.0 / params.rotations
     if choice is None:
         return GunAccess(
             joint_id,
@@ -505,7 +547,16 @@ def summarise(
         free_deg,
         int(w.clear.sum()),
         len(w.clear),
+        flipped=bool(c.flipped[choice]),
     )
+
+
+def _one_side(w: WeldCandidates, flipped: bool) -> WeldCandidates:
+    """The candidates of ``w`` on one side (axis round ``+normal`` if ``flipped``)."""
+    keep = w.candidates.flipped == flipped
+    c = w.candidates
+    sub = Candidates(*(getattr(c, f.name)[keep] for f in dataclasses.fields(Candidates)))
+    return dataclasses.replace(w, candidates=sub, clear=w.clear[keep], margin=w.margin[keep])
 
 
 @dataclass(frozen=True)

@@ -196,6 +196,8 @@ class GunWeld:
     free_degrees: float
     pre_pose: np.ndarray
     approach_direction: np.ndarray
+    #: the electrode axis is round ``+normal``: the gun closes from the other side (``flip``)
+    flipped: bool = False
 
 
 @dataclass(frozen=True)
@@ -227,6 +229,9 @@ class GunRecord:
     reroutes: int = 0
     #: the joint pairs (route ids) whose legs were not proven clear, never used again
     avoided: tuple[tuple[str, str], ...] = ()
+    #: the search tried the axis round ``+normal`` too (``GunAccessParams.flip``); ``False``
+    #: in plans written before it existed
+    flip: bool = False
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,7 @@ def gun_to_dict(g: GunRecord, base_dir: str | os.PathLike[str] | None) -> dict[s
         "tilt_rings": g.tilt_rings,
         "tilt_directions": g.tilt_directions,
         "unproven_legs": list(g.unproven_legs),
+        "flip": g.flip,
         "reroutes": g.reroutes,
         "avoided_pairs": [[a, b] for a, b in g.avoided],
         "welds": [
@@ -54,6 +55,7 @@ def gun_to_dict(g: GunRecord, base_dir: str | os.PathLike[str] | None) -> dict[s
                 "free_degrees": w.free_degrees,
                 "pre_pose": _vec(w.pre_pose),
                 "approach_direction": _vec(w.approach_direction),
+                "flipped": w.flipped,
             }
             for w in g.welds
         ],
@@ -122,6 +124,7 @@ def gun_from_dict(d: Any, base_dir: str | os.PathLike[str] | None) -> GunRecord 
                 _num(w.get("free_degrees"), f"{where}.free_degrees", 0, 360),
                 _vector(w.get("pre_pose"), 7, f"{where}.pre_pose"),
                 _vector(w.get("approach_direction"), 3, f"{where}.approach_direction"),
+                _flag(w.get("flipped", False), f"{where}.flipped"),
             )
         )
     unproven = d.get("unproven_legs", [])
@@ -167,7 +170,14 @@ def gun_from_dict(d: Any, base_dir: str | os.PathLike[str] | None) -> GunRecord 
         unproven_legs=tuple(unproven),
         reroutes=count("reroutes", 0, 1000) if "reroutes" in d else 0,
         avoided=tuple((a, b) for a, b in avoided),
+        flip=_flag(d.get("flip", False), "gun.flip"),
     )
+
+
+def _flag(v: Any, where: str) -> bool:
+    if not isinstance(v, bool):
+        raise PlanFileError(f"{where}: expected true or false, got {v!r}")
+    return v
 
 
 def add_tcp_poses(out: dict[str, Any], plan: Plan) -> None:

@@ -495,7 +495,11 @@ def adjust_gun_poses(
         stage.candidates[a.id] = poses[pick][None]
         if pick or not np.isfinite(turn[pick]):
             rot = _rotation_of(poses[pick], a)
-            changed[a.id] = dataclasses.replace(a, pose=poses[pick], rotation=rot, margin=margin)
+            # (the search's other side, with the gun's flip: the axis reversed)
+            flipped = a.flipped != bool(poses[pick][:3, 2] @ a.pose[:3, 2] < 0.0)
+            changed[a.id] = dataclasses.replace(
+                a, pose=poses[pick], rotation=rot, margin=margin, flipped=flipped
+            )
     log.info(
         "arm %s: %d of %d gun poses reachable (%d changed for the arm)",
         stage.kin.model.name,

@@ -210,6 +210,7 @@ def gun_welds(
             acc.free_degrees,
             _row(move.pre_pose),
             np.asarray(move.direction, dtype=np.float64),
+            acc.flipped,
         )
     log.info(
         "gun %s: %d of %d welds reachable with a clear approach",
@@ -545,4 +546,5 @@ def _record(plan: Plan, stage: GunStage, unproven: tuple[int, ...]) -> GunRecord
         welds=tuple(stage.welds[j.id] for j in plan.joints if j.id in welded),
         unproven_legs=unproven,
         gun=g,
+        flip=bool(a.flip),
     )
