@@ -84,8 +84,10 @@ class GunParams:
         While legs of the route are not proven clear for the gun, the order is sought again
         without the pairs of those legs (their legs are never used again) and the new legs
         are proven, at most this many times; the plan with the fewest unproven legs, then the
-        shortest, is kept (0: off). Not in the paper (its torch is a point); 3 rounds took a
-        1,000-weld biw run from 11 to 0 unproven legs (BENCHMARKS.md "Gun legs").
+        shortest, is kept (0: off); a round that finds no fewer stops it. Not in the paper
+        (its torch is a point). It helps where one pair is the trouble; on biw (300 and 1,000
+        welds) the unproven legs join weld groups whose every crossing fails for the C-gun,
+        so one round finds no fewer and the first plan is kept (docs/gun.md).
     """
 
     name: str | None = None
