@@ -273,8 +273,9 @@ def _collides_rederived(
     done = 0
     kin = ArmKinematics(model)
     rule = ReachParams(margin=r.margin, singular=r.singular, keep=0)
+    gun_scene: dict[str, Any] = {}
     for u in listed:
-        cands = _candidates(plan, u.id, triangles, report)
+        cands = _candidates(plan, u.id, triangles, report, gun_scene)
         if cands is None or not len(cands):
             report.warnings.append(f"joint {u.id}: 'arm collides' not re-derived (no candidates)")
             continue
@@ -363,9 +364,15 @@ def _axes(plan: Plan, model: Any, base: np.ndarray, tool: np.ndarray, report: Ch
 
 
 def _candidates(
-    plan: Plan, jid: str, triangles: np.ndarray | None, report: CheckReport
+    plan: Plan,
+    jid: str,
+    triangles: np.ndarray | None,
+    report: CheckReport,
+    gun_scene: dict[str, Any],
 ) -> np.ndarray | None:
-    """The candidate TCP poses of an arm-unreachable joint (module docstring)."""
+    """The candidate TCP poses of an arm-unreachable joint (module docstring);
+    ``gun_scene`` keeps the plan's gun scene (:func:`weldpath.check.gun.plan_gun_scene`)
+    from the first joint that needs it to the last."""
     from weldpath.robot.candidates import torch_candidates
 
     r = plan.robot
@@ -379,14 +386,14 @@ def _candidates(
         return torch_candidates(np.asarray(joint.position, dtype=np.float64), n, r.rotations)
     if triangles is None:
         return None
-    from weldpath.check.gun import access_params, load_plan_gun
-    from weldpath.environment.gun_access import prepare_gun_scene, search_weld, verify_weld_pose
+    from weldpath.check.gun import plan_gun_scene
+    from weldpath.environment.gun_access import search_weld, verify_weld_pose
 
-    gun = load_plan_gun(plan, report)
-    if gun is None:
+    if "found" not in gun_scene:
+        gun_scene["found"] = plan_gun_scene(plan, triangles, report)
+    if gun_scene["found"] is None:
         return None
-    params = access_params(plan.gun)
-    scene = prepare_gun_scene(gun, triangles, None, ["workpiece"])
+    gun, scene, params = gun_scene["found"]
     n = np.asarray(joint.normal, dtype=np.float64) / np.linalg.norm(joint.normal)
     w = search_weld(scene, np.asarray(joint.position, dtype=np.float64), n, params)
     poses = w.poses()[w.clear]
@@ -418,8 +425,9 @@ def _unreachable(
     kin = ArmKinematics(model)
     rule = ReachParams(margin=r.margin, singular=r.singular, keep=1)
     done = 0
+    gun_scene: dict[str, Any] = {}
     for u in listed:
-        cands = _candidates(plan, u.id, triangles, report)
+        cands = _candidates(plan, u.id, triangles, report, gun_scene)
         if cands is None:
             report.warnings.append(
                 f"joint {u.id}: {u.reason!r} not re-derived (no meshes, or no normal: the "

@@ -92,18 +92,27 @@ def load_plan_gun(plan: Plan, report: CheckReport) -> Any:
     return gun
 
 
-def check_gun(plan: Plan, triangles: np.ndarray, report: CheckReport) -> None:
-    """Every check of the module docstring (nothing for a plan without a gun)."""
-    g = plan.gun
-    if g is None:
-        return
+def plan_gun_scene(plan: Plan, triangles: np.ndarray, report: CheckReport) -> Any:
+    """(gun, scene, search parameters) of the plan's gun against ``triangles``: the gun
+    loaded by :func:`load_plan_gun`, its BVH scene built once (``None`` with a failure)."""
+    assert plan.gun is not None
     gun = load_plan_gun(plan, report)
     if gun is None:
-        return
+        return None
     from weldpath.environment.gun_access import prepare_gun_scene
 
-    params = access_params(g)
     scene = prepare_gun_scene(gun, triangles, None, ["workpiece"])
+    return gun, scene, access_params(plan.gun)
+
+
+def check_gun(plan: Plan, triangles: np.ndarray, report: CheckReport) -> None:
+    """Every check of the module docstring (nothing for a plan without a gun)."""
+    if plan.gun is None:
+        return
+    found = plan_gun_scene(plan, triangles, report)
+    if found is None:
+        return
+    gun, scene, params = found
     _weld_poses(plan, gun, scene, params, report)
     _legs(plan, scene, params, report)
     _unreachable(plan, scene, params, report, triangles)
