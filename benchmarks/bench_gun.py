@@ -12,6 +12,7 @@ Run: ``python benchmarks/bench_gun.py [--welds N] [--tilt DEG] [--no-write]``.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import statistics
 import sys
@@ -94,9 +95,10 @@ def main() -> None:
         t = time.perf_counter()
         scene = prepare_gun_scene(gun, work.triangles, work.mesh_index, names)
         prep = time.perf_counter() - t
-        for tilt in (0.0, args.tilt):
-            params = GunAccessParams(tilt_max=tilt)
+        for tilt, flip in itertools.product((0.0, args.tilt), (False, True)):
+            params = GunAccessParams(tilt_max=tilt, flip=flip)
             n_cand = params.rotations * (1 + (params.tilt_directions if tilt > 0 else 0))
+            n_cand *= 2 if flip else 1
             times = {}
             result = None
             for workers in (1, 2):
@@ -112,6 +114,7 @@ def main() -> None:
                     gun_name,
                     f"{params.rotations} x {n_cand // params.rotations}",
                     f"{tilt:g}",
+                    "yes" if flip else "no",
                     f"{prep:.2f}",
                     f"{times[1]:.1f}",
                     f"{cpu:.1f}",
@@ -124,13 +127,14 @@ def main() -> None:
                 [
                     gun_name,
                     f"{tilt:g}",
+                    "yes" if flip else "no",
                     f"{len(reach)} / {len(ids)}",
                     f"{100 * len(reach) / len(ids):.1f} %",
                     f"{statistics.median(free):.0f}" if free else "-",
                     f"{statistics.median([a.margin for a in reach]):.1f}" if reach else "-",
                 ]
             )
-            if tilt > 0:
+            if tilt > 0 and flip:
                 why = Counter(
                     (a.part, a.obstacle, "touches" if a.best_clearance == 0 else "too close")
                     for a in result
@@ -157,6 +161,7 @@ def main() -> None:
             "gun",
             "rotations x axes",
             "tilt_max",
+            "flip",
             "BVHs s",
             "1 worker s",
             "1 worker CPU s",
@@ -166,7 +171,15 @@ def main() -> None:
         rows,
     )
     t2 = markdown_table(
-        ["gun", "tilt_max", "reachable", "share", "median free rotation deg", "median margin mm"],
+        [
+            "gun",
+            "tilt_max",
+            "flip",
+            "reachable",
+            "share",
+            "median free rotation deg",
+            "median margin mm",
+        ],
         share_rows,
     )
     t3 = markdown_table(["gun", "part", "hits mesh", "best pose", "welds"], why_rows)
@@ -190,9 +203,12 @@ def main() -> None:
         "tests each candidate with one coal collision query (security margin = clearance) for "
         "the gun's structure, then the tips against the workpiece round the weld with the exempt "
         "ball cut out; exact distances only for the margins of clear candidates near the "
-        "metal and for the best clearance of blocked welds.\n\n"
-        f"{t1}\n\n{t2}\n\nWhy the other welds are not reachable (5-axis search; the part at "
-        "the best pose found, or the part most often in contact where every pose touches):\n\n"
+        "metal and for the best clearance of blocked welds. `flip`: the axis round `+normal` "
+        "searched too (the default; the gun closing from the other side of the sheets, "
+        "docs/gun.md), twice the candidates.\n\n"
+        f"{t1}\n\n{t2}\n\nWhy the other welds are not reachable (5-axis search with flip; "
+        "the part at the best pose found, or the part most often in contact where every pose "
+        "touches):\n\n"
         f"{t3}\n\nQuery costs (median per pose, first 20 welds):\n\n{t4}\n"
     )
     print(body)
