@@ -99,6 +99,13 @@ class Oracle:
             for tri in [open_[p.start : p.stop]] + ([closed[p.start : p.stop]] if p.moving else []):
                 (t if p.tip else s).append(sample_points(tri, H if p.tip else HS))
         self.structure, self.tips = np.concatenate(s), np.concatenate(t)
+        self._last: tuple[np.ndarray, cKDTree] | None = None
+
+    def _tree(self, near: np.ndarray) -> cKDTree:
+        """A k-d tree over ``near``, built once for the poses of one weld (the last array)."""
+        if self._last is None or self._last[0] is not near:
+            self._last = (near, cKDTree(near))
+        return self._last[1]
 
     @staticmethod
     def near_weld(rects: list[np.ndarray], weld: np.ndarray, exempt: float) -> np.ndarray:
@@ -127,7 +134,8 @@ class Oracle:
         ps = ps[((ps >= lo) & (ps <= hi)).all(axis=1)]
         ds = min([FAR] + [float(rect_distance(ps, r).min()) for r in rects if len(ps)])
         pt = self.tips @ pose[:3, :3].T + pose[:3, 3]
-        dt = float(np.min(cKDTree(pt).query(near)[0])) if len(near) else math.inf
+        # the closest pair of tip and workpiece samples (the tree over the larger set, once)
+        dt = float(np.min(self._tree(near).query(pt)[0])) if len(near) else math.inf
         return ds, dt
 
 
