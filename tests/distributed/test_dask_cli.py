@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli.helpers import run_cli_subprocess
+from tests.cli.helpers import run_cli, run_cli_subprocess
 from tests.distributed.conftest import strip_timings
 from weldpath.cli.main import main
 from weldpath.distributed import require_distributed
@@ -44,12 +44,14 @@ def test_plan_on_a_local_dask_cluster_matches_the_pool(tmp_path: Path) -> None:
         "--set",
         "legs.serial_below=1",
     )
-    # real processes: Dask's own cluster, its logging and the pool as a user gets them
+    # a real process: Dask's own cluster and its logging as a user gets them; the pool run it
+    # is compared with in this process (its workers are processes all the same; `weldpath
+    # plan` runs as a process in tests/cli/test_plan_cli.py)
     dask = run_cli_subprocess(
         "plan", *job, "--executor", "dask", "--workers", "2", "--out", tmp_path / "dask"
     )
     assert dask.returncode == 0, dask.stderr
-    pool = run_cli_subprocess("plan", *job, "--workers", "2", "--out", tmp_path / "pool")
+    pool = run_cli("plan", *job, "--workers", "2", "--out", tmp_path / "pool")
     assert pool.returncode == 0, pool.stderr
     a, b = (json.loads((tmp_path / d / "plan.json").read_text()) for d in ("dask", "pool"))
     assert strip_timings(a) == strip_timings(b)
