@@ -339,8 +339,7 @@ def test_the_checks_path_loop_never_misses_a_dense_collision(
             for i in range(2)
         ]
     )
-    dense_clear = bool(scene.clear(dense, gun_exempt=True).all())  # type: ignore[attr-defined]
+    # the property, report.ok => every dense sample clear (its contrapositive: a dense
+    # collision fails the check): the dense samples are only needed when the check passed
     if report.ok:
-        assert dense_clear
-    if not dense_clear:
-        assert not report.ok
+        assert scene.clear(dense, gun_exempt=True).all()  # type: ignore[attr-defined]
