@@ -182,11 +182,18 @@ var first=document.body.dataset.robotStep;
 window.__weldpath.robot({k});
 var last=calls[calls.length-1],before=calls.length;
 els['robot-play'].on.click();  // play from step {k} to the end
-setTimeout(function(){{
+function report(){{
 console.log(JSON.stringify({{n:document.body.dataset.robotSteps,t:last[1],first:first,
 x:last[0].x[0],z:last[0].z[1],label:els['robot-label'].textContent,
 played:calls.length-before,end:document.body.dataset.robotStep,
-button:els['robot-play'].textContent}}))}},{200 * len(anim.labels)});
+button:els['robot-play'].textContent}}))}}
+// once Play has stopped by itself, five more of its 100 ms ticks (a step after the stop
+// would be counted), else at twice the whole play's length
+var deadline=Date.now()+{200 * len(anim.labels)};
+(function wait(){{
+if(els['robot-play'].textContent==='Play'&&calls.length>before){{setTimeout(report,500);return}}
+if(Date.now()>deadline){{report();return}}
+setTimeout(wait,20)}})();
 """
     path = tmp_path / "robot.js"
     path.write_text(js)
