@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -13,6 +14,7 @@ from weldpath.errors import NoPathError, ParameterError
 from weldpath.sequencing import (
     ILSParams,
     SequenceProblem,
+    SequenceResult,
     lower_bound,
     path_length,
     solve_sequence,
@@ -20,13 +22,21 @@ from weldpath.sequencing import (
 from weldpath.sequencing.tsplib import read_tour
 
 
+@functools.cache
+def _default_run(name: str) -> SequenceResult:
+    """The default ILS on TSPLIB ``name`` with seed 0, solved once for the two tests of it
+    below (the same call, deterministic under the seed), after a JIT warm-up (a compile must
+    not eat into the search's wall-clock budget)."""
+    solve_sequence(random_problem(12, 0), "ils", {"exact_below": 0, "kicks": 10})
+    return solve_sequence(tsplib_problem(name), "ils", rng=0)
+
+
 @pytest.mark.parametrize("name", sorted(TSPLIB_OPTIMA))
 def test_tsplib_within_one_percent(name: str) -> None:
     p = tsplib_problem(name)
     opt = TSPLIB_OPTIMA[name]
     assert path_length(p.dist, read_tour(TSPLIB / f"{name}.opt.tour"), True) == opt
-    solve_sequence(random_problem(12, 0), "ils", {"exact_below": 0, "kicks": 10})  # JIT warm-up
-    res = solve_sequence(p, "ils", rng=0)
+    res = _default_run(name)
     assert opt <= res.length <= 1.01 * opt
     assert res.stats["stopped_by"] in ("kicks", "stall")  # not the wall clock
 
@@ -34,7 +44,7 @@ def test_tsplib_within_one_percent(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(TSPLIB_OPTIMA))
 def test_default_reaches_the_tsplib_optimum(name: str) -> None:
     """The 3-opt + Lin-Kernighan search finds the proven optimum of eil51, berlin52, st70."""
-    res = solve_sequence(tsplib_problem(name), "ils", rng=0)
+    res = _default_run(name)
     assert res.length == TSPLIB_OPTIMA[name]
 
 
