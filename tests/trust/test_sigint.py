@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.cli.helpers import run_cli
 from tests.pipeline.scenes import write_clamp_scene
 
 from weldpath.cli.planning import GRID_LINE
@@ -132,7 +133,9 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
     prev = tmp_path / "out-prev"
     # a first run compiles what a cold Numba cache lacks: timed, it would be several times
     # longer than the runs it sets the moments for, and most signals would come after them
-    subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True, timeout=180)
+    # (in this process: it fills the same Numba cache, and only the runs below need signals)
+    first = run_cli(*_command(folder, prev, 1)[3:])
+    assert first.returncode == 0, first.stderr
     shutil.rmtree(folder / "cache")
     t0 = time.monotonic()
     subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True, timeout=120)
@@ -178,10 +181,9 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
             took = time.monotonic() - sent
             outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder))
     assert outcomes.count(130) >= RUNS // 3  # signals that came while working
-    # a rerun succeeds, from the legs cached by the interrupted runs
-    done = subprocess.run(
-        [*_command(folder, prev, 2), "--json"], env=env, capture_output=True, text=True, timeout=120
-    )
+    # a rerun succeeds, from the legs cached by the interrupted runs (in this process, with
+    # its pool of 2 worker processes)
+    done = run_cli(*_command(folder, prev, 2)[3:], "--json")
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["legs"]["cached"] > 0
     _consistent(prev, folder)
