@@ -1,4 +1,5 @@
-"""``weldpath grid`` and input errors through the CLI: exit 2, a clear message, no traceback."""
+"""``weldpath grid`` and input errors through the CLI: exit 2, a clear message, no traceback
+(in this process; tests/cli/test_helpers.py runs ``grid`` as a real process)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import pytest
 import trimesh
-from tests.cli.helpers import CliResult, run_cli, run_cli_subprocess
+from tests.cli.helpers import CliResult, run_cli
 
 
 @pytest.fixture
@@ -21,8 +22,9 @@ def job(tmp_path: Path) -> tuple[Path, Path]:
 
 def test_grid_json(job: tuple[Path, Path]) -> None:
     mesh, joints = job
-    # the end-to-end `weldpath grid` process (the other cases run in this one)
-    r = run_cli_subprocess("grid", "--mesh", mesh, "--joints", joints, "--json")
+    # in this process: `weldpath grid` runs end to end as a real process in
+    # tests/cli/test_helpers.py (its output compared with this runner's, line for line)
+    r = run_cli("grid", "--mesh", mesh, "--joints", joints, "--json")
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     for key in (
