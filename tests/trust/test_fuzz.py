@@ -7,6 +7,7 @@ cases in all; ``WELDPATH_FUZZ_EXAMPLES=N`` runs N per test."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -345,14 +346,27 @@ def _moves(out: Path) -> tuple[list[object], ...]:
     return (*moves, [r["order"] for r in rows])
 
 
+#: the moves of a plan's default export, by (plan file, sha256 of its bytes)
+_DEFAULT_MOVES: dict[tuple[str, str], tuple[list[object], ...]] = {}
+
+
+def _default_moves(plan: Path, out: Path) -> tuple[list[object], ...]:
+    """The moves of ``plan``'s default export of every format (into ``out``), exported once
+    per plan content: the examples vary the options, not the default they are compared with."""
+    key = (str(plan), hashlib.sha256(plan.read_bytes()).hexdigest())
+    if key not in _DEFAULT_MOVES:
+        _run("export", plan, "--out", out, "--format", "rapid,krl,tp,csv")
+        _DEFAULT_MOVES[key] = _moves(out)
+    return _DEFAULT_MOVES[key]
+
+
 def _exports_read_back(plan: Path, out: Path, *extra: object) -> int:
     """``export`` every format; on success the strict readers accept every file and find the
     same moves as in the default export (so no option added or removed a statement)."""
     code, err = _run("export", plan, "--out", out, "--format", "rapid,krl,tp,csv", *extra)
     if code == 0:
         if extra:
-            _run("export", plan, "--out", out / "default", "--format", "rapid,krl,tp,csv")
-            assert _moves(out) == _moves(out / "default")
+            assert _moves(out) == _default_moves(plan, out / "default")
         else:
             _moves(out)
         for p in out.iterdir():
