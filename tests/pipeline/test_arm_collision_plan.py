@@ -18,8 +18,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 from tests.pipeline.scenes import quick_legs
 
 import weldpath
@@ -311,35 +309,38 @@ def test_a_gun_legs_axes_path_with_the_gun_rules_zones(tmp_path: Path) -> None:
     assert not scene.segment_clear(qd[0], qd[1], zones=zones).clear  # type: ignore[attr-defined]
 
 
-@settings(
-    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
-@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
-def test_the_checks_path_loop_never_misses_a_dense_collision(
-    planned: Plan, turn: float, lift: float
-) -> None:
-    """Random detours of a leg's joint path towards the post: when the check proves the path,
-    every dense sample (0.05 degrees apart) is clear; a dense collision fails the check."""
+def test_the_checks_path_loop_never_misses_a_dense_collision(planned: Plan) -> None:
+    """The leg's proven joint path bent part of the way towards the post, 0 to 100 %: where
+    the check proves a bent path, every dense sample (0.05 degrees apart) is clear; the
+    unbent path is proven and the fully bent one is not, so both sides are tested."""
     from weldpath.check.arm import load_plan_robot
 
     p = planned
-    k, a, b = _leg_between_welds(p)
+    k, _, _ = _leg_between_welds(p)
+    path = p.legs[k].axes_path
+    assert path is not None and len(path) >= 3
+    path = np.asarray(path, dtype=np.float64)
     scene = _scene_of(p)
     model = load_plan_robot(p, CheckReport())
-    post = _aimed_at_post(p, (a + b) / 2)
-    via = (a + b) / 2
-    via[0] = via[0] + (0.5 + 0.5 * turn) * (post[0] - via[0])  # part of the way to the post
-    via[1] = via[1] + 10.0 * lift
-    rows = np.array([a, via, b])
-    report = CheckReport()
-    check_axes_path(_with_path(p, k, rows), None, report, model=model, scene=scene)
-    dense = np.concatenate(
-        [
-            np.radians(rows[i] + np.linspace(0, 1, 801)[:, None] * (rows[i + 1] - rows[i]))
-            for i in range(2)
+    post = _aimed_at_post(p, path[len(path) // 2])
+    proven = []
+    for share in np.linspace(0.0, 1.0, 6):
+        rows = path.copy()
+        rows[1:-1, 0] += share * (post[0] - rows[1:-1, 0])  # axis 1 towards the post
+        report = CheckReport()
+        check_axes_path(_with_path(p, k, rows), None, report, model=model, scene=scene)
+        proven.append(report.ok)
+        if not report.ok:
+            continue  # (the property: proven => every dense sample clear)
+        steps = [
+            max(1, math.ceil(float(np.abs(rows[i + 1] - rows[i]).max()) / 0.05))
+            for i in range(len(rows) - 1)
         ]
-    )
-    # the property, report.ok => every dense sample clear (its contrapositive: a dense
-    # collision fails the check): the dense samples are only needed when the check passed
-    if report.ok:
+        dense = np.concatenate(
+            [
+                np.radians(rows[i] + np.linspace(0, 1, n + 1)[:, None] * (rows[i + 1] - rows[i]))
+                for i, n in enumerate(steps)
+            ]
+        )
         assert scene.clear(dense, gun_exempt=True).all()  # type: ignore[attr-defined]
+    assert proven[0] and not proven[-1], proven
