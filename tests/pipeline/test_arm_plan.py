@@ -382,3 +382,44 @@ def test_home_axes_paths_and_motion_times_round_trip(
     (tmp_path / "bad.json").write_text(json.dumps(data))
     with pytest.raises(PlanFileError, match=r"legs\[0\]\.axes_path\[0\]"):
         weldpath.load_plan(tmp_path / "bad.json")
+
+
+def test_a_weld_whose_approach_the_arm_cannot_follow_is_listed(
+    scene: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The C-gun on the arm, with the arm's guide along the straight approach refused at w2
+    (every configuration, every pose): w2 is not welded but listed as ``approach move not
+    clear``; the others are welded and the check passes."""
+    pytest.importorskip("coal")
+    import weldpath.robot.motion.legs as motion
+    from weldpath.model.plan import REASON_APPROACH
+    from weldpath.pipeline.gun import GunParams
+
+    real = motion.plan_joint_leg
+    w2 = np.array([0.0, WELDS_Y[2], 0.0])
+    refused: list[int] = []
+
+    def no_approach_at_w2(kin: object, placement: object, rows: np.ndarray, *a: object) -> object:
+        free_end = a[2] is None  # (q_goal: the reach's approach test follows a free end)
+        if free_end and np.allclose(np.asarray(rows)[0, :3], w2):
+            refused.append(1)
+            return motion.JointLeg(None, motion.BLOCKED, False, None, 0)
+        return real(kin, placement, rows, *a)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(motion, "plan_joint_leg", no_approach_at_w2)
+    # (the joint-space legs with next to no RRT search, as in test_a_gun_on_the_arm)
+    legs = ArmLegParams(iterations=1, time_s=0.5)
+    arm = ArmParams("kr210", base=(-1400.0, 0.0, -600.0, 0.0), legs=legs)
+    params = PlanParams(legs=quick_legs(), gun=GunParams("c-gun"), arm=arm)
+    work = load_workpiece([scene / "flange.stl"])
+    joints = weldpath.read_joints(scene / "joints.csv")
+    p = plan_job(work, joints, dataclasses.replace(params, skip_unreachable=True))
+    monkeypatch.undo()
+    assert refused
+    assert [(u.id, u.reason) for u in p.unreachable] == [("w2", REASON_APPROACH)]
+    assert sorted(p.sequence) == ["w0", "w1", "w3", "w4"]
+    assert p.robot is not None
+    for k, leg in enumerate(p.legs):  # (the guide follows every retract and approach)
+        assert leg.axes_path is not None or k in p.robot.unproven_legs
+    report = check_plan(p)
+    assert report.ok, report.failures

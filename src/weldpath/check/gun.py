@@ -304,6 +304,7 @@ def _unreachable(
                 report.warnings.append(
                     f"joint {u.id}: listed as {REASON_APPROACH!r}; the gun's approach is "
                     "clear at its best orientation (its pre-position may lie outside the "
-                    "cells the legs can reach: not re-derived)"
+                    "cells the legs can reach, or the robot arm may not follow it: not "
+                    "re-derived)"
                 )
     report.checked["gun_unreachable_rederived"] = done

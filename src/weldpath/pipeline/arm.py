@@ -40,6 +40,7 @@ import dataclasses
 import hashlib
 import logging
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +50,7 @@ import numpy as np
 
 from weldpath.errors import ParameterError
 from weldpath.model.plan import (
+    REASON_APPROACH,
     REASON_ARM_COLLIDES,
     REASON_JOINT_LIMITS,
     REASON_OUT_OF_REACH,
@@ -432,7 +434,10 @@ def adjust_gun_poses(
     welds the arm cannot serve: id -> (reason, note). A weld the arm serves at none of the
     chosen pose's free turns gets every clear candidate of the gun's search (all turns and
     tilts, :func:`weldpath.environment.gun_access.search_weld`), as ``weldpath check``
-    re-derives it."""
+    re-derives it. A pose counts as served only with the configurations whose joint path
+    follows the gun's straight approach (retract) there clear of the part
+    (:func:`_approach_configurations`, at most :data:`APPROACH_TRIES` poses per weld); a weld
+    with none is ``approach move not clear``."""
     from weldpath.environment.gun_access import search_weld, verify_weld_pose
     from weldpath.robot.reach import reach_at_welds
 
@@ -455,8 +460,10 @@ def adjust_gun_poses(
     reaches = reach_at_welds(stage.kin, stage.placement, [c for c, _ in cands], rp, clear=clear)
     lost: dict[str, tuple[str, str]] = {}
     changed: dict[str, Any] = {}
+    blocked: set[str] = set()  # (served, but no configuration follows the approach)
+    tried: Counter[str] = Counter()  # (poses whose approach the arm was tried along)
     for (k, a), (poses, turn), r in zip(todo, cands, reaches):
-        pick, margin = None, a.margin
+        pick, margin, usable = None, a.margin, None
         if r.reason is None:
             served = np.unique(r.candidate)
             for c in served[np.argsort(np.abs(turn[served]), kind="stable")]:
@@ -465,10 +472,18 @@ def adjust_gun_poses(
                     if c == 0
                     else verify_weld_pose(scene, gun, poses[c], poses[c][:3, 3], gun_params)
                 )
-                if verdict is None or verdict.clear:
-                    pick = int(c)
-                    margin = a.margin if verdict is None else verdict.margin
+                if verdict is not None and not verdict.clear:
+                    continue
+                if tried[a.id] >= APPROACH_TRIES:
                     break
+                tried[a.id] += 1
+                usable = _approach_configurations(stage, scene, gun_params, poses[c], r, int(c))
+                if usable is not None and not usable.any():
+                    blocked.add(a.id)
+                    continue
+                pick = int(c)
+                margin = a.margin if verdict is None else verdict.margin
+                break
         if pick is None:  # every clear candidate of the search, proven clear again
             w = search_weld(scene, a.pose[:3, 3], normals[k], gun_params)
             poses = np.array(
@@ -484,11 +499,28 @@ def adjust_gun_poses(
                 reason = r.reason or JOINT_LIMITS
                 lost[a.id] = (reason, _reason_note(a.id, reason))
                 continue
-            pick = int(r.candidate[0])
+            usable = None
+            for c in np.unique(r.candidate)[: max(1, APPROACH_TRIES - tried[a.id])]:
+                tried[a.id] += 1
+                usable = _approach_configurations(stage, scene, gun_params, poses[c], r, int(c))
+                if usable is None or usable.any():
+                    pick = int(c)
+                    break
+                blocked.add(a.id)
+            if pick is None:
+                lost[a.id] = (
+                    REASON_APPROACH,
+                    f"joint {a.id}: the robot reaches it, but at none of the {tried[a.id]} "
+                    "poses tried, in no configuration, does the arm follow the gun's straight "
+                    "approach clear of the part",
+                )
+                continue
             margin = verify_weld_pose(
                 scene, gun, poses[pick], poses[pick][:3, 3], gun_params
             ).margin
         keep = r.candidate == pick
+        if usable is not None:
+            keep[keep] = usable
         stage.reaches[a.id] = WeldReach(
             r.q[keep], np.zeros(int(keep.sum()), int), r.branch[keep], None
         )
@@ -501,13 +533,70 @@ def adjust_gun_poses(
                 a, pose=poses[pick], rotation=rot, margin=margin, flipped=flipped
             )
     log.info(
-        "arm %s: %d of %d gun poses reachable (%d changed for the arm)",
+        "arm %s: %d of %d gun poses reachable (%d changed for the arm; %d with a pose whose "
+        "approach the arm cannot follow)",
         stage.kin.model.name,
         len(todo) - len(lost),
         len(todo),
         len(changed),
+        len(blocked),
     )
     return [changed.get(a.id, a) for a in access], lost
+
+
+#: Gun poses per weld along whose straight approach the arm is tried (nearest turns of the
+#: chosen pose first): each costs the gun's approach search, about 0.3 s on biw.
+APPROACH_TRIES = 6
+
+
+def _approach_configurations(
+    stage: ArmStage, scene: Any, gun_params: Any, pose: np.ndarray, reach: Any, candidate: int
+) -> np.ndarray | None:
+    """Which of ``reach``'s configurations at ``candidate`` (the gun's TCP pose ``pose``,
+    4x4) follow the gun's straight approach there (its pre-position by
+    :func:`~weldpath.environment.gun_moves.approach_move`) with the legs' own guide and
+    collision rule (:func:`~weldpath.robot.motion.legs.plan_joint_leg` with a free end: the
+    retract, and reversed the approach): a bool mask over them, or ``None`` when it is not
+    tested (no collision scene, or no straight approach: the gun stage lists that weld)."""
+    from weldpath.environment.gun_moves import approach_move
+    from weldpath.inputs.gun.model import quaternion_of_matrix
+    from weldpath.pipeline.arm_legs import GunRule
+    from weldpath.robot.collision import GunZones
+    from weldpath.robot.motion.legs import plan_joint_leg
+
+    if stage.scene is None:
+        return None
+    move = approach_move(scene, pose, gun_params)
+    if move.pre_pose is None:
+        return None
+    rows = np.array(
+        [np.concatenate([t[:3, 3], quaternion_of_matrix(t[:3, :3])]) for t in (pose, move.pre_pose)]
+    )
+    g = gun_params
+    zones = GunZones(
+        stage.placement.tool, pose[None, :3, 3], g.approach + g.exempt_radius, g.exempt_radius
+    )
+    rule = GunRule(stage.scene, zones)
+    qs = reach.q[reach.candidate == candidate]
+    rng = np.random.default_rng(0)  # (unused: a free end is followed by the guide only)
+    return np.array(
+        [
+            plan_joint_leg(
+                stage.kin,
+                stage.placement,
+                rows,
+                (True, False),
+                q,
+                None,
+                rule,
+                rng,
+                stage.params.legs,
+            ).path
+            is not None
+            for q in qs
+        ],
+        dtype=bool,
+    )
 
 
 def _rotation_of(pose: np.ndarray, a: Any) -> float:
