@@ -194,10 +194,9 @@ def arm_rrt_rows(seeds: int) -> tuple[list[str], list[list[object]]]:
     import trimesh
 
     from weldpath.inputs.robot import load_robot
-    from weldpath.pipeline.arm_legs import GunRule
     from weldpath.robot.collision import ArmScene
     from weldpath.robot.motion import RRTParams, rrt_connect, shortcut
-    from weldpath.robot.motion.legs import _ForRRT
+    from weldpath.robot.motion.legs import GunRule, _ForRRT
     from weldpath.robot.motion.rrt import path_length
 
     model = load_robot("kr210")

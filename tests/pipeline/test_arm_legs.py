@@ -275,8 +275,8 @@ def test_a_wall_in_the_part_needs_rrt_and_the_path_is_clear(
     pytest.importorskip("coal")
     import trimesh
 
-    from weldpath.pipeline.arm_legs import GunRule
     from weldpath.robot.collision import ArmCollisionParams, ArmScene
+    from weldpath.robot.motion.legs import GunRule
 
     p, _ = planned
     rows, qa, qb = _leg_inputs(p)

@@ -560,9 +560,8 @@ def _approach_configurations(
     tested (no collision scene, or no straight approach: the gun stage lists that weld)."""
     from weldpath.environment.gun_moves import approach_move
     from weldpath.inputs.gun.model import quaternion_of_matrix
-    from weldpath.pipeline.arm_legs import GunRule
     from weldpath.robot.collision import GunZones
-    from weldpath.robot.motion.legs import plan_joint_leg
+    from weldpath.robot.motion.legs import GunRule, plan_joint_leg
 
     if stage.scene is None:
         return None

@@ -40,7 +40,7 @@ import numpy as np
 from weldpath.model.plan import HOME, Leg, Plan, PlanJoint, WeldPose
 from weldpath.model.statistics import ArmLegStats
 from weldpath.pipeline.arm import ArmStage
-from weldpath.robot.motion.legs import ArmValidity, LimitsOnly, plan_joint_leg
+from weldpath.robot.motion.legs import ArmValidity, GunRule, LimitsOnly, plan_joint_leg
 from weldpath.robot.motion.params import ArmLegParams
 from weldpath.robot.motion.timing import axis_lower_bound, motion_time
 from weldpath.robot.rotations import slerp
@@ -221,44 +221,6 @@ def _axes(pose: WeldPose | None, home: np.ndarray | None) -> np.ndarray | None:
     if pose is not None and pose.axes is not None:
         return np.radians(np.asarray(pose.axes, dtype=np.float64))
     return None if home is None else np.radians(np.asarray(home, dtype=np.float64))
-
-
-class GunRule:
-    """The arm's scene (:class:`weldpath.robot.collision.ArmScene`) as an
-    :class:`~weldpath.robot.motion.legs.ArmValidity` under the gun rule: the links always
-    ``arm_clearance`` from the part; the gun ``gun_clearance`` from it, except within
-    ``approach + exempt_radius`` of the leg's two welds, where it may come as close as contact
-    (measured with the ``exempt_radius`` ball round that weld cut out, :class:`GunZones`):
-    the rule ``weldpath check`` proves every ``axes_path`` under
-    (:func:`weldpath.check.arm.check_axes_path`). :meth:`for_leg` sets the two welds.
-
-    ``clear`` at a weld pose (``gun_exempt``) exempts the gun, which the gun stage proved
-    there; elsewhere a joint vector is checked as the zero-length segment."""
-
-    collision = True
-
-    def __init__(self, scene: Any, zones: Any = None) -> None:
-        self.scene, self.zones = scene, zones
-
-    def for_leg(self, welds: np.ndarray, near: float | None = None) -> GunRule:
-        """The rule for one leg: the zones of ``welds`` (k, 3) only (``near``: their radius,
-        the point torch's per leg, :func:`torch_near`)."""
-        if self.zones is None:
-            return self
-        w = np.asarray(welds, dtype=np.float64).reshape(-1, 3)
-        z = dataclasses.replace(self.zones, welds=w)
-        if near is not None:
-            z = dataclasses.replace(z, near=float(near))
-        return GunRule(self.scene, z)
-
-    def clear(self, q: np.ndarray, gun_exempt: bool = False) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64).reshape(-1, 6)
-        if gun_exempt or self.zones is None:
-            return np.asarray(self.scene.clear(q, gun_exempt=gun_exempt), dtype=bool)
-        return np.array([self.segment_clear(x, x).clear for x in q], dtype=bool)
-
-    def segment_clear(self, q0: np.ndarray, q1: np.ndarray, gun_exempt: bool = False) -> Any:
-        return self.scene.segment_clear(q0, q1, zones=self.zones)
 
 
 def legs_validity(stage: ArmStage, workpiece: Any, gun: Any = None) -> GunRule | None:

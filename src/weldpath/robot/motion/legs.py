@@ -25,6 +25,7 @@ configuration, RRT-Connect replans everything between the retract and the approa
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -396,3 +397,42 @@ def plan_joint_leg(
         return JointLeg(None, NO_PATH, False, rrt, s)
     path = np.vstack([np.array(start), rrt.path[1:-1], np.array(end)])
     return JointLeg(path, None, False, rrt, s)
+
+
+class GunRule:
+    """The arm's scene (:class:`weldpath.robot.collision.ArmScene`) as an
+    :class:`ArmValidity` under the gun rule: the links always
+    ``arm_clearance`` from the part; the gun ``gun_clearance`` from it, except within
+    ``approach + exempt_radius`` of the leg's two welds, where it may come as close as contact
+    (measured with the ``exempt_radius`` ball round that weld cut out,
+    :class:`weldpath.robot.collision.GunZones`):
+    the rule ``weldpath check`` proves every ``axes_path`` under
+    (:func:`weldpath.check.arm.check_axes_path`). :meth:`for_leg` sets the two welds.
+
+    ``clear`` at a weld pose (``gun_exempt``) exempts the gun, which the gun stage proved
+    there; elsewhere a joint vector is checked as the zero-length segment."""
+
+    collision = True
+
+    def __init__(self, scene: Any, zones: Any = None) -> None:
+        self.scene, self.zones = scene, zones
+
+    def for_leg(self, welds: np.ndarray, near: float | None = None) -> GunRule:
+        """The rule for one leg: the zones of ``welds`` (k, 3) only (``near``: their radius,
+        the point torch's per leg, :func:`torch_near`)."""
+        if self.zones is None:
+            return self
+        w = np.asarray(welds, dtype=np.float64).reshape(-1, 3)
+        z = dataclasses.replace(self.zones, welds=w)
+        if near is not None:
+            z = dataclasses.replace(z, near=float(near))
+        return GunRule(self.scene, z)
+
+    def clear(self, q: np.ndarray, gun_exempt: bool = False) -> np.ndarray:
+        q = np.asarray(q, dtype=np.float64).reshape(-1, 6)
+        if gun_exempt or self.zones is None:
+            return np.asarray(self.scene.clear(q, gun_exempt=gun_exempt), dtype=bool)
+        return np.array([self.segment_clear(x, x).clear for x in q], dtype=bool)
+
+    def segment_clear(self, q0: np.ndarray, q1: np.ndarray, gun_exempt: bool = False) -> Any:
+        return self.scene.segment_clear(q0, q1, zones=self.zones)
