@@ -423,3 +423,23 @@ def test_a_weld_whose_approach_the_arm_cannot_follow_is_listed(
         assert leg.axes_path is not None or k in p.robot.unproven_legs
     report = check_plan(p)
     assert report.ok, report.failures
+
+
+def test_the_joint_space_legs_do_not_depend_on_the_workers(scene: Path) -> None:
+    """The arm's legs planned in this process and in two forked ones: the same joint paths,
+    bit for bit (each leg's search is seeded by the run's seed and the leg alone)."""
+    work = load_workpiece([scene / "flange.stl"])
+    joints = weldpath.read_joints(scene / "joints.csv")
+    paths = []
+    for workers in (1, 2):
+        arm = ArmParams("kr210", base=BASE, legs=ArmLegParams(workers=workers))
+        p = plan_job(work, joints, PlanParams(legs=quick_legs(), arm=arm, skip_unreachable=True))
+        assert p.robot is not None and len(p.legs) >= 2
+        paths.append([leg.axes_path for leg in p.legs])
+    one, two = paths
+    assert len(one) == len(two)
+    for a, b in zip(one, two):
+        assert (a is None) == (b is None)
+        if a is not None and b is not None:
+            np.testing.assert_array_equal(a, b)
+    assert any(a is not None for a in one)

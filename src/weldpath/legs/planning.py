@@ -21,7 +21,6 @@ import dataclasses
 import hashlib
 import logging
 import math
-import multiprocessing
 import os
 import signal
 import sys
@@ -39,6 +38,7 @@ from weldpath.legs.matrix import LegMatrix, LegRound, Pair, PlannedLeg, straight
 from weldpath.legs.params import LegParams
 from weldpath.legs.verify import leg_problem
 from weldpath.local import PLANNERS, PathStatus, polyline_length
+from weldpath.util.pool import pool_context, stop_pool
 
 log = logging.getLogger(__name__)
 
@@ -258,15 +258,6 @@ def _plan_batch(batch: list[Ends], task: tuple, env: Environment | None = None) 
     return [plan_leg(env, a, b, planner, pparams, seed, straight_first) for a, b in batch]
 
 
-def _pool_context() -> Any:
-    """``fork`` where the platform has it (the environment is then shared, not copied),
-    else the platform's default (spawn on macOS and Windows)."""
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context(
-        "fork" if "fork" in methods and sys.platform != "darwin" else None
-    )
-
-
 def _run(
     env: Environment,
     todo: list[Ends],
@@ -307,7 +298,7 @@ def _run(
         own = executor is None
         pool = executor or ProcessPoolExecutor(
             max_workers=min(workers, len(batches)),
-            mp_context=_pool_context(),
+            mp_context=pool_context(),
             initializer=_init_worker,
             initargs=(env,),
         )
@@ -325,7 +316,7 @@ def _run(
             if salvaged is not None:
                 salvaged += _finished(batches[taken:], futures[taken:])
             if own:  # (no cancel(): the pool would then fail setting BrokenProcessPool on
-                _stop(pool)  # cancelled futures, a traceback from its manager thread)
+                stop_pool(pool)  # cancelled futures, a traceback from its manager thread)
             else:
                 for fut in futures:
                     fut.cancel()
@@ -354,13 +345,3 @@ def _finished(
         if fut.done() and not fut.cancelled() and fut.exception(timeout=0) is None:
             out += [(a, b, leg) for (a, b), leg in zip(batch, fut.result())]
     return out
-
-
-def _stop(pool: Executor) -> None:
-    """Terminate a process pool's workers at once (an interruption: their batches are lost)."""
-    procs = getattr(pool, "_processes", None) or {}
-    for proc in list(procs.values()):
-        if proc.is_alive():
-            proc.terminate()
-    for proc in list(procs.values()):
-        proc.join(timeout=2.0)

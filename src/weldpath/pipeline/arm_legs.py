@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
 import time
 import zlib
 from collections.abc import Sequence
@@ -40,10 +41,11 @@ import numpy as np
 from weldpath.model.plan import HOME, Leg, Plan, PlanJoint, WeldPose
 from weldpath.model.statistics import ArmLegStats
 from weldpath.pipeline.arm import ArmStage
-from weldpath.robot.motion.legs import ArmValidity, GunRule, LimitsOnly, plan_joint_leg
+from weldpath.robot.motion.legs import ArmValidity, GunRule, JointLeg, LimitsOnly, plan_joint_leg
 from weldpath.robot.motion.params import ArmLegParams
 from weldpath.robot.motion.timing import axis_lower_bound, motion_time
 from weldpath.robot.rotations import slerp
+from weldpath.util.pool import forked_map
 
 log = logging.getLogger(__name__)
 
@@ -116,38 +118,62 @@ def arm_legs(
     guided = planned = 0
     rrt_iterations, rrt_seconds = [], []
     t0 = time.perf_counter()
+
+    def plan_one(k: int) -> tuple[JointLeg | None, str | None]:
+        """Leg ``k``'s joint path (``None`` and the reason when it has none to look for)."""
+        leg = plan.legs[k]
+        a, b = poses.get(leg.from_id), poses.get(leg.to_id)
+        if (a is None and leg.from_id != HOME) or (b is None and leg.to_id != HOME):
+            return None, "a weld of the leg has no arm axes"
+        if plan.gun is not None and leg.tcp_poses is None:
+            return None, GUN_UNPROVEN
+        rows = leg.tcp_poses if leg.tcp_poses is not None else torch_rows(leg, a, b)
+        rule = validity
+        if isinstance(validity, GunRule):
+            ends = [x.position for x in (a, b) if x is not None]
+            near = None
+            if plan.gun is None and getattr(validity.scene, "torch", False):
+                ids = [j for j in (leg.from_id, leg.to_id) if j in joints]
+                near = torch_near([joints[j] for j in ids], validity.scene.params.torch_exempt)
+            rule = validity.for_leg(np.array(ends, dtype=np.float64).reshape(-1, 3), near)
+        res = plan_joint_leg(
+            stage.kin,
+            stage.placement,
+            rows,
+            (a is not None, b is not None),
+            _axes(a, home),
+            _axes(b, home),
+            rule,
+            leg_rng(seed, leg),
+            p,
+        )
+        return res, res.reason
+
+    # a route home decides the arm's joint home on its first leg: that one first, the others
+    # (independent, each seeded by its own leg) in parallel
+    first = [0] if home is None and plan.legs and HOME in (plan.legs[0].from_id,
+                                                            plan.legs[0].to_id) else []  # fmt: skip
+    found: dict[int, tuple[JointLeg | None, str | None]] = {}
+    for k in first:
+        found[k] = plan_one(k)
+        res = found[k][0]
+        if res is not None and res.path is not None:
+            leg = plan.legs[k]
+            home = np.degrees(res.path[0] if leg.from_id == HOME else res.path[-1])
+    rest = [k for k in range(len(plan.legs)) if k not in found]
+    workers = p.workers or os.cpu_count() or 1
+    found.update(zip(rest, forked_map(plan_one, rest, workers)))
+    if home is None:  # (a route that only ends at home: its last leg decides it)
+        for k in rest:
+            res, leg = found[k][0], plan.legs[k]
+            if res is not None and res.path is not None and HOME in (leg.from_id, leg.to_id):
+                home = np.degrees(res.path[0] if leg.from_id == HOME else res.path[-1])
+                break
     for k, leg in enumerate(plan.legs):
         a, b = poses.get(leg.from_id), poses.get(leg.to_id)
-        reason = None
-        if (a is None and leg.from_id != HOME) or (b is None and leg.to_id != HOME):
-            reason = "a weld of the leg has no arm axes"
-        elif plan.gun is not None and leg.tcp_poses is None:
-            reason = GUN_UNPROVEN
+        res, reason = found[k]
         out = None
-        if reason is None:
-            rows = leg.tcp_poses if leg.tcp_poses is not None else torch_rows(leg, a, b)
-            q0 = _axes(a, home)
-            q1 = _axes(b, home)
-            rule = validity
-            if isinstance(validity, GunRule):
-                ends = [x.position for x in (a, b) if x is not None]
-                near = None
-                if plan.gun is None and getattr(validity.scene, "torch", False):
-                    ids = [j for j in (leg.from_id, leg.to_id) if j in joints]
-                    near = torch_near([joints[j] for j in ids], validity.scene.params.torch_exempt)
-                rule = validity.for_leg(np.array(ends, dtype=np.float64).reshape(-1, 3), near)
-            res = plan_joint_leg(
-                stage.kin,
-                stage.placement,
-                rows,
-                (a is not None, b is not None),
-                q0,
-                q1,
-                rule,
-                leg_rng(seed, leg),
-                p,
-            )
-            reason = res.reason
+        if res is not None:
             if res.rrt is not None:
                 rrt_iterations.append(res.rrt.iterations)
                 rrt_seconds.append(res.rrt.seconds)
@@ -155,8 +181,6 @@ def arm_legs(
                 out = res.path
                 guided += res.guided
                 planned += not res.guided
-                if home is None and HOME in (leg.from_id, leg.to_id):  # home decided here
-                    home = np.degrees(out[0] if leg.from_id == HOME else out[-1])
         if out is None:
             log.warning("leg %d (%s -> %s): no joint path for the arm: %s", k, leg.from_id,
                         leg.to_id, reason)  # fmt: skip

@@ -43,6 +43,10 @@ class ArmLegParams:
     ramp_s
         Seconds to full speed per axis for robots without acceleration limits (0.5,
         :mod:`weldpath.robot.motion.timing`).
+    workers
+        Processes the legs are planned in (``None``: one per core; 1: in this process). Each
+        leg's search is seeded by the run's seed and the leg alone, so the legs do not
+        depend on it (with ``time_s`` unset).
     """
 
     step_mm: float = 20.0
@@ -60,9 +64,12 @@ class ArmLegParams:
     shortcut_checks: int = 100
     shortcut_patience: int = 15
     ramp_s: float = 0.5
+    workers: int | None = None
 
     def __post_init__(self) -> None:
         check_types(self)
+        if self.workers is not None and self.workers < 1:
+            raise ParameterError(f"arm legs workers must be >= 1, got {self.workers}")
         for name in ("step_mm", "step_deg", "max_jump_deg", "ramp_s"):
             if not getattr(self, name) > 0:
                 raise ParameterError(f"arm legs {name} must be > 0, got {getattr(self, name)}")
