@@ -30,7 +30,11 @@ def pool_context() -> Any:
 
 
 def can_fork() -> bool:
-    """Whether :func:`forked_map` can run in processes here (else it runs in this one)."""
+    """Whether :func:`forked_map` can run in processes here (else it runs in this one): the
+    platform forks, and this process may have children (a daemonic one, such as a Dask
+    worker's or a ``multiprocessing.Pool``'s, may not)."""
+    if multiprocessing.current_process().daemon:
+        return False
     return pool_context().get_start_method() == "fork"
 
 
