@@ -326,7 +326,7 @@ BIW_BEFORE = (
 
 
 def biw_rows(
-    welds: int, base: tuple[float, float, float, float]
+    welds: int, base: tuple[float, float, float, float], workers: int | None = None
 ) -> tuple[list[str], list[list[object]]]:
     """One robot's share of the biw scene (module docstring, ``--biw``)."""
     import os
@@ -346,7 +346,10 @@ def biw_rows(
     files = [Path(f) for f in write_scene("biw", folder, welds=welds, seed=0)]
     meshes = [f for f in files if f.suffix == ".stl"]
     joints = weldpath.read_joints(next(f for f in files if f.suffix == ".csv"))
-    params = PlanParams(arm=ArmParams("kr210", base=base), skip_unreachable=True)
+    from weldpath.robot.motion.params import ArmLegParams
+
+    arm = ArmParams("kr210", base=base, legs=ArmLegParams(workers=workers))
+    params = PlanParams(arm=arm, skip_unreachable=True)
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
     p = plan_job(load_workpiece(meshes), joints, params)
@@ -362,11 +365,11 @@ def biw_rows(
     assert p.statistics.arm is not None and p.statistics.arm.legs is not None
     st = p.statistics.arm.legs
     rows_checked = sum(len(leg.axes_path) for leg in stored.legs if leg.axes_path is not None)
-    headers = ["welds in scene", "welds served", "legs", "guided", "RRT-Connect", "unproven",
-               "legs stage s", "RRT s", "check s (axes paths)", "rows checked", "motion s",
+    headers = ["workers", "welds in scene", "welds served", "legs", "guided", "RRT-Connect",
+               "unproven", "legs stage s", "RRT s", "check s (axes paths)", "rows checked", "motion s",
                "plan s", "load"]  # fmt: skip
-    row = [welds, len(p.sequence), len(p.legs), st.guided, st.rrt, st.unproven,
-           f"{st.seconds:.1f}", f"{st.rrt_seconds_total:.1f}", f"{check_s:.1f}", rows_checked,
+    row = [workers or os.cpu_count(), welds, len(p.sequence), len(p.legs), st.guided, st.rrt,
+           st.unproven, f"{st.seconds:.1f}", f"{st.rrt_seconds_total:.1f}", f"{check_s:.1f}", rows_checked,
            f"{st.motion_s:.1f}", f"{total:.0f}", f"{load:.1f}"]  # fmt: skip
     return headers, [row]
 
@@ -380,11 +383,12 @@ def main() -> None:
     ap.add_argument("--biw", action="store_true", help="only: one robot's share of biw (slow)")
     ap.add_argument("--welds", type=int, default=2200, help="--biw: welds of the scene")
     ap.add_argument("--base", default=",".join(f"{v:g}" for v in BIW_BASE), help="--biw: x,y,z,rz")
+    ap.add_argument("--arm-workers", type=int, help="--biw: processes for the legs (default all)")
     args = ap.parse_args()
     if args.biw:
         base = tuple(float(v) for v in args.base.split(","))
         assert len(base) == 4, "--base x,y,z,rz"
-        table = markdown_table(*biw_rows(args.welds, base))  # type: ignore[arg-type]
+        table = markdown_table(*biw_rows(args.welds, base, args.arm_workers))  # type: ignore[arg-type]
         print(table)
         if not args.no_write:
             body = (
