@@ -366,11 +366,11 @@ def biw_rows(
     st = p.statistics.arm.legs
     rows_checked = sum(len(leg.axes_path) for leg in stored.legs if leg.axes_path is not None)
     headers = ["workers", "welds in scene", "welds served", "legs", "guided", "RRT-Connect",
-               "unproven", "legs stage s", "RRT s", "check s (axes paths)", "rows checked", "motion s",
-               "plan s", "load"]  # fmt: skip
+               "unproven", "legs stage s", "RRT s", "check s (axes paths)", "rows checked",
+               "motion s", "plan s", "load"]  # fmt: skip
     row = [workers or os.cpu_count(), welds, len(p.sequence), len(p.legs), st.guided, st.rrt,
-           st.unproven, f"{st.seconds:.1f}", f"{st.rrt_seconds_total:.1f}", f"{check_s:.1f}", rows_checked,
-           f"{st.motion_s:.1f}", f"{total:.0f}", f"{load:.1f}"]  # fmt: skip
+           st.unproven, f"{st.seconds:.1f}", f"{st.rrt_seconds_total:.1f}", f"{check_s:.1f}",
+           rows_checked, f"{st.motion_s:.1f}", f"{total:.0f}", f"{load:.1f}"]  # fmt: skip
     return headers, [row]
 
 
