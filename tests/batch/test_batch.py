@@ -96,3 +96,26 @@ def test_cli_writes_the_figures_and_the_summary(jobs_file: Path, tmp_path: Path)
     bad.write_text("[[job]]\nname = 'x'\n", encoding="utf-8")
     r = run_cli("batch", bad, "--out", out)
     assert r.returncode == 2 and "joints" in r.stderr
+
+
+def test_the_parameters_hash_ignores_process_counts_only() -> None:
+    """A job is up to date whatever processes its gun search and arm legs ran in; any
+    parameter that decides the plan changes the hash."""
+    import dataclasses
+
+    from weldpath.batch.jobs import parameters_sha256
+    from weldpath.pipeline.config import PlanParams
+
+    a = PlanParams.from_options(gun="c-gun", arm="kr210")
+    counts = dataclasses.replace(
+        a,
+        gun=dataclasses.replace(a.gun, workers=1),
+        arm=dataclasses.replace(a.arm, legs=dataclasses.replace(a.arm.legs, workers=1)),
+    )
+    assert parameters_sha256(counts) == parameters_sha256(a)
+    rounds = dataclasses.replace(a, gun=dataclasses.replace(a.gun, reroute_rounds=0))
+    assert parameters_sha256(rounds) != parameters_sha256(a)
+    iters = dataclasses.replace(
+        a, arm=dataclasses.replace(a.arm, legs=dataclasses.replace(a.arm.legs, iterations=10))
+    )
+    assert parameters_sha256(iters) != parameters_sha256(a)

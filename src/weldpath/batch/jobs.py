@@ -212,9 +212,16 @@ def file_sha256(path: Path) -> str:
 
 
 def parameters_sha256(params: PlanParams) -> str:
-    """sha256 of the parameters that decide a plan (all but :data:`EXECUTION_KEYS`)."""
+    """sha256 of the parameters that decide a plan (all but :data:`EXECUTION_KEYS`, and the
+    process counts of the gun's search and the arm's legs, which the plan does not depend
+    on)."""
     data = params.to_dict()
     data["legs"] = {k: v for k, v in data["legs"].items() if k not in EXECUTION_KEYS}
+    if "gun" in data:
+        data["gun"] = {k: v for k, v in data["gun"].items() if k != "workers"}
+    arm_legs = data.get("arm", {}).get("legs")
+    if isinstance(arm_legs, dict):
+        data["arm"] = {**data["arm"], "legs": {k: v for k, v in arm_legs.items() if k != "workers"}}
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
 
 
