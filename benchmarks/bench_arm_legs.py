@@ -152,6 +152,7 @@ def arm_rows() -> tuple[list[str], list[list[object]]]:
     import trimesh
 
     import weldpath
+    from weldpath.errors import UnreachableJointsError
     from weldpath.inputs import load_workpiece
     from weldpath.legs import LegParams
     from weldpath.pipeline import plan as plan_job
@@ -176,7 +177,12 @@ def arm_rows() -> tuple[list[str], list[list[object]]]:
             skip_unreachable=True,
         )
         t0 = time.perf_counter()
-        p = plan_job(work, joints, params)
+        try:
+            p = plan_job(work, joints, params)
+        except UnreachableJointsError as exc:  # (every weld: a row saying why)
+            reasons = sorted({u.reason for u in exc.unreachable})
+            rows.append([tool, 0, 0, "-", "-", "-", "-", "-", "-", f"all {'/'.join(reasons)}"])
+            continue
         total = time.perf_counter() - t0
         assert p.statistics.arm is not None and p.statistics.arm.legs is not None
         st = p.statistics.arm.legs
