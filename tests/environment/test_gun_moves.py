@@ -107,3 +107,33 @@ def test_c_gun_retracts_out_of_the_throat_towards_the_free_edge() -> None:
     # the same move mirrored, towards the wall the flange stands out of, is not
     back = np.concatenate([acc.pose[:3, 3] + (pre[:3, 3] - acc.pose[:3, 3]) * [-1, 1, 1], q])
     assert not check_tcp_path(scene, [path[0], back], np.zeros((1, 3)), params).ok
+
+
+def test_the_previous_welds_approach_is_preferred_among_the_clear_ones() -> None:
+    """With ``prefer`` the approach weighs the turn from that direction (``turn_weight`` per
+    degree) against its slack (capped at ``margin_cap``): preferring the roomiest move's own
+    direction keeps it; with turns weighed heavily (1 mm per degree, a 30-degree turn worth
+    more than the whole cap) a preference either way along the flange gets a clear move
+    leaning that way, still out of the throat and proven clear."""
+    rects = flange_scene(30.0, 50.0, length=150.0, depth=400.0)
+    scene = scene_of(rects)
+    params = GunAccessParams(approach=60.0)
+    acc = gun_access(scene, ["w"], np.zeros((1, 3)), np.array([[0, 0, 1.0]]), params)[0]
+    assert acc.pose is not None and acc.quaternion is not None
+    roomy = approach_move(scene, acc.pose, params)
+    assert roomy.direction is not None
+    same = approach_move(scene, acc.pose, params, prefer=roomy.direction)
+    assert same.direction is not None
+    np.testing.assert_allclose(same.direction, roomy.direction)
+    heavy = GunAccessParams(approach=60.0, turn_weight=1.0)
+    q = acc.quaternion
+    chosen = []
+    for along in (np.array([0.0, 1.0, 0.0]), np.array([0.0, -1.0, 0.0])):  # along the flange
+        near = approach_move(scene, acc.pose, heavy, prefer=along)
+        assert near.direction is not None and near.pre_pose is not None
+        assert near.direction @ along > 0.5  # (clear moves lean either way along the flange)
+        assert near.direction[0] > 0.2  # still towards the free edge, out of the throat
+        path = [np.concatenate([acc.pose[:3, 3], q]), np.concatenate([near.pre_pose[:3, 3], q])]
+        assert check_tcp_path(scene, path, np.zeros((1, 3)), params).ok
+        chosen.append(near.direction)
+    assert not np.allclose(chosen[0], chosen[1])

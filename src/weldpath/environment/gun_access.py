@@ -26,6 +26,7 @@ import math
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -486,6 +487,9 @@ class GunAccess:
     part: str | None = None
     obstacle: str | None = None
     flipped: bool = False  #: the axis is round ``+normal`` (``GunAccessParams.flip``)
+    #: the straight approach chosen for ``pose`` upstream (the arm's reach stage tests the
+    #: arm along it), which the gun stage then keeps; ``None``: the gun stage chooses it
+    move: Any = None
 
     @property
     def reachable(self) -> bool:

@@ -290,6 +290,7 @@ def approach_move(
     params: GunAccessParams,
     directions: int = 12,
     backoff: float = BACKOFF,
+    prefer: np.ndarray | None = None,
 ) -> ApproachChoice:
     """Choose the approach / retract direction at the weld pose ``pose`` (4x4): ``directions``
     directions in the sheet's plane (the TCP frame's x-y plane; for a C-gun on a flange the
@@ -298,7 +299,10 @@ def approach_move(
     (clear only where the open jaws let the moving tip stay off the sheet: ``approach`` below
     the opening). The pre-position must keep the rule away from any weld (every part, the
     tips too, ``gun_clearance`` from the workpiece), since the legs leave from there. The clear
-    move with the largest smallest slack wins."""
+    move with the largest smallest slack wins; with ``prefer`` (the previous weld's unit
+    direction) the largest slack capped at ``margin_cap`` minus ``turn_weight`` per degree
+    from it, so welds along a flange are approached alike and the legs between them need not
+    swing the gun round."""
     weld = pose[:3, 3]
     z = pose[:3, 2]
     cands = []
@@ -308,6 +312,7 @@ def approach_move(
         cands.append(v / np.linalg.norm(v) * 1.0)
     cands.append(-z)
     best: ApproachChoice | None = None
+    best_score = -math.inf
     start = _row(pose)
     for k, d in enumerate(cands):
         pre = pose.copy()
@@ -323,8 +328,12 @@ def approach_move(
         choice = ApproachChoice(
             d if res.ok else None, pre if res.ok else None, res.min_slack, k == len(cands) - 1, res
         )
-        if best is None or (res.ok, res.min_slack) > (best.direction is not None, best.slack):
-            best = choice
+        score = res.min_slack
+        if prefer is not None and res.ok:
+            turn = math.degrees(math.acos(max(-1.0, min(1.0, float(d @ prefer)))))
+            score = min(res.min_slack, params.margin_cap) - params.turn_weight * turn
+        if best is None or (res.ok, score) > (best.direction is not None, best_score):
+            best, best_score = choice, score
     assert best is not None
     return best
 

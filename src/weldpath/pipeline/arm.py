@@ -438,7 +438,7 @@ def adjust_gun_poses(
     follows the gun's straight approach (retract) there clear of the part
     (:func:`_approach_configurations`, at most :data:`APPROACH_TRIES` poses per weld); a weld
     with none is ``approach move not clear``."""
-    from weldpath.environment.gun_access import search_weld, verify_weld_pose
+    from weldpath.environment.gun_access import rotation_angle_deg, search_weld, verify_weld_pose
     from weldpath.robot.reach import reach_at_welds
 
     rp = stage.params.reach
@@ -462,11 +462,20 @@ def adjust_gun_poses(
     changed: dict[str, Any] = {}
     blocked: set[str] = set()  # (served, but no configuration follows the approach)
     tried: Counter[str] = Counter()  # (poses whose approach the arm was tried along)
+    prefer: np.ndarray | None = None  # (the last weld's approach, as the gun stage prefers it)
+    last: np.ndarray | None = None  # (the last weld's chosen rotation)
     for (k, a), (poses, turn), r in zip(todo, cands, reaches):
-        pick, margin, usable = None, a.margin, None
+        pick, margin, usable, move = None, a.margin, None, None
         if r.reason is None:
             served = np.unique(r.candidate)
-            for c in served[np.argsort(np.abs(turn[served]), kind="stable")]:
+            # nearest the previous weld's pose first (neighbours alike, so the legs between
+            # them need not turn the gun), else nearest the gun's own choice
+            away = (
+                np.abs(turn[served])
+                if last is None
+                else rotation_angle_deg(last, poses[served][:, :3, :3])
+            )
+            for c in served[np.argsort(away, kind="stable")]:
                 verdict = (
                     None
                     if c == 0
@@ -477,7 +486,9 @@ def adjust_gun_poses(
                 if tried[a.id] >= APPROACH_TRIES:
                     break
                 tried[a.id] += 1
-                usable = _approach_configurations(stage, scene, gun_params, poses[c], r, int(c))
+                usable, move = _approach_configurations(
+                    stage, scene, gun_params, poses[c], r, int(c), prefer
+                )
                 if usable is not None and not usable.any():
                     blocked.add(a.id)
                     continue
@@ -502,7 +513,9 @@ def adjust_gun_poses(
             usable = None
             for c in np.unique(r.candidate)[: max(1, APPROACH_TRIES - tried[a.id])]:
                 tried[a.id] += 1
-                usable = _approach_configurations(stage, scene, gun_params, poses[c], r, int(c))
+                usable, move = _approach_configurations(
+                    stage, scene, gun_params, poses[c], r, int(c), prefer
+                )
                 if usable is None or usable.any():
                     pick = int(c)
                     break
@@ -525,13 +538,18 @@ def adjust_gun_poses(
             r.q[keep], np.zeros(int(keep.sum()), int), r.branch[keep], None
         )
         stage.candidates[a.id] = poses[pick][None]
+        if move is not None and move.direction is not None:
+            prefer = np.asarray(move.direction, dtype=np.float64)
+        last = poses[pick][:3, :3]
         if pick or not np.isfinite(turn[pick]):
             rot = _rotation_of(poses[pick], a)
             # (the search's other side, with the gun's flip: the axis reversed)
             flipped = a.flipped != bool(poses[pick][:3, 2] @ a.pose[:3, 2] < 0.0)
             changed[a.id] = dataclasses.replace(
-                a, pose=poses[pick], rotation=rot, margin=margin, flipped=flipped
+                a, pose=poses[pick], rotation=rot, margin=margin, flipped=flipped, move=move
             )
+        elif move is not None:  # (the gun stage keeps the move the arm was tested along)
+            changed[a.id] = dataclasses.replace(a, move=move)
     log.info(
         "arm %s: %d of %d gun poses reachable (%d changed for the arm; %d with a pose whose "
         "approach the arm cannot follow)",
@@ -550,24 +568,31 @@ APPROACH_TRIES = 6
 
 
 def _approach_configurations(
-    stage: ArmStage, scene: Any, gun_params: Any, pose: np.ndarray, reach: Any, candidate: int
-) -> np.ndarray | None:
+    stage: ArmStage,
+    scene: Any,
+    gun_params: Any,
+    pose: np.ndarray,
+    reach: Any,
+    candidate: int,
+    prefer: np.ndarray | None = None,
+) -> tuple[np.ndarray | None, Any]:
     """Which of ``reach``'s configurations at ``candidate`` (the gun's TCP pose ``pose``,
     4x4) follow the gun's straight approach there (its pre-position by
     :func:`~weldpath.environment.gun_moves.approach_move`) with the legs' own guide and
     collision rule (:func:`~weldpath.robot.motion.legs.plan_joint_leg` with a free end: the
-    retract, and reversed the approach): a bool mask over them, or ``None`` when it is not
-    tested (no collision scene, or no straight approach: the gun stage lists that weld)."""
+    retract, and reversed the approach): (a bool mask over them, or ``None`` when it is not
+    tested: no collision scene, or no straight approach, which the gun stage then lists; the
+    move, ``prefer`` as the gun stage's, or ``None`` untested)."""
     from weldpath.environment.gun_moves import approach_move
     from weldpath.inputs.gun.model import quaternion_of_matrix
     from weldpath.robot.collision import GunZones
     from weldpath.robot.motion.legs import GunRule, plan_joint_leg
 
     if stage.scene is None:
-        return None
-    move = approach_move(scene, pose, gun_params)
+        return None, None
+    move = approach_move(scene, pose, gun_params, prefer=prefer)
     if move.pre_pose is None:
-        return None
+        return None, move
     rows = np.array(
         [np.concatenate([t[:3, 3], quaternion_of_matrix(t[:3, :3])]) for t in (pose, move.pre_pose)]
     )
@@ -578,7 +603,7 @@ def _approach_configurations(
     rule = GunRule(stage.scene, zones)
     qs = reach.q[reach.candidate == candidate]
     rng = np.random.default_rng(0)  # (unused: a free end is followed by the guide only)
-    return np.array(
+    mask = np.array(
         [
             plan_joint_leg(
                 stage.kin,
@@ -596,6 +621,7 @@ def _approach_configurations(
         ],
         dtype=bool,
     )
+    return mask, move
 
 
 def _rotation_of(pose: np.ndarray, a: Any) -> float:

@@ -15,7 +15,8 @@ With ``--gun NAME|gun.toml`` (``[gun] name``) the paper's point torch becomes a 
    clear``), and the straight move of the open gun between the
    weld pose and a pre-position ``approach`` mm away, its direction searched
    (:func:`weldpath.environment.gun_moves.approach_move`: in the sheet's plane towards the free
-   edge for a C-gun on a flange, or back along the axis). No clear direction, or a
+   edge for a C-gun on a flange, or back along the axis; the previous weld's direction
+   preferred, so neighbours are approached alike). No clear direction, or a
    pre-position the grid planners cannot join: unreachable (``approach move not clear``). The
    legs then run between the pre-positions.
 3. **Legs** (:func:`gun_legs`): every leg's TCP poses, weld pose -> pre-position -> the grid
@@ -165,6 +166,7 @@ def gun_welds(
     pre: dict[str, np.ndarray] = {}
     out = np.array(points, dtype=np.float64, copy=True)
     tol = 1e-9 * max(1.0, env.grid.cell)
+    prefer: np.ndarray | None = None  # (the last weld's approach: neighbours approached alike)
     for k, acc in enumerate(access):
         if acc.pose is None:
             lost.append(Unreachable(acc.id, REASON_GUN))
@@ -187,7 +189,9 @@ def gun_welds(
                 "stroke)"
             )
             continue
-        move = approach_move(scene, acc.pose, p.access)
+        move = acc.move  # (chosen by the arm's reach stage, which tested the arm along it)
+        if move is None:
+            move = approach_move(scene, acc.pose, p.access, prefer=prefer)
         if move.direction is None or move.pre_pose is None:
             lost.append(Unreachable(acc.id, REASON_APPROACH))
             notes.append(f"joint {acc.id}: no straight approach of the open gun is clear")
@@ -200,6 +204,7 @@ def gun_welds(
             )
             continue
         out[k] = point
+        prefer = np.asarray(move.direction, dtype=np.float64)
         poses[acc.id] = acc.pose
         pre[acc.id] = move.pre_pose
         welds[acc.id] = GunWeld(
