@@ -60,10 +60,13 @@ def refine_legs(
     """Plan the legs an order actually uses until all of them are planned.
 
     ``used_pairs(legs)`` sequences on the current matrix and returns the pairs the order uses.
+    Its rounds add to ``stats.lazy_rounds`` (a later call, e.g. after the bound's legs, counts
+    on from the earlier ones).
     """
+    before = legs.stats.lazy_rounds or 0
     for rounds in range(1, job.params.max_rounds + 1):
         todo = legs.unplanned(used_pairs(legs))
-        legs.stats.lazy_rounds = rounds
+        legs.stats.lazy_rounds = before + rounds
         if not todo:
             return legs
         log.info("lazy round %d: %d legs of the order are not planned yet", rounds, len(todo))

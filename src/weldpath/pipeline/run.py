@@ -217,13 +217,11 @@ def reroute_gun(
             a, b = at[plan_.legs[k].from_id], at[plan_.legs[k].to_id]
             legs.avoid.add((min(a, b), max(a, b)))
         done += 1
-        lazy_rounds = legs.stats.lazy_rounds or 0
         try:
             legs, p2, r2 = sequence(job, legs, solve, lazy)
         except NoPathError as exc:
             log.info("gun: no order avoids the %d unproven pair(s): %s", len(legs.avoid), exc)
             break
-        legs.stats.lazy_rounds = lazy_rounds + (legs.stats.lazy_rounds or 0)
         b2, o2 = solve.bound(legs, r2)
         bound = max(b2, best.lower_bound or 0.0)
         plan_ = finish(legs, p2, r2, bound, o2 or math.isclose(r2.length, bound, rel_tol=1e-9))

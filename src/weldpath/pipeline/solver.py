@@ -199,9 +199,7 @@ def prove(
         before = int(legs.exact.sum())
         legs = tighten_bound(job, legs, solve.bound_pairs, solve.bound_needs)
         if int(legs.exact.sum()) > before:
-            rounds = legs.stats.lazy_rounds or 0
             legs, p2, r2 = sequence(job, legs, solve, lazy)
-            legs.stats.lazy_rounds = rounds + (legs.stats.lazy_rounds or 0)
             if r2.length < result.length - 1e-9:
                 log.info("route after the bound's legs: %.1f (was %.1f)", r2.length, result.length)
                 problem, result = p2, r2
