@@ -645,15 +645,15 @@ def search_welds(
     pos, nor = np.asarray(positions, float), np.asarray(normals, float)
     if workers <= 1 or len(pos) < 2 * workers or gun is None:
         return [search_weld(scene, p, n, params) for p, n in zip(pos, nor)]
-    import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
+
+    from weldpath.util.pool import pool_context
 
     fixed = scene.collider.fixed
     chunks = np.array_split(np.arange(len(pos)), workers * 4)
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     with ProcessPoolExecutor(
         workers,
-        mp_context=ctx,
+        mp_context=pool_context(),
         initializer=_init_worker,
         initargs=(gun, fixed.triangles, fixed.label, fixed.names),
     ) as ex:
