@@ -242,6 +242,7 @@ def test_a_gun_on_the_arm(scene: Path, tmp_path: Path) -> None:
     """The C-gun on the KR 210's flange: the weld poses are the arm's and the gun's, the
     wall weld stays the gun's unreachable, the check passes and the frames agree."""
     pytest.importorskip("coal")
+    from weldpath.environment.gun_access import rotation_angle_deg
     from weldpath.model.plan import REASON_GUN
     from weldpath.pipeline.gun import GunParams
 
@@ -282,7 +283,14 @@ def test_a_gun_on_the_arm(scene: Path, tmp_path: Path) -> None:
     # (those RRT-Connect joined leave it where the guide failed); a leg not proven is listed
     arm = p.statistics.arm
     assert arm is not None and arm.legs is not None and arm.legs.collision_checked
-    assert len(p.robot.unproven_legs) < len(p.legs)
+    # the arm's turn continuity: each weld takes the served turn nearest the previous weld's
+    # pose, so the gun turns little between neighbours on the flange and every leg is proven
+    # (nearest the gun's own choice instead: turns of 170 degrees at w0 -> w1 and w3 -> w4,
+    # and those two legs unproven)
+    turned = {q.id: matrix_of_quaternion(q.quaternion) for q in p.poses}
+    for a, b in zip(p.sequence, p.sequence[1:]):
+        assert rotation_angle_deg(turned[a], turned[b][None])[0] <= 20.0, (a, b)
+    assert p.robot.unproven_legs == ()
     on_guide = 0
     model = load_robot("kr210")
     axes = {q.id: q.axes for q in p.poses if q.axes is not None}
