@@ -5,6 +5,7 @@ kinematics against the program's own Cartesian targets, tool and frame, and the 
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable
 from functools import cache
 from pathlib import Path
@@ -385,3 +386,37 @@ def test_csv_with_a_robot(plan: Plan, model: RobotModel) -> None:
         q = np.array([float(row[k]) for k in ("qw", "qx", "qy", "qz")])
         np.testing.assert_allclose(t[:3, 3], [float(row[k]) for k in "xyz"], atol=1e-3)
         np.testing.assert_allclose(t[:3, :3], quaternion_to_matrix(q), atol=1e-6)
+
+
+def test_a_blend_never_reaches_the_arms_joint_targets(
+    plan: Plan, caplog: pytest.LogCaptureFixture
+) -> None:
+    """``blend > 0`` in the plan's robot parameters: the programs of a plan with a robot still
+    stop exactly at every target (a blend would leave the checked joint path), say so in the
+    header, and the library warns; the same plan without its robot blends as asked."""
+    config = dict(plan.parameters.get("config") or {})
+    config["robot"] = {**dict(config.get("robot") or {}), "blend": 25.0}
+    blended = dataclasses.replace(plan, parameters={**plan.parameters, "config": config})
+    with caplog.at_level("WARNING", logger="weldpath.outputs.export.program"):
+        files = {
+            fmt: "\n".join(render_plan(blended, fmt).values()) for fmt in ("rapid", "krl", "tp")
+        }
+    assert "blend 25 mm is not used" in caplog.text
+    rapid, krl, tp = files["rapid"], files["krl"], files["tp"]
+    assert "zWeldpath" not in rapid and "MoveAbsJ jL" in rapid
+    assert all(",fine," in ln for ln in rapid.splitlines() if ln.strip().startswith("Move"))
+    moves = [ln.split(";")[0] for ln in krl.splitlines() if ln.strip().startswith(("PTP", "LIN"))]
+    assert moves and not [m for m in moves if "C_PTP" in m or "C_DIS" in m]
+    assert "$APO.CPTP = 1" in krl
+    moves = [ln for ln in tp.splitlines() if re.search(r":\s*[JL] P\[", ln)]
+    assert moves and all(" FINE" in ln and "CNT" not in ln for ln in moves)
+    assert "Every target is an exact stop" in rapid.replace("\n  ! ", " ")
+    # without the robot, the same recorded blend gives zones (the TCP's programs blend)
+    plain = dataclasses.replace(
+        blended,
+        robot=None,
+        poses=tuple(dataclasses.replace(p, axes=None, configuration=None) for p in blended.poses),
+        legs=tuple(dataclasses.replace(leg, axes_path=None, motion_s=None) for leg in blended.legs),
+    )
+    (text,) = render_plan(plain, "rapid").values()
+    assert "zWeldpath" in text

@@ -166,8 +166,10 @@ def arm_header(program: ArmProgram) -> list[str]:
         "the collision meshes are simplified envelopes, the URDF's joint zero and sign must "
         "be the controller's, the tool load is a placeholder "
         f"({program.load_mass:g} kg, centre of gravity half way to the TCP), the spot data "
-        "and weld schedule are placeholders, zones cut the corners of the checked joint "
-        "path: run it in simulation and at reduced speed first.",
+        "and weld schedule are placeholders: run it in simulation and at reduced speed "
+        "first.",
+        "Every target is an exact stop (no zone, C_PTP or CNT): a blend would leave the "
+        "checked joint path. Blending is the engineer's choice, and the engineer's to check.",
     ]
     if not program.home:
         lines.append("No home in the plan: the program starts at the first target.")

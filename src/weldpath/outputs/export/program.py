@@ -20,6 +20,7 @@ its configuration.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +52,8 @@ from weldpath.robot.rotations import (
     zyx_to_matrix,
 )
 from weldpath.util.builder import check_types
+
+log = logging.getLogger(__name__)
 
 #: What weldpath cannot know of a plan without a robot; every such program's header says so.
 UNKNOWNS = (
@@ -363,9 +366,18 @@ def build_arm_program(
 ) -> Program:
     """The program of a plan with a robot (:mod:`~weldpath.outputs.export.arm`): weld and stop
     targets with their configurations, legs as joint targets along ``axes_path``, joint-space
-    home at both ends."""
+    home at both ends. Every target is an exact stop whatever ``params.blend`` says: a
+    controller's blend (zone, ``C_PTP``, ``CNT``) would leave the joint path the plan's check
+    proved, and no controller documents where its blend curve runs in joint space."""
     r = plan.robot
     assert r is not None
+    if params.blend > 0:
+        log.warning(
+            "the program of a plan with a robot stops exactly at every joint target: blend "
+            "%g mm is not used (a blend would leave the checked joint path)",
+            params.blend,
+        )
+        params = dataclasses.replace(params, blend=0.0)
     tcp = TcpOf(plan)
     targets: dict[str, Target] = {}
     joints: dict[str, JointTarget] = {}
@@ -479,9 +491,8 @@ def build_arm_program(
                 break
             name = f"jL{m}_{i}"
             joints[name] = JointTarget(name, path[i].copy(), f"leg {leg.from_id}-{leg.to_id}")
-            at_stop = i == last
-            note = f"to joint {leg.to_id}" if at_stop else ""
-            steps.append(Step("axes", name, zone=not at_stop, comment=note, speed="leg"))
+            note = f"to joint {leg.to_id}" if i == last else ""
+            steps.append(Step("axes", name, comment=note, speed="leg"))
         if leg.to_id != "home":
             closing = plan.closed and m == len(plan.legs)
             if not closing:
