@@ -11,10 +11,11 @@ medians over the solved queries, of planning time (search only), total time (sea
 / simplification) and path length in rad.
 
 With ``--arm`` (one run each, slow): the arm's joint-space legs of whole plans on a flange
-(a 25 mm flange out of a box section, 1.2 m long, 25 welds 48 mm apart along it, as in the
-arm's tests but longer), the KUKA KR 210 at ``-1400,0,-600,0`` with the point torch and with
-the C-gun: legs the TCP guide proves, legs that need RRT-Connect, unproven legs, and the
-legs stage's time.
+(a flange out of a box section, 1.2 m long, 25 welds 48 mm apart along it, as in the arm's
+tests but longer: 60 mm wide for the point torch, whose body clears the section's wall 30 mm
+from the welds, and 25 mm for the C-gun), the KUKA KR 210 at ``-1400,0,-600,0`` with the
+point torch and with the C-gun: legs the TCP guide proves, legs that need RRT-Connect,
+unproven legs, and the legs stage's time.
 
 With ``--arm-rrt`` (only this part; its own section "arm-rrt"): both planners on the same
 arm problem: the KR 210 swinging axis 1 from -0.6 to 0.6 rad (the others at -1.2, 1.4, 0,
@@ -161,15 +162,18 @@ def arm_rows() -> tuple[list[str], list[list[object]]]:
     from weldpath.pipeline.gun import GunParams
 
     folder = Path(tempfile.mkdtemp())
-    tri = flange()
-    trimesh.Trimesh(**trimesh.triangles.to_kwargs(tri), process=False).export(folder / "f.stl")
     ys = np.linspace(-576.0, 576.0, 25)
     lines = [f"w{i},0,{y},0,0,0,1" for i, y in enumerate(ys)]
     (folder / "j.csv").write_text("id,x,y,z,nx,ny,nz\n" + "\n".join(lines) + "\n")
-    work = load_workpiece([folder / "f.stl"])
     joints = weldpath.read_joints(folder / "j.csv")
     rows = []
-    for tool in ("torch", "c-gun"):
+    # the flange 60 mm wide for the torch (its body, 15 mm round, clears the box section's wall
+    # 30 mm from the welds, as in tests/pipeline/test_arm_plan.py), 25 mm for the C-gun
+    for tool, width in (("torch", 60.0), ("c-gun", 25.0)):
+        tri = flange(width=width)
+        mesh = trimesh.Trimesh(**trimesh.triangles.to_kwargs(tri), process=False)
+        mesh.export(folder / f"f{width:g}.stl")
+        work = load_workpiece([folder / f"f{width:g}.stl"])
         params = PlanParams(
             legs=LegParams(cache=False),
             arm=ArmParams("kr210", base=(-1400.0, 0.0, -600.0, 0.0)),
@@ -444,7 +448,8 @@ def main() -> None:
         arm_table = markdown_table(*arm_rows())
         print(arm_table)
         arm_table = (
-            "\n`--arm`: whole plans on a 1.2 m flange (25 welds 48 mm apart), KR 210 at "
+            "\n`--arm`: whole plans on a 1.2 m flange (25 welds 48 mm apart; 60 mm wide for "
+            "the torch, 25 mm for the C-gun), KR 210 at "
             "`-1400,0,-600,0`; one run each (legs stage: guide, proofs on the arm's collision "
             "scene, RRT-Connect, times).\n\n" + arm_table + "\n"
         )
