@@ -7,6 +7,7 @@ from the hole, so the straight segment is blocked and every path must thread the
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -110,6 +111,24 @@ def test_rrt_connect_is_deterministic_under_a_seed(solved: object) -> None:
     assert again.iterations == solved.iterations
     other = rrt_connect(START, GOAL, LOWER, UPPER, Toy(), np.random.default_rng(9))
     assert other.success and not np.array_equal(other.path, solved.path)
+
+
+def test_restarts_cut_the_heavy_tail() -> None:
+    """Seed 10 grows trees that miss the hole for tens of thousands of iterations (27,416 in
+    the bench's 10 s); grown again from their roots after 2000 iterations, the trees thread
+    it soon after, validly, the same way under the same seed. The random stream does not
+    depend on the trees, so a restart every 1000 iterations is at the same trees and stream
+    position at 2000 and finds the same path."""
+    no = RRTParams(iterations=6000, restart=None, shortcut_iterations=0)
+    assert not rrt_connect(START, GOAL, LOWER, UPPER, Toy(), np.random.default_rng(10), no).success
+    every = RRTParams(iterations=6000, restart=2000, shortcut_iterations=0)
+    r = rrt_connect(START, GOAL, LOWER, UPPER, Toy(), np.random.default_rng(10), every)
+    assert r.success and 2000 < r.iterations < 4000 and dense_valid(r.path)
+    again = dataclasses.replace(every, restart=1000)
+    other = rrt_connect(START, GOAL, LOWER, UPPER, Toy(), np.random.default_rng(10), again)
+    np.testing.assert_array_equal(other.path, r.path)
+    with pytest.raises(ParameterError):
+        RRTParams(restart=0)
 
 
 def test_rrt_connect_refuses_invalid_ends_and_reports_failure() -> None:

@@ -40,6 +40,10 @@ class ArmLegParams:
         machine; a number of seconds adds a wall-time limit per RRT query), at most 100 random
         shortcuts per leg, ending after 15 in a row without a gain, and at most 100 segment
         checks for the whole shortcut pass (random shortcuts and the greedy pass).
+    restart
+        RRT-Connect's restart (:class:`~weldpath.robot.motion.rrt.RRTParams`: both trees grown
+        again every 2000 iterations, which cuts the heavy tail of its search times; the
+        default 1500 iterations per leg never reach it).
     ramp_s
         Seconds to full speed per axis for robots without acceleration limits (0.5,
         :mod:`weldpath.robot.motion.timing`).
@@ -65,6 +69,7 @@ class ArmLegParams:
     shortcut_patience: int = 15
     ramp_s: float = 0.5
     workers: int | None = None
+    restart: int | None = 2000
 
     def __post_init__(self) -> None:
         check_types(self)
@@ -96,6 +101,7 @@ class ArmLegParams:
             self.shortcut_iterations,
             self.shortcut_checks,
             self.shortcut_patience,
+            self.restart,
         )
 
     @property

@@ -99,6 +99,15 @@ class RRTParams:
     shortcut_patience
         Random attempts in a row without a gain after which the random part stops
         (default 15).
+    restart
+        Iterations after which both trees are dropped and grown again from their roots, with
+        the same random stream (default 2000; ``None``: never). RRT's search times in narrow
+        passages are heavy-tailed, and restarts cut the tail (Wedge and Branicky 2008, "On
+        heavy-tailed runtimes and restarts in rapidly-exploring random trees"). Measured on
+        the narrow-hole toy of ``benchmarks/bench_arm_legs.py`` with a 10 s budget: 17 of 20
+        seeds without restarts (the other three still searching after 27,000-33,000
+        iterations), 20 of 20 with a restart every 2,000, the slowest in 0.8 s. The arm's
+        legs (1,500 iterations) never reach it.
     """
 
     step: float = 0.1
@@ -108,9 +117,12 @@ class RRTParams:
     shortcut_iterations: int = 100
     shortcut_checks: int = 100
     shortcut_patience: int = 15
+    restart: int | None = 2000
 
     def __post_init__(self) -> None:
         check_types(self)
+        if self.restart is not None and self.restart < 1:
+            raise ParameterError(f"rrt restart must be >= 1 (or unset), got {self.restart}")
         if not 0 < self.step <= math.pi:
             raise ParameterError(f"rrt step must be in (0, pi] rad, got {self.step}")
         if not 0 <= self.goal_bias <= 1:
@@ -267,6 +279,10 @@ def rrt_connect(
     found: np.ndarray | None = None
     it = 0
     while it < p.iterations and time.perf_counter() < deadline:
+        if p.restart is not None and it and it % p.restart == 0:  # (the tail: p.restart)
+            log.debug("rrt-connect: restart after %d iterations", it)
+            trees = [_Tree(a0, 1024), _Tree(b0, 1024)]
+            from_start = trees[0]
         it += 1
         grow, other = trees[0], trees[1]
         target = other.q[0] if rng.random() < p.goal_bias else rng.uniform(lo, hi)
