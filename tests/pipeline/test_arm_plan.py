@@ -287,9 +287,9 @@ def test_a_gun_on_the_arm(scene: Path, tmp_path: Path) -> None:
     # pose, so the gun turns little between neighbours on the flange and every leg is proven
     # (nearest the gun's own choice instead: turns of 170 degrees at w0 -> w1 and w3 -> w4,
     # and those two legs unproven)
-    turned = {q.id: matrix_of_quaternion(q.quaternion) for q in p.poses}
+    rot = {q.id: matrix_of_quaternion(q.quaternion) for q in p.poses}
     for a, b in zip(p.sequence, p.sequence[1:]):
-        assert rotation_angle_deg(turned[a], turned[b][None])[0] <= 20.0, (a, b)
+        assert rotation_angle_deg(rot[a], rot[b][None])[0] <= 20.0, (a, b)
     assert p.robot.unproven_legs == ()
     on_guide = 0
     model = load_robot("kr210")
