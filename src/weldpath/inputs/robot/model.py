@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 N_AXES = 6
 
@@ -89,23 +90,17 @@ class RobotModel:
 
     def joint_frames(self, q: np.ndarray) -> np.ndarray:
         """Frames (..., 7, 4, 4) of the six moved links and the flange in ``base_link``, for
-        joint vectors ``q`` (..., 6)."""
+        joint vectors ``q`` (..., 6): ``T_i = T_{i-1} origin_i R(axis_i, q_i)``, then the
+        tip. Compiled (:func:`_chain_frames`): the arm's collision proofs ask it for a few
+        joint vectors at a time, tens of thousands of times per plan, where NumPy's
+        per-call overhead was most of the cost (about 180 us a call, against a few us)."""
         q = np.asarray(q, dtype=np.float64)
         if q.shape[-1:] != (N_AXES,):
             raise ValueError(f"joint vectors must have 6 values, got shape {q.shape}")
-        rot = axis_rotations(self.axes, q)  # (..., 6, 3, 3)
         batch = q.shape[:-1]
-        out = np.empty((*batch, N_AXES + 1, 4, 4))
-        t = np.broadcast_to(np.eye(4), (*batch, 4, 4)).copy()
-        for i in range(N_AXES):
-            t = t @ self.origins[i]
-            r = np.zeros((*batch, 4, 4))
-            r[..., :3, :3] = rot[..., i, :, :]
-            r[..., 3, 3] = 1.0
-            t = t @ r
-            out[..., i, :, :] = t
-        out[..., N_AXES, :, :] = t @ self.tip
-        return out
+        flat = np.ascontiguousarray(q.reshape(-1, N_AXES))
+        out = _chain_frames(self.origins, self.axes, self.tip, flat)
+        return out.reshape(*batch, N_AXES + 1, 4, 4)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """The flange pose(s) (..., 4, 4) in ``base_link`` (mm) for joint vectors (..., 6)."""
@@ -124,3 +119,56 @@ class RobotModel:
         """World unit axes (..., 6, 3) of the joints."""
         f = self.joint_frames(q)[..., :N_AXES, :3, :3]
         return np.einsum("...kij,kj->...ki", f, self.axes)
+
+
+@njit(cache=True)
+def _chain_frames(
+    origins: np.ndarray, axes: np.ndarray, tip: np.ndarray, q: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """(m, 7, 4, 4): :meth:`RobotModel.joint_frames` of the (m, 6) joint vectors ``q``; the
+    rotations by Rodrigues' formula ``I + sin(q) K + (1 - cos(q)) K^2`` of
+    :func:`axis_rotations` (``K`` the axis' cross-product matrix)."""
+    m = q.shape[0]
+    out = np.empty((m, N_AXES + 1, 4, 4))
+    t = np.empty((4, 4))
+    u = np.empty((4, 4))
+    r = np.empty((3, 3))
+    for j in range(m):
+        for a in range(4):
+            for b in range(4):
+                t[a, b] = 1.0 if a == b else 0.0
+        for i in range(N_AXES):
+            for a in range(4):  # u = t @ origins[i]
+                for b in range(4):
+                    u[a, b] = (
+                        t[a, 0] * origins[i, 0, b]
+                        + t[a, 1] * origins[i, 1, b]
+                        + t[a, 2] * origins[i, 2, b]
+                        + t[a, 3] * origins[i, 3, b]
+                    )
+            x, y, z = axes[i, 0], axes[i, 1], axes[i, 2]
+            s, c = np.sin(q[j, i]), np.cos(q[j, i])
+            v = 1.0 - c
+            r[0, 0] = 1.0 + v * (-z * z - y * y)
+            r[0, 1] = -s * z + v * (x * y)
+            r[0, 2] = s * y + v * (x * z)
+            r[1, 0] = s * z + v * (x * y)
+            r[1, 1] = 1.0 + v * (-z * z - x * x)
+            r[1, 2] = -s * x + v * (y * z)
+            r[2, 0] = -s * y + v * (x * z)
+            r[2, 1] = s * x + v * (y * z)
+            r[2, 2] = 1.0 + v * (-y * y - x * x)
+            for a in range(4):  # t = u @ [[r, 0], [0, 1]]
+                for b in range(3):
+                    t[a, b] = u[a, 0] * r[0, b] + u[a, 1] * r[1, b] + u[a, 2] * r[2, b]
+                t[a, 3] = u[a, 3]
+            out[j, i] = t
+        for a in range(4):
+            for b in range(4):
+                out[j, N_AXES, a, b] = (
+                    t[a, 0] * tip[0, b]
+                    + t[a, 1] * tip[1, b]
+                    + t[a, 2] * tip[2, b]
+                    + t[a, 3] * tip[3, b]
+                )
+    return out
