@@ -603,24 +603,25 @@ def _approach_configurations(
     rule = GunRule(stage.scene, zones)
     qs = reach.q[reach.candidate == candidate]
     rng = np.random.default_rng(0)  # (unused: a free end is followed by the guide only)
-    mask = np.array(
-        [
-            plan_joint_leg(
-                stage.kin,
-                stage.placement,
-                rows,
-                (True, False),
-                q,
-                None,
-                rule,
-                rng,
-                stage.params.legs,
-            ).path
-            is not None
-            for q in qs
-        ],
-        dtype=bool,
-    )
+    # Turn variants (an axis 2 pi apart) put every link in the same place: a variant's path is
+    # the proven path of the first of its kind moved by the same whole turns, proven with it
+    # (the same poses) when inside the joint limits; otherwise it is followed on its own.
+    kind = np.round(np.mod(qs + math.pi, 2.0 * math.pi) - math.pi, 9)
+    proven: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    mask = np.zeros(len(qs), dtype=bool)
+    for i, q in enumerate(qs):
+        key = kind[i].tobytes()
+        if key in proven:
+            q0, path0 = proven[key]
+            if stage.kin.model.within_limits(path0 + (q - q0)).all():
+                mask[i] = True
+                continue
+        path = plan_joint_leg(
+            stage.kin, stage.placement, rows, (True, False), q, None, rule, rng, stage.params.legs
+        ).path
+        mask[i] = path is not None
+        if path is not None:
+            proven.setdefault(key, (q, path))
     return mask, move
 
 
