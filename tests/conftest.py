@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -10,6 +11,13 @@ import trimesh
 from hypothesis import HealthCheck, settings
 
 from weldpath.inputs import Joint, Workpiece
+
+# The suite writes bytecode whatever the environment says. With PYTHONDONTWRITEBYTECODE set
+# (as on some CI machines) every CLI subprocess compiles weldpath from source and every pytest
+# worker rewrites every test module again: tests/cli took 68-72 s instead of 50-57 s, back to
+# back on 2 cores. Popped here, before the workers and the subprocesses start.
+sys.dont_write_bytecode = False
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 
 def plate_workpiece(size: float = 100.0, thickness: float = 4.0) -> Workpiece:
