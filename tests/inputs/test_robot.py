@@ -46,6 +46,13 @@ def test_fk_equals_yourdfpy(name: str) -> None:
             ref = np.array(urdf.get_transform(link, model.base_link))
             ref[:3, 3] *= 1000.0
             np.testing.assert_allclose(f[k], ref, atol=1e-9)
+    # any batch shape (the compiled chain works on rows): a (2, 5) batch is its rows', and one
+    # joint vector gives one chain
+    np.testing.assert_array_equal(
+        model.joint_frames(qs.reshape(2, 5, 6)), frames.reshape(2, 5, 7, 4, 4)
+    )
+    np.testing.assert_array_equal(model.joint_frames(qs[3]), frames[3])
+    np.testing.assert_array_equal(model.fk(qs), frames[:, -1])
 
 
 @pytest.mark.parametrize("name", BUILTIN_ROBOTS)

@@ -17,18 +17,6 @@ from numba import njit
 N_AXES = 6
 
 
-def axis_rotations(axes: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 6, 3, 3) about the unit ``axes`` (6, 3) by angles ``q`` (..., 6)."""
-    k = np.zeros((N_AXES, 3, 3))
-    x, y, z = axes[:, 0], axes[:, 1], axes[:, 2]
-    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -z, y, -x
-    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = z, -y, x
-    k2 = k @ k
-    s = np.sin(q)[..., None, None]
-    c = np.cos(q)[..., None, None]
-    return np.eye(3) + s * k + (1.0 - c) * k2
-
-
 @dataclass(frozen=True, eq=False)
 class RobotModel:
     """The kinematic chain of a 6-revolute-axis arm.
@@ -93,7 +81,7 @@ class RobotModel:
         joint vectors ``q`` (..., 6): ``T_i = T_{i-1} origin_i R(axis_i, q_i)``, then the
         tip. Compiled (:func:`_chain_frames`): the arm's collision proofs ask it for a few
         joint vectors at a time, tens of thousands of times per plan, where NumPy's
-        per-call overhead was most of the cost (about 180 us a call, against a few us)."""
+        per-call overhead was most of the cost (117 us a call for 7 joint vectors, now 10 us)."""
         q = np.asarray(q, dtype=np.float64)
         if q.shape[-1:] != (N_AXES,):
             raise ValueError(f"joint vectors must have 6 values, got shape {q.shape}")
@@ -125,9 +113,9 @@ class RobotModel:
 def _chain_frames(
     origins: np.ndarray, axes: np.ndarray, tip: np.ndarray, q: np.ndarray
 ) -> np.ndarray:  # pragma: no cover - compiled
-    """(m, 7, 4, 4): :meth:`RobotModel.joint_frames` of the (m, 6) joint vectors ``q``; the
-    rotations by Rodrigues' formula ``I + sin(q) K + (1 - cos(q)) K^2`` of
-    :func:`axis_rotations` (``K`` the axis' cross-product matrix)."""
+    """(m, 7, 4, 4): :meth:`RobotModel.joint_frames` of the (m, 6) joint vectors ``q``; each
+    joint's rotation by Rodrigues' formula ``I + sin(q) K + (1 - cos(q)) K^2`` (``K`` the unit
+    axis' cross-product matrix), written out."""
     m = q.shape[0]
     out = np.empty((m, N_AXES + 1, 4, 4))
     t = np.empty((4, 4))
