@@ -43,7 +43,7 @@ def test_tsplib_within_one_percent(name: str) -> None:
 
 @pytest.mark.parametrize("name", sorted(TSPLIB_OPTIMA))
 def test_default_reaches_the_tsplib_optimum(name: str) -> None:
-    """The 3-opt + Lin-Kernighan search finds the proven optimum of eil51, berlin52, st70."""
+    """The default search finds the proven optimum of eil51, berlin52, st70."""
     res = _default_run(name)
     assert res.length == TSPLIB_OPTIMA[name]
 
@@ -74,6 +74,10 @@ def test_bad_parameters_are_rejected_by_name() -> None:
         {"lk_depth": 51},
         {"engine": "lkh"},
         {"patience": -1},
+        {"lk_width": 0},
+        {"global_every": -1},
+        {"restart_kicks": 0},
+        {"restart_after": 0},
     ]
     for bad in bad_values:
         with pytest.raises(ParameterError, match=next(iter(bad))):
@@ -151,7 +155,9 @@ def test_or_opt_engine_is_deterministic_under_seed(band: float) -> None:
 
 
 def test_or_opt_descent_ends_at_a_two_opt_and_or_opt_local_optimum() -> None:
-    """No kicks: no improving 2-opt or 1-3 node Or-opt move over the candidate lists is left."""
+    """No kicks: no improving 2-opt or 1-3 node Or-opt move over the candidate lists is left
+    (Or-opt moves that pass the gain criterion: joining the segment's end ``a`` to the
+    candidate ``c`` leaves a positive partial gain)."""
     p = random_problem(120, 8, closed=True)
     res = solve_sequence(p, "ils", {"kicks": 0, "engine": "or-opt"}, rng=0)
     d = np.asarray(p.dist)
@@ -173,7 +179,7 @@ def test_or_opt_descent_ends_at_a_two_opt_and_or_opt_local_optimum() -> None:
                 g0 = d[prev, a] + d[seg[-1], nxt] - d[prev, nxt]
                 for c in nb[a]:
                     for c2 in (t[(at[c] + 1) % n], t[(at[c] - 1) % n]):
-                        if c not in seg and c2 not in seg:
+                        if c not in seg and c2 not in seg and g0 - d[a, c] > 1e-9:
                             assert g0 - d[a, c] + d[c, c2] - d[seg[-1], c2] <= 1e-9
 
 
@@ -195,13 +201,40 @@ def test_patience_stops_a_stalled_search_reproducibly() -> None:
     assert full.stats["stopped_by"] == "kicks" and full.stats["kicks"] == 8000
 
 
-def test_restart_after_a_stall_is_never_worse_and_reproducible() -> None:
+def test_walk_restarts_are_counted_reproducible_and_keep_the_best() -> None:
     p = random_problem(200, 7, closed=True)
-    params = {"kicks": 30_000, "patience": 3000, "chunk": 1000}
-    stop = solve_sequence(p, "ils", params, rng=2)
-    assert stop.stats["stopped_by"] == "stall"
-    again = solve_sequence(p, "ils", {**params, "restart": True}, rng=2)
-    assert again.length <= stop.length + 1e-9
-    assert again.stats["stopped_by"] == "kicks" and again.stats["kicks"] == 30_000
-    assert again.order == solve_sequence(p, "ils", {**params, "restart": True}, rng=2).order
-    assert list(again.history) == sorted(again.history, reverse=True)  # best so far
+    params = {"kicks": 6000, "patience": 0, "restart_after": 300}
+    a = solve_sequence(p, "ils", params, rng=2)
+    assert int(a.stats["restarts"]) > 0 and a.stats["stopped_by"] == "kicks"
+    b = solve_sequence(p, "ils", params, rng=2)
+    assert (a.order, a.stats) == (b.order, b.stats)
+    assert list(a.history) == sorted(a.history, reverse=True)  # best so far
+    assert a.length == pytest.approx(a.history[-1])  # the best tour is the one returned
+    off = solve_sequence(p, "ils", {**params, "restart": False}, rng=2)
+    assert off.stats["restarts"] == 0
+
+
+def test_or_opt_engine_is_the_same_search_without_three_opt_moves() -> None:
+    """``engine = "or-opt"`` (the former separate kernel's name) selects the 2-opt + Or-opt
+    move set of the one kernel; the same kicks and seed give the same tour as the default
+    engine with those moves switched off."""
+    p = random_problem(150, 3, closed=True)
+    kw: dict[str, Any] = {"kicks": 3000, "max_segment": 20}
+    orr = solve_sequence(p, "ils", {**kw, "engine": "or-opt", "block": 20}, rng=4)
+    assert orr.stats["three_opt"] is False and orr.stats["lk_depth"] == 0 and orr.stats["or_opt"]
+    same = solve_sequence(p, "ils", {**kw, "three_opt": False}, rng=4)
+    assert same.order == orr.order
+
+
+@pytest.mark.parametrize(("start", "closed"), [(None, False), (3, False), (None, True), (3, True)])
+def test_kernel_finds_the_held_karp_optimum_of_small_instances(
+    start: int | None, closed: bool
+) -> None:
+    """Brute force: on 11-13 node instances (metric and not) of every route shape the kernel
+    alone (no exact shortcut) ends on the Held-Karp optimum."""
+    for seed in range(3):
+        for metric in (True, False):
+            p = random_problem(11 + seed, seed, start=start, closed=closed, metric=metric)
+            opt = solve_sequence(p, "exact").length
+            res = solve_sequence(p, "ils", {"exact_below": 0, "kicks": 3000}, rng=seed)
+            assert res.length == pytest.approx(opt, rel=1e-9, abs=1e-9), (seed, metric)
