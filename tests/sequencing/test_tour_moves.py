@@ -344,3 +344,20 @@ def test_kicked_search_improves_a_local_optimum() -> None:
     )
     assert better > 0 and fs[0] < start
     assert abs(route_length(d, best, True) - fs[0]) <= 1e-9
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 40), st.integers(1, 12), st.integers(0, 2**32 - 1), st.integers(1, 6))
+def test_neighbour_lists_are_a_stable_sort_of_each_row(
+    n: int, k: int, seed: int, levels: int
+) -> None:
+    """The k nearest other nodes, nearest first, ties by lowest index (few distinct values,
+    so many ties), never the node itself."""
+    a = np.random.default_rng(seed).integers(0, levels, (n, n)).astype(np.float64)
+    d = np.triu(a, 1) + np.triu(a, 1).T
+    got = tm.neighbour_lists(d, k)
+    for i in range(n):
+        row = d[i].copy()
+        row[i] = np.inf
+        want = [j for j in np.argsort(row, kind="stable") if j != i][: min(k, n - 1)]
+        assert got[i].tolist() == want

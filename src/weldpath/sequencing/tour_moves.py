@@ -52,15 +52,32 @@ _ROT = 1
 
 @njit(cache=True)
 def neighbour_lists(d: np.ndarray, k: int) -> np.ndarray:  # pragma: no cover
-    """The ``k`` nearest other nodes of every node, nearest first."""
+    """The ``k`` nearest other nodes of every node, nearest first (ties: lowest index).
+
+    One pass over each row keeping the ``k`` best in insertion order: O(n k) per row instead
+    of a full sort, with the same lists as a stable argsort.
+    """
     n = d.shape[0]
     k = min(k, n - 1)
     out = np.empty((n, k), dtype=np.int64)
+    best = np.empty(k, dtype=np.float64)
     for a in range(n):
-        row = d[a].copy()
-        row[a] = np.inf
-        idx = np.argsort(row, kind="mergesort")
-        out[a] = idx[:k]
+        m = 0
+        for j in range(n):
+            if j == a:
+                continue
+            x = d[a, j]
+            if m == k and x >= best[k - 1]:
+                continue
+            q = m if m < k else k - 1  # the slot freed (or the last one, pushed out)
+            while q > 0 and best[q - 1] > x:  # after any equal one: stable
+                best[q] = best[q - 1]
+                out[a, q] = out[a, q - 1]
+                q -= 1
+            best[q] = x
+            out[a, q] = j
+            if m < k:
+                m += 1
     return out
 
 
