@@ -93,9 +93,7 @@ def elkai_tour(dist: np.ndarray) -> list[int] | None:
     return [int(x) for x in tour[:-1]]
 
 
-#: the ILS before issue 18's stall stop: the same search, run to the end of its kick budget
-OLD_ILS = ILSParams(patience=0)
-#: the classic fast recipe: 2-opt + Or-opt, don't-look bits, block double bridges
+#: the classic fast recipe in the same search: 2-opt + Or-opt moves only (no 3-opt, no LK)
 OR_OPT = ILSParams(engine="or-opt")
 
 
@@ -113,11 +111,7 @@ def tsplib_section(seeds: int, peer_s: float, names: list[str]) -> str:
         k = min(seeds, 3) if big else seeds
         solvers: dict[str, tuple[Callable[[int], float], int]] = {
             "ils (default)": (lambda s, p=p: solve_sequence(p, "ils", rng=s).length, k),
-            "ils before (whole kick budget, no stall stop)": (
-                lambda s, p=p: solve_sequence(p, "ils", OLD_ILS, rng=s).length,
-                k,
-            ),
-            "ils engine or-opt (2-opt + Or-opt, block double bridges)": (
+            "ils engine or-opt (2-opt + Or-opt moves only, same kicks)": (
                 lambda s, p=p: solve_sequence(p, "ils", OR_OPT, rng=s).length,
                 k,
             ),
@@ -297,12 +291,13 @@ def main() -> None:
     paper = paper_section(10 if args.quick else 30)
     print(paper)
     body = (
-        f"Load average when the run started: {load:.1f} on {os.cpu_count()} cores.\n\n"
+        f"Load average when the run started: {load:.1f} on {os.cpu_count()} cores "
+        f"({os.getloadavg()[0]:.1f} when it ended).\n\n"
         + "### TSPLIB (closed tours, nint edges, gap to the proven optimum)\n\n"
         + "Optima 426 / 7542 / 675 / 259045 / 378032. Medians over seeds 0.. (5 runs, 3 on the "
-        + "two large instances); `ils before` is the previous default (the same search run to "
-        + "the end of its kick budget, `patience = 0`) and `engine or-opt` the classic 2-opt + "
-        + "Or-opt recipe, run in the same process for a side-by-side comparison.\n\n"
+        + "two large instances); `engine or-opt` is the same search with the classic 2-opt + "
+        + "Or-opt moves only. Every solver runs in the same process, one after the other, for a "
+        + "side-by-side comparison; times are wall seconds on the shared machine.\n\n"
         + tsp
         + "\n\n### Scaling: random uniform points in a 1000 x 1000 square, closed tours\n\n"
         + "fast-tsp and OR-Tools get the wall time ILS used (rounded, at least 1 s).\n\n"
