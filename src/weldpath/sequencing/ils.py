@@ -62,10 +62,10 @@ class ILSParams:
     when the problem gives an ``initial`` order to start from (the matrix changed little since
     that order was found).
 
-    Moves. ``neighbours``: candidate list length (10: as good as 8 per kick and better per
-    second on pr1002). ``or_opt``: try moving segments of 1-3 nodes (either orientation) after
+    Moves. ``neighbours``: candidate list length (10: better than 8 on pr1002 at the same
+    time). ``or_opt``: try moving segments of 1-3 nodes (either orientation) after
     2-opt. ``three_opt``: add the Lin-Kernighan move; ``lk_depth``: its most 3-opt steps
-    (0 or 1: plain sequential 3-opt; 6 measured best of 1-10 at equal time); ``lk_width``:
+    (0 or 1: plain sequential 3-opt; 6: better than 1-5 on pr1002, 10 no better); ``lk_width``:
     candidates scanned by its steps after the first. ``engine``: one of :data:`ENGINES`;
     ``or-opt`` switches the 3-opt and Lin-Kernighan moves off and kicks blocks of up to
     ``block`` nodes.

@@ -636,7 +636,7 @@ def lk_move(
     closes into a shorter tour is applied and ends the move. Otherwise the step with the
     largest open gain is applied, provided that gain exceeds the edge from t6 to its nearest
     candidate (else no next step can keep it positive), and the move continues from
-    (t1, t6); an edge the move added is not broken again, nor a broken one added. Steps after
+    (t1, t6); a continuation breaks no edge the move added and adds none it broke. Steps after
     the first scan the ``width`` nearest candidates only. A move that ends without a gain is
     undone through the journal, so the tour improves by the gain returned or is unchanged
     (0). The nodes of the changed edges go into ``out[:cnt[0]]``.
