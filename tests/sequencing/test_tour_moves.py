@@ -193,7 +193,9 @@ def test_journal_undoes_any_sequence_of_moves_and_kicks(s: State, picks: list[in
                 s.d, s.nb, s.nbd, s.t, s.pos, s.w, a, EPS, s.buf, s.wbuf, s.jour, s.jn, out
             )
         else:
-            l1, l2, l3 = 1 + x % 4, 1 + (x // 4) % 4, (x // 16) % 4
+            # (the kernel's own rule: l1, l2 >= 1, l3 >= 0, l1 + l2 + l3 + 2 <= n)
+            room = (n - 2) // 3
+            l1, l2, l3 = 1 + x % room, 1 + (x // room) % room, (x // room**2) % (room + 1)
             tm.segment_kick(s.d, s.t, s.pos, s.w, a, l1, l2, l3, s.buf, s.wbuf, s.jour, s.jn, out)
         assert s.valid()
     s.undo()

@@ -424,8 +424,10 @@ def segment_kick(
     out: np.ndarray,
 ) -> float:  # pragma: no cover
     """Kick after position ``i``: blocks B, C, D of ``l1``, ``l2``, ``l3`` nodes become D C B
-    (a double bridge; with ``l3 = 0`` B and C swap, a 3-change). Returns the length change;
-    the end nodes of the changed edges go into ``out[:8]``."""
+    (a double bridge; with ``l3 = 0`` B and C swap, a 3-change). Needs ``l1, l2 >= 1``,
+    ``l3 >= 0`` and ``l1 + l2 + l3 + 2 <= n`` (the callers check it; longer blocks overlap and
+    the journal could not undo the kick). Returns the length change; the end nodes of the
+    changed edges go into ``out[:8]``."""
     n = t.shape[0]
     o = out
     o[0] = t[i % n]
