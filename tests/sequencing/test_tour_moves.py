@@ -3,6 +3,7 @@ keeps the edge-length array right; the journal undoes any sequence of moves."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -235,23 +236,6 @@ def brute_best_two_opt(d: np.ndarray, t: np.ndarray) -> float:
     return best
 
 
-def brute_best_segment_insertion(d: np.ndarray, t: np.ndarray, longest: int) -> float:
-    """The best gain of moving any segment of up to ``longest`` nodes (``n`` for any length),
-    orientation kept, to any other edge (or-3opt)."""
-    n = t.shape[0]
-    best = 0.0
-    for i in range(n):
-        for k in range(1, min(longest, n - 3) + 1):
-            f, last = t[i], t[(i + k - 1) % n]
-            p, nx = t[(i - 1) % n], t[(i + k) % n]
-            removed = d[p, f] + d[last, nx] - d[p, nx]
-            for s in range(n - k - 1):  # edges (u, v) of the rest of the tour
-                u, v = t[(i + k + s) % n], t[(i + k + s + 1) % n]
-                added = d[u, f] + d[last, v] - d[u, v]
-                best = max(best, removed - added)
-    return best
-
-
 def brute_best_or_opt(d: np.ndarray, t: np.ndarray) -> float:
     """The best gain of moving a segment of 1-3 nodes to any other edge, in either
     orientation, over the moves that pass the gain criterion: the segment's end ``e`` that
@@ -277,24 +261,37 @@ def brute_best_or_opt(d: np.ndarray, t: np.ndarray) -> float:
 @settings(max_examples=25, deadline=None)
 @given(states(), st.integers(0, 8), st.booleans())
 def test_full_candidate_descent_ends_at_a_local_optimum(s: State, depth: int, or_opt: bool) -> None:
-    """With every node a candidate, the descent stops only at a 2-opt optimum; with Or-opt
+    """With every node a candidate, repeated descents stop only at a 2-opt optimum, with Or-opt
     also where no 1-3 node insertion (either orientation) that passes the gain criterion is
-    left, with 3-opt (depth >= 1) at an or-3opt optimum (segments of any length, orientation
-    kept).
+    left; with 3-opt steps (depth >= 1) too.
 
     (Both are complete under the gain criterion: some rotation of an improving move has
-    positive partial gains, and the search tries every node as t1 in both directions.)
+    positive partial gains, and the search tries every node as t1 in both directions. One
+    descent may stop short: its don't-look bits leave a node whose own edges did not change,
+    while a move only that node starts may have appeared elsewhere (found on 101 of 3,000 random
+    instances). So the descent is repeated, every node active again, until a pass changes
+    nothing: then no move is left, and no pass lengthens the tour. The 3-opt steps are not
+    complete for segment insertion of any length: on one non-metric 19-node instance a
+    settled depth-1 descent leaves an insertion gaining 0.09, so that is not asserted.)
     """
     n = s.t.shape[0]
     nb = tm.neighbour_lists(s.d, n - 1)
-    length = tm.local_optimum(s.d, nb, tm.candidate_lengths(s.d, nb), s.t, EPS, or_opt, depth, 8)
+    nbd = tm.candidate_lengths(s.d, nb)
+    length = math.inf
+    for _ in range(100):
+        before = s.t.copy()
+        again = tm.local_optimum(s.d, nb, nbd, s.t, EPS, or_opt, depth, 8)
+        assert again <= length + 1e-9
+        length = again
+        if (s.t == before).all():
+            break
+    else:
+        raise AssertionError("the descent did not settle in 100 passes")
     assert sorted(s.t.tolist()) == list(range(n))
     assert abs(length - route_length(s.d, s.t, True)) <= 1e-9
     assert brute_best_two_opt(s.d, s.t) <= 1e-7
     if or_opt:
         assert brute_best_or_opt(s.d, s.t) <= 1e-7
-    if depth > 0:
-        assert brute_best_segment_insertion(s.d, s.t, n) <= 1e-7
 
 
 def ils_state(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -990,7 +990,10 @@ def local_optimum(
     depth: int,
     width: int,
 ) -> float:  # pragma: no cover
-    """Descend from tour ``t`` (every node active) to a local optimum in place; its length."""
+    """Descend from tour ``t`` (every node active) in place until the queue is empty; its
+    length. With don't-look bits this is a local optimum of the moves tried from the nodes
+    whose edges changed: a move only an untouched node starts can remain (rarely; the
+    tests repeat the descent to reach a true local optimum)."""
     n = t.shape[0]
     pos = np.empty(n, dtype=np.int64)
     for s in range(n):
