@@ -88,6 +88,9 @@ STATE64 = np.dtype([("g", np.float64), ("parent", np.int64), ("mark", np.int64)]
 _BAND_CELLS = 0.5
 #: Columns of an open-list row: f, g, slot (exact in a float64 below 2**53).
 _HEAP_COLS = 3
+#: Rows per chunk of the pool (:func:`_q_push`): a band's rows are written and read in runs of
+#: this many consecutive rows.
+CHUNK = 64
 
 
 class CoarseGuide(NamedTuple):
@@ -120,10 +123,11 @@ class SearchArrays(NamedTuple):
 
     state: np.ndarray  #: (slots,) records g, parent slot, mark
     heap: np.ndarray  #: (capacity, 3) float64 rows (f, g, slot): binary heap of the current band
-    pool: np.ndarray  #: (capacity, 3) float64 rows waiting in a later band
-    link: np.ndarray  #: (capacity,) int64 next row of the same band (or of the free list)
-    head: np.ndarray  #: (MAX_BAND + 1,) int64 first pool row of each band, -1 if empty (all -1
-    #: between searches)
+    pool: np.ndarray  #: (CHUNK * chunks, 3) float64 rows waiting in a later band, by chunks
+    link: np.ndarray  #: (chunks, 2) int64 per chunk: next chunk of the same band (or of the
+    #: free list), rows used
+    head: np.ndarray  #: (MAX_BAND + 1,) int64 newest pool chunk of each band, -1 if empty (all
+    #: -1 between searches)
 
 
 class SearchResult(NamedTuple):
@@ -183,11 +187,15 @@ def _grown(rows: np.ndarray, need: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _grown_links(link: np.ndarray, need: int) -> np.ndarray:
-    """``link`` copied into an int64 array of at least ``need`` entries (twice as many)."""
-    out = np.empty(max(2 * link.shape[0], need), dtype=np.int64)
-    out[: link.shape[0]] = link
-    return out
+def _grown_pool(pool: np.ndarray, link: np.ndarray, need: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pool and its chunk links copied into arrays of at least ``need`` chunks (twice as
+    many)."""
+    chunks = max(2 * link.shape[0], need)
+    out = np.empty((chunks * CHUNK, _HEAP_COLS))
+    out[: pool.shape[0]] = pool
+    lo = np.empty((chunks, 2), dtype=np.int64)
+    lo[: link.shape[0]] = link
+    return out, lo
 
 
 @njit(cache=True, inline="always")
@@ -223,7 +231,7 @@ def _band(f: float, inv: float) -> int:
 
 
 #: Queue scalars kept in a small int64 array: rows in the heap, current band, last band used,
-#: first free pool row, pool rows used.
+#: first free pool chunk, pool chunks used.
 _SIZE, _BAND, _LAST, _FREE, _USED = 0, 1, 2, 3, 4
 
 
@@ -240,50 +248,75 @@ def _q_push(
     slot: int,
 ) -> None:
     """Add the row ``(f, g, slot)`` to the open list (the caller made room in ``heap`` and
-    ``pool``): into the heap if its band :func:`_band` is the current one or earlier, else
-    onto its band's list in the pool. Since the band never decreases with f, every row in a
-    later band comes after every row in the heap, so the heap's top is the open list's first
-    row in the total order."""
+    for a chunk in ``pool``): into the heap if its band :func:`_band` is the current one or
+    earlier, else into its band's newest chunk in the pool (a new chunk when that one is
+    full). Since the band never decreases with f, every row in a later band comes after
+    every row in the heap, so the heap's top is the open list's first row in the total order.
+    A band's rows lie in runs of :data:`CHUNK` consecutive rows, so writing them (a few bands
+    at a time) and reading them back at the refill stream through memory instead of jumping
+    from row to row."""
     b = _band(f, inv)
     if b <= qs[_BAND]:
         _push(heap, qs[_SIZE], f, g, slot)
         qs[_SIZE] += 1
         return
-    r = qs[_FREE]
-    if r >= 0:
-        qs[_FREE] = link[r]
-    else:
-        r = qs[_USED]
-        qs[_USED] = r + 1
+    c = head[b]
+    if c < 0 or link[c, 1] == CHUNK:
+        n = qs[_FREE]
+        if n >= 0:
+            qs[_FREE] = link[n, 0]
+        else:
+            n = qs[_USED]
+            qs[_USED] = n + 1
+        link[n, 0] = c
+        link[n, 1] = 0
+        head[b] = n
+        c = n
+    r = c * CHUNK + link[c, 1]
+    link[c, 1] += 1
     pool[r, 0] = f
     pool[r, 1] = g
     pool[r, 2] = slot
-    link[r] = head[b]
-    head[b] = r
     if b > qs[_LAST]:
         qs[_LAST] = b
 
 
 @njit(cache=True)
 def _q_refill(
-    heap: np.ndarray, pool: np.ndarray, link: np.ndarray, head: np.ndarray, qs: np.ndarray
+    heap: np.ndarray,
+    pool: np.ndarray,
+    link: np.ndarray,
+    head: np.ndarray,
+    qs: np.ndarray,
+    state: np.ndarray,
+    closed: int,
 ) -> np.ndarray:
-    """With the heap empty, move the next non-empty band's rows into it (their pool rows go
-    to the free list). Returns the heap (a larger array if it had to grow)."""
+    """With the heap empty, move the next non-empty band's live rows into it (its chunks go
+    to the free list). A row is dropped here when its node was expanded already or has
+    reached a smaller g since (``state``; the kernel would skip it when it surfaced, so the
+    order of expansions is the same): on an open map most rows of a band are such stale
+    copies (a node is improved several times before it is expanded), and each would cost a
+    pop from a heap of many thousands of rows. Returns the heap (a larger array if it had to
+    grow)."""
     while qs[_SIZE] == 0 and qs[_BAND] < qs[_LAST]:
         b = qs[_BAND] + 1
         qs[_BAND] = b
-        r = head[b]
+        c = head[b]
         head[b] = -1
-        while r >= 0:
-            if qs[_SIZE] == heap.shape[0]:
-                heap = _grown(heap, 0)
-            _push(heap, qs[_SIZE], pool[r, 0], pool[r, 1], int(pool[r, 2]))
-            qs[_SIZE] += 1
-            nr = link[r]
-            link[r] = qs[_FREE]
-            qs[_FREE] = r
-            r = nr
+        while c >= 0:
+            r0 = c * CHUNK
+            for r in range(r0, r0 + link[c, 1]):
+                v = int(pool[r, 2])
+                if state[v].mark == closed or state[v].g != pool[r, 1]:
+                    continue
+                if qs[_SIZE] == heap.shape[0]:
+                    heap = _grown(heap, 0)
+                _push(heap, qs[_SIZE], pool[r, 0], pool[r, 1], v)
+                qs[_SIZE] += 1
+            nc = link[c, 0]
+            link[c, 0] = qs[_FREE]
+            qs[_FREE] = c
+            c = nc
     return heap
 
 
@@ -507,7 +540,7 @@ def search(
     f_open = np.inf
     while True:
         if qs[_SIZE] == 0:
-            heap = _q_refill(heap, pool, link, head, qs)
+            heap = _q_refill(heap, pool, link, head, qs, state, closed)
             if qs[_SIZE] == 0:
                 break
         u = int(heap[0, 2])
@@ -538,9 +571,8 @@ def search(
         memo_cells += asked
         if qs[_SIZE] + 26 > heap.shape[0]:  # room for every neighbour
             heap = _grown(heap, qs[_SIZE] + 26)
-        if qs[_USED] + 26 > pool.shape[0]:
-            pool = _grown(pool, qs[_USED] + 26)
-            link = _grown_links(link, qs[_USED] + 26)
+        if qs[_USED] + 26 > link.shape[0]:  # a new chunk for every neighbour
+            pool, link = _grown_pool(pool, link, qs[_USED] + 26)
         gu = state[u].g
         pu = state[u].parent
         pi, pj, pk = slot_cell(pu, by, bz) if mode == LAZY_THETA else (0, 0, 0)
@@ -603,8 +635,8 @@ class _Workspace:
         self.arrays = SearchArrays(
             state,
             np.empty((1024, _HEAP_COLS)),
-            np.empty((1024, _HEAP_COLS)),
-            np.empty(1024, dtype=np.int64),
+            np.empty((64 * CHUNK, _HEAP_COLS)),
+            np.empty((64, 2), dtype=np.int64),
             np.full(MAX_BAND + 1, -1, dtype=np.int64),
         )
         self.stamp = 0
