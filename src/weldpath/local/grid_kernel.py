@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -48,6 +48,7 @@ from weldpath.environment.motion import (
     small_pages,
 )
 from weldpath.local.kernel_types import GridMotion
+from weldpath.util.prefetch import prefetch
 
 #: Search modes of the kernel.
 ASTAR6, ASTAR26, LAZY_THETA = 0, 1, 2
@@ -80,6 +81,14 @@ def _box_masks() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 _BOX, _END, _STEP = _box_masks()
+#: Numba's option that compiles a function without reference counting (``_nrt``).
+_NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
+#: Decorator of the helpers of the search's inner loop that only read and write the arrays
+#: they are given (they allocate nothing: the compiler refuses an allocation there). Compiled
+#: with reference counting, such a helper increments and decrements the count of every array
+#: it is passed, with atomic instructions, on every call, even once inlined: on the biw map
+#: those calls took 30 % of the search's time. ``forceinline`` lets LLVM inline it.
+_hot = njit(cache=True, forceinline=True, **_NO_REFCOUNTS)
 _CENTRE = 1 << 13  #: the cell itself in the 27-bit neighbourhood masks
 #: dtype of the per-slot search record (``parent`` int64 on grids of 2**31 slots or more).
 STATE = np.dtype([("g", np.float64), ("parent", np.int32), ("mark", np.int32)])
@@ -147,35 +156,42 @@ def move_set(mode: int) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _before(heap: np.ndarray, a: int, b: int) -> bool:
-    """Row ``a`` of the open list comes before row ``b``: smaller f, then larger g, then
-    smaller slot."""
-    if heap[a, 0] != heap[b, 0]:
-        return heap[a, 0] < heap[b, 0]
-    if heap[a, 1] != heap[b, 1]:
-        return heap[a, 1] > heap[b, 1]
-    return heap[a, 2] < heap[b, 2]
+def _before(f: float, g: float, x: float, fb: float, gb: float, xb: float) -> bool:
+    """The row ``(f, g, x)`` of the open list comes before the row ``(fb, gb, xb)``: smaller
+    f, then larger g, then smaller slot ``x``."""
+    if f != fb:
+        return f < fb
+    if g != gb:
+        return g > gb
+    return x < xb
 
 
-@njit(cache=True, inline="always")
-def _swap(heap: np.ndarray, a: int, b: int) -> None:
+@_hot
+def _move(heap: np.ndarray, to: int, frm: int) -> None:
     for c in range(_HEAP_COLS):
-        heap[a, c], heap[b, c] = heap[b, c], heap[a, c]
+        heap[to, c] = heap[frm, c]
 
 
-@njit(cache=True, inline="always")
+#: Children per node of the open list's heap: a 4-ary heap has half the levels of a binary
+#: one, and a node's children are adjacent rows (one or two cache lines).
+_ARITY = 4
+
+
+@_hot
 def _push(heap: np.ndarray, size: int, f: float, g: float, slot: int) -> None:
-    """Add a row at position ``size`` (the caller made room) and sift it up."""
-    heap[size, 0] = f
-    heap[size, 1] = g
-    heap[size, 2] = slot
+    """Add the row ``(f, g, slot)`` to a heap of ``size`` rows (the caller made room): rows
+    that come after it move down along its path to the root, and it fills the hole."""
+    x = float(slot)
     pos = size
     while pos > 0:
-        up = (pos - 1) >> 1
-        if not _before(heap, pos, up):
+        up = (pos - 1) // _ARITY
+        if not _before(f, g, x, heap[up, 0], heap[up, 1], heap[up, 2]):
             break
-        _swap(heap, pos, up)
+        _move(heap, pos, up)
         pos = up
+    heap[pos, 0] = f
+    heap[pos, 1] = g
+    heap[pos, 2] = x
 
 
 @njit(cache=True)
@@ -198,25 +214,42 @@ def _grown_pool(pool: np.ndarray, link: np.ndarray, need: int) -> tuple[np.ndarr
     return out, lo
 
 
-@njit(cache=True, inline="always")
-def _pop(heap: np.ndarray, size: int) -> None:
-    """Remove row 0 (read it first) from a heap of ``size`` rows."""
-    size -= 1
-    if size == 0:
-        return
-    for c in range(_HEAP_COLS):
-        heap[0, c] = heap[size, c]
+@_hot
+def _best_child(heap: np.ndarray, size: int, pos: int) -> int:
+    """The first in order of the children of row ``pos`` in a heap of ``size`` rows (-1 if
+    it has none)."""
+    first = _ARITY * pos + 1
+    if first >= size:
+        return -1
+    best = first
+    for c in range(first + 1, min(first + _ARITY, size)):
+        if _before(heap[c, 0], heap[c, 1], heap[c, 2], heap[best, 0], heap[best, 1], heap[best, 2]):
+            best = c
+    return best
+
+
+@_hot
+def _sift_down(heap: np.ndarray, size: int, f: float, g: float, x: float) -> None:
+    """Put the row ``(f, g, x)`` in place of row 0 of a heap of ``size`` rows: the first
+    child moves up into the hole until the row fits there."""
     pos = 0
     while True:
-        child = 2 * pos + 1
-        if child >= size:
+        best = _best_child(heap, size, pos)
+        if best < 0 or not _before(heap[best, 0], heap[best, 1], heap[best, 2], f, g, x):
             break
-        if child + 1 < size and _before(heap, child + 1, child):
-            child += 1
-        if not _before(heap, child, pos):
-            break
-        _swap(heap, pos, child)
-        pos = child
+        _move(heap, pos, best)
+        pos = best
+    heap[pos, 0] = f
+    heap[pos, 1] = g
+    heap[pos, 2] = x
+
+
+@_hot
+def _pop(heap: np.ndarray, size: int) -> None:
+    """Remove row 0 from a heap of ``size`` rows (the last row takes its place)."""
+    size -= 1
+    if size > 0:
+        _sift_down(heap, size, heap[size, 0], heap[size, 1], heap[size, 2])
 
 
 #: Band of a row: ``int(f * inv)``, capped (at a fixed value, so the band stays monotone in f)
@@ -231,11 +264,12 @@ def _band(f: float, inv: float) -> int:
 
 
 #: Queue scalars kept in a small int64 array: rows in the heap, current band, last band used,
-#: first free pool chunk, pool chunks used.
-_SIZE, _BAND, _LAST, _FREE, _USED = 0, 1, 2, 3, 4
+#: first free pool chunk, pool chunks used, and whether row 0 of the heap is the node being
+#: expanded (taken, but not yet removed: :func:`_q_push`).
+_SIZE, _BAND, _LAST, _FREE, _USED, _TAKEN = 0, 1, 2, 3, 4, 5
 
 
-@njit(cache=True, inline="always")
+@_hot
 def _q_push(
     heap: np.ndarray,
     pool: np.ndarray,
@@ -252,13 +286,20 @@ def _q_push(
     earlier, else into its band's newest chunk in the pool (a new chunk when that one is
     full). Since the band never decreases with f, every row in a later band comes after
     every row in the heap, so the heap's top is the open list's first row in the total order.
+    The first row into the heap while its top is the node being expanded replaces that row
+    (one sift down instead of a pop and a push: on an open map the successor that carries on
+    along a plateau of f is usually the next node, and then it stays at the top).
     A band's rows lie in runs of :data:`CHUNK` consecutive rows, so writing them (a few bands
     at a time) and reading them back at the refill stream through memory instead of jumping
     from row to row."""
     b = _band(f, inv)
     if b <= qs[_BAND]:
-        _push(heap, qs[_SIZE], f, g, slot)
-        qs[_SIZE] += 1
+        if qs[_TAKEN]:  # the first row into the heap takes the expanded node's place
+            _sift_down(heap, qs[_SIZE], f, g, float(slot))
+            qs[_TAKEN] = 0
+        else:
+            _push(heap, qs[_SIZE], f, g, slot)
+            qs[_SIZE] += 1
         return
     c = head[b]
     if c < 0 or link[c, 1] == CHUNK:
@@ -279,6 +320,38 @@ def _q_push(
     pool[r, 2] = slot
     if b > qs[_LAST]:
         qs[_LAST] = b
+
+
+@_hot
+def _refill_chunk(
+    heap: np.ndarray,
+    pool: np.ndarray,
+    link: np.ndarray,
+    qs: np.ndarray,
+    state: np.ndarray,
+    closed: int,
+    c: int,
+) -> None:
+    """Push the live rows of pool chunk ``c`` into the heap (the caller made room)."""
+    r0 = c * CHUNK
+    r1 = r0 + link[c, 1]
+    nc = link[c, 0]
+    if nc >= 0:  # the band's next chunk, while this one is read
+        for r in range(nc * CHUNK, (nc + 1) * CHUNK, 8):
+            prefetch(pool, r)
+    for r in range(r0, r1):  # their records, all at once
+        prefetch(state, int(pool[r, 2]))
+    n = r0
+    for r in range(r0, r1):  # the live rows to the front (no branch on the answer)
+        v = int(pool[r, 2])
+        live = (state[v].mark != closed) & (state[v].g == pool[r, 1])
+        pool[n, 0] = pool[r, 0]
+        pool[n, 1] = pool[r, 1]
+        pool[n, 2] = pool[r, 2]
+        n += 1 if live else 0
+    for r in range(r0, n):
+        _push(heap, qs[_SIZE], pool[r, 0], pool[r, 1], int(pool[r, 2]))
+        qs[_SIZE] += 1
 
 
 @njit(cache=True)
@@ -304,15 +377,9 @@ def _q_refill(
         c = head[b]
         head[b] = -1
         while c >= 0:
-            r0 = c * CHUNK
-            for r in range(r0, r0 + link[c, 1]):
-                v = int(pool[r, 2])
-                if state[v].mark == closed or state[v].g != pool[r, 1]:
-                    continue
-                if qs[_SIZE] == heap.shape[0]:
-                    heap = _grown(heap, 0)
-                _push(heap, qs[_SIZE], pool[r, 0], pool[r, 1], v)
-                qs[_SIZE] += 1
+            if qs[_SIZE] + CHUNK > heap.shape[0]:
+                heap = _grown(heap, qs[_SIZE] + CHUNK)
+            _refill_chunk(heap, pool, link, qs, state, closed, c)
             nc = link[c, 0]
             link[c, 0] = qs[_FREE]
             qs[_FREE] = c
@@ -343,7 +410,7 @@ def _heuristic(mode: int, di: int, dj: int, dk: int, cell: float) -> float:
     return cell * math.sqrt(a * a + b * b + c * c)
 
 
-@njit(cache=True, inline="always")
+@_hot
 def _guided(h: float, i: int, j: int, k: int, guide: CoarseGuide) -> float:
     """The heuristic ``h`` raised to the coarse-level distance of cell ``(i, j, k)``'s region
     to the goal (:mod:`weldpath.environment.coarse`); ``floor`` for regions the bounded coarse
@@ -357,7 +424,24 @@ def _guided(h: float, i: int, j: int, k: int, guide: CoarseGuide) -> float:
     return max(h, d)
 
 
-@njit(cache=True, inline="always")
+@_hot
+def _prefetch_node(
+    flat: np.ndarray, state: np.ndarray, w: int, by: int, bz: int, ny: int, nz: int
+) -> None:
+    """Prefetch what expanding the node in slot ``w`` reads: the nine rows of three cells
+    of its neighbourhood in ``flat`` (the flags, flattened) and in ``state`` (both ends of
+    each row, whose records may lie in two lines). Cells off the grid are clamped to it."""
+    wi, wj, wk = slot_cell(w, by, bz)
+    nx = flat.shape[0] // (ny * nz)
+    k0, k1 = max(wk - 1, 0), min(wk + 1, nz - 1)
+    for a in range(max(wi - 1, 0), min(wi + 2, nx)):
+        for b in range(max(wj - 1, 0), min(wj + 2, ny)):
+            prefetch(flat, (a * ny + b) * nz + wk)
+            prefetch(state, cell_slot(a, b, k0, by, bz))
+            prefetch(state, cell_slot(a, b, k1, by, bz))
+
+
+@_hot
 def _neighbourhood(flags: np.ndarray, i: int, j: int, k: int) -> tuple[int, int]:
     """27-bit masks of the traversable and of the NEAR cells around ``(i, j, k)`` (bit layout
     of :func:`_box_masks`; cells outside the grid are not traversable)."""
@@ -379,7 +463,7 @@ def _neighbourhood(flags: np.ndarray, i: int, j: int, k: int) -> tuple[int, int]
     return free, near
 
 
-@njit(cache=True, inline="always")
+@_hot
 def _legal_moves(
     motion: GridMotion, i: int, j: int, k: int, u: int, sel: int, free: int, near: int
 ) -> tuple[int, int]:
@@ -508,8 +592,9 @@ def search(
     by, bz = (ny + 7) >> 3, (nz + 7) >> 3
     mode, weight, use_guide = query.mode, query.weight, query.guided
     state, heap, pool, link, head = work.state, work.heap, work.pool, work.link, work.head
+    flat = flags.reshape(flags.size)
     inv = 1.0 / (_BAND_CELLS * cell)
-    qs = np.zeros(5, dtype=np.int64)
+    qs = np.zeros(6, dtype=np.int64)
     qs[_FREE] = -1
     opened = 2 * query.stamp
     closed = opened + 1
@@ -539,6 +624,10 @@ def search(
     stopped = False
     f_open = np.inf
     while True:
+        if qs[_TAKEN]:  # the last node taken is still row 0: remove it
+            _pop(heap, qs[_SIZE])
+            qs[_SIZE] -= 1
+            qs[_TAKEN] = 0
         if qs[_SIZE] == 0:
             heap = _q_refill(heap, pool, link, head, qs, state, closed)
             if qs[_SIZE] == 0:
@@ -546,14 +635,16 @@ def search(
         u = int(heap[0, 2])
         gu = heap[0, 1]
         fu = heap[0, 0]
-        _pop(heap, qs[_SIZE])
-        qs[_SIZE] -= 1
+        qs[_TAKEN] = 1
         if state[u].mark == closed or gu != state[u].g:  # expanded already, or a stale row
             continue
         if stopped:
             f_open = fu
             break
         ui, uj, uk = slot_cell(u, by, bz)
+        nxt = _best_child(heap, qs[_SIZE], 0)
+        if nxt > 0:  # the next node to expand unless a successor is: start loading its cells
+            _prefetch_node(flat, state, int(heap[nxt, 2]), by, bz, ny, nz)
         free, near = _neighbourhood(flags, ui, uj, uk)
         if mode == LAZY_THETA and state[u].parent != u:
             los += _set_vertex(motion, state, u, ui, uj, uk, sel, free, near, closed, p0, p1)
@@ -575,8 +666,10 @@ def search(
             pool, link = _grown_pool(pool, link, qs[_USED] + 26)
         gu = state[u].g
         pu = state[u].parent
-        pi, pj, pk = slot_cell(pu, by, bz) if mode == LAZY_THETA else (0, 0, 0)
-        gp = state[pu].g
+        pi, pj, pk, gp = 0, 0, 0, 0.0
+        if mode == LAZY_THETA:  # (A*: the parent's record, often a cache miss, is not read)
+            pi, pj, pk = slot_cell(pu, by, bz)
+            gp = state[pu].g
         li, lj, lk = ui & 7, uj & 7, uk & 7
         inner = 0 < li < 7 and 0 < lj < 7 and 0 < lk < 7  # every neighbour in u's block
         for d in range(26):
