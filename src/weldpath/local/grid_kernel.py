@@ -84,10 +84,12 @@ _BOX, _END, _STEP = _box_masks()
 #: Numba's option that compiles a function without reference counting (``_nrt``).
 _NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
 #: Decorator of the helpers of the search's inner loop that only read and write the arrays
-#: they are given (they allocate nothing: the compiler refuses an allocation there). Compiled
-#: with reference counting, such a helper increments and decrements the count of every array
-#: it is passed, with atomic instructions, on every call, even once inlined: on the biw map
-#: those calls took 30 % of the search's time. ``forceinline`` lets LLVM inline it.
+#: they are given. Compiled with reference counting, such a helper increments and decrements
+#: the count of every array it is passed, with atomic instructions, on every call, even once
+#: inlined: on the biw map those calls took 30 % of the search's time. ``forceinline`` lets
+#: LLVM inline it. What it calls is compiled the same way, so it must allocate nothing, nor
+#: call anything that does (the compiler refuses: "Only accept returning of array passed
+#: into the function as argument").
 _hot = njit(cache=True, forceinline=True, **_NO_REFCOUNTS)
 _CENTRE = 1 << 13  #: the cell itself in the 27-bit neighbourhood masks
 #: dtype of the per-slot search record (``parent`` int64 on grids of 2**31 slots or more).
@@ -263,10 +265,15 @@ def _band(f: float, inv: float) -> int:
     return int(x) if x < MAX_BAND else MAX_BAND
 
 
-#: Queue scalars kept in a small int64 array: rows in the heap, current band, last band used,
-#: first free pool chunk, pool chunks used, and whether row 0 of the heap is the node being
-#: expanded (taken, but not yet removed: :func:`_q_push`).
+#: The search's scalars, kept in a small int64 array: rows in the heap, current band, last
+#: band used, first free pool chunk, pool chunks used, whether row 0 of the heap is the node
+#: being expanded (taken, but not yet removed: :func:`_q_push`); expansions, line-of-sight
+#: tests, cells whose moves were asked of the memo, outcome, whether the search stopped, and
+#: the rows an array must grow to (:func:`_run`).
 _SIZE, _BAND, _LAST, _FREE, _USED, _TAKEN = 0, 1, 2, 3, 4, 5
+_EXP, _LOS, _MEMO, _OUT, _STOP, _NEED = 6, 7, 8, 9, 10, 11
+#: Why :func:`_run` returned: the search ended, or the heap or the pool must grow first.
+_ENDED, _GROW_HEAP, _GROW_POOL = 0, 1, 2
 
 
 @_hot
@@ -354,7 +361,7 @@ def _refill_chunk(
         qs[_SIZE] += 1
 
 
-@njit(cache=True)
+@_hot
 def _q_refill(
     heap: np.ndarray,
     pool: np.ndarray,
@@ -363,34 +370,36 @@ def _q_refill(
     qs: np.ndarray,
     state: np.ndarray,
     closed: int,
-) -> np.ndarray:
+) -> bool:
     """With the heap empty, move the next non-empty band's live rows into it (its chunks go
     to the free list). A row is dropped here when its node was expanded already or has
     reached a smaller g since (``state``; the kernel would skip it when it surfaced, so the
     order of expansions is the same): on an open map most rows of a band are such stale
     copies (a node is improved several times before it is expanded), and each would cost a
-    pop from a heap of many thousands of rows. Returns the heap (a larger array if it had to
-    grow)."""
-    while qs[_SIZE] == 0 and qs[_BAND] < qs[_LAST]:
-        b = qs[_BAND] + 1
-        qs[_BAND] = b
-        c = head[b]
-        head[b] = -1
-        while c >= 0:
-            if qs[_SIZE] + CHUNK > heap.shape[0]:
-                heap = _grown(heap, qs[_SIZE] + CHUNK)
-            _refill_chunk(heap, pool, link, qs, state, closed, c)
-            nc = link[c, 0]
-            link[c, 0] = qs[_FREE]
-            qs[_FREE] = c
-            c = nc
-    return heap
+    pop from a heap of many thousands of rows. A band's chunks leave its list one by one;
+    False (with ``qs[_NEED]`` set) when the heap has no room for the next chunk and the
+    successors of one expansion: the caller grows it and calls again, and the band goes on
+    (the heap must hold all of the current band before a row is taken)."""
+    while True:
+        c = head[qs[_BAND]]
+        if c < 0:  # the current band is all in the heap: the next one if the heap is empty
+            if qs[_SIZE] > 0 or qs[_BAND] >= qs[_LAST]:
+                return True
+            qs[_BAND] += 1
+            continue
+        if qs[_SIZE] + CHUNK + 26 > heap.shape[0]:
+            qs[_NEED] = qs[_SIZE] + CHUNK + 26
+            return False
+        _refill_chunk(heap, pool, link, qs, state, closed, c)
+        head[qs[_BAND]] = link[c, 0]
+        link[c, 0] = qs[_FREE]
+        qs[_FREE] = c
 
 
 @njit(cache=True)
 def _q_clear(head: np.ndarray, qs: np.ndarray) -> None:
     """Empty the bands left at the end of a search (their pool rows are simply forgotten)."""
-    for b in range(qs[_BAND] + 1, qs[_LAST] + 1):
+    for b in range(qs[_BAND], qs[_LAST] + 1):
         head[b] = -1
 
 
@@ -464,12 +473,10 @@ def _neighbourhood(flags: np.ndarray, i: int, j: int, k: int) -> tuple[int, int]
 
 
 @_hot
-def _legal_moves(
-    motion: GridMotion, i: int, j: int, k: int, u: int, sel: int, free: int, near: int
-) -> tuple[int, int]:
-    """Bit mask of the legal moves among ``sel`` out of cell ``(i, j, k)`` (slot ``u``) and
-    whether the move memo was asked: by cells from the neighbourhood masks, and for moves
-    with a NEAR end by :func:`~weldpath.environment.motion.cell_moves` (the same rule)."""
+def _cell_moves(sel: int, free: int, near: int) -> tuple[int, int]:
+    """Bit masks of the moves among ``sel`` whose bounding box is traversable (the
+    neighbourhood masks ``free`` and ``near``): those legal by cells alone, and those with a
+    NEAR end, to be decided by the move memo (:func:`_asked_moves`)."""
     legal = 0
     ask = 0
     for d in range(26):
@@ -479,28 +486,33 @@ def _legal_moves(
                 ask |= bit
             else:
                 legal |= bit
-    if ask:
-        m = np.uint64(motion.memo[u])
-        known = np.uint64(ask) << np.uint64(32)
-        if (m & known) == known:  # decided before: no call
-            legal |= int(m & np.uint64(ask))
-        else:
-            legal |= int(
-                cell_moves(
-                    motion.flags,
-                    motion.memo,
-                    i,
-                    j,
-                    k,
-                    np.uint64(ask),
-                    motion.origin,
-                    motion.cell,
-                    motion.clearance,
-                    motion.mesh,
-                )
-            )
-        return legal, 1
-    return legal, 0
+    return legal, ask
+
+
+@njit(cache=True)
+def _asked_moves(motion: GridMotion, i: int, j: int, k: int, u: int, ask: int) -> int:
+    """Bit mask of the legal moves among ``ask`` (moves with a NEAR end) out of cell
+    ``(i, j, k)`` (slot ``u``): from the move memo, decided there first by
+    :func:`~weldpath.environment.motion.cell_moves` (the segment rule against the mesh) if it
+    has not decided all of them yet. (Compiled with reference counting: it may allocate.)"""
+    m = np.uint64(motion.memo[u])
+    known = np.uint64(ask) << np.uint64(32)
+    if (m & known) == known:  # decided before: no call
+        return int(m & np.uint64(ask))
+    return int(
+        cell_moves(
+            motion.flags,
+            motion.memo,
+            i,
+            j,
+            k,
+            np.uint64(ask),
+            motion.origin,
+            motion.cell,
+            motion.clearance,
+            motion.mesh,
+        )
+    )
 
 
 @njit(cache=True)
@@ -585,51 +597,99 @@ def search(
     indexed by slot, so a search makes resident memory for the blocks it touches only. With
     ``query.guided`` the heuristic is raised to the coarse-level distance (``guide``, see
     :func:`_guided`): it is then no longer admissible, but leads the search along the corridor
-    the coarse level found instead of flooding every cell nearer the goal as the crow flies."""
+    the coarse level found instead of flooding every cell nearer the goal as the crow flies.
+
+    The loop itself is :func:`_run`, which returns to grow the open-list arrays: an array
+    variable rebound inside the loop would make Numba count references on every iteration."""
     flags = motion.flags
     cell = motion.cell
     _, ny, nz = flags.shape
     by, bz = (ny + 7) >> 3, (nz + 7) >> 3
-    mode, weight, use_guide = query.mode, query.weight, query.guided
+    mode, weight = query.mode, query.weight
     state, heap, pool, link, head = work.state, work.heap, work.pool, work.link, work.head
-    flat = flags.reshape(flags.size)
     inv = 1.0 / (_BAND_CELLS * cell)
-    qs = np.zeros(6, dtype=np.int64)
+    qs = np.zeros(12, dtype=np.int64)
     qs[_FREE] = -1
+    qs[_OUT] = NO_PATH
+    f_open = np.full(1, np.inf)
     opened = 2 * query.stamp
-    closed = opened + 1
-    sel = 0
-    for d in range(26):
-        if mode != ASTAR6 or abs(MOVES[d, 0]) + abs(MOVES[d, 1]) + abs(MOVES[d, 2]) == 1:
-            sel |= 1 << d
     si, sj, sk = query.start[0], query.start[1], query.start[2]
     ti, tj, tk = query.goal[0], query.goal[1], query.goal[2]
     s = cell_slot(si, sj, sk, by, bz)
-    t = cell_slot(ti, tj, tk, by, bz)
     p0 = np.empty(3)
     p1 = np.empty(3)
     state[s].mark = opened
     state[s].g = 0.0
     state[s].parent = s
     h0 = _heuristic(mode, si - ti, sj - tj, sk - tk, cell)
-    if use_guide:
+    if query.guided:
         h0 = _guided(h0, si, sj, sk, guide)
     qs[_BAND] = _band(weight * h0, inv)
     qs[_LAST] = qs[_BAND]
     _q_push(heap, pool, link, head, qs, inv, weight * h0, 0.0, s)
-    expansions = 0
-    los = 0
-    memo_cells = 0
-    outcome = NO_PATH
-    stopped = False
-    f_open = np.inf
+    while True:
+        why = _run(motion, query, guide, state, heap, pool, link, head, qs, f_open, p0, p1)
+        if why == _GROW_HEAP:
+            heap = _grown(heap, qs[_NEED])
+        elif why == _GROW_POOL:
+            pool, link = _grown_pool(pool, link, qs[_NEED])
+        else:
+            break
+    _q_clear(head, qs)
+    work = SearchArrays(state, heap, pool, link, head)
+    return SearchResult(
+        int(qs[_OUT]), int(qs[_EXP]), int(qs[_LOS]), f_open[0], work, int(qs[_MEMO])
+    )
+
+
+@njit(cache=True)
+def _run(
+    motion: GridMotion,
+    query: Query,
+    guide: CoarseGuide,
+    state: np.ndarray,
+    heap: np.ndarray,
+    pool: np.ndarray,
+    link: np.ndarray,
+    head: np.ndarray,
+    qs: np.ndarray,
+    f_open: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+) -> int:
+    """The loop of :func:`search`, from the open list in ``heap``, ``pool`` and ``qs`` as it
+    is: returns ``_ENDED`` (outcome and counts in ``qs``, the smallest f left open in
+    ``f_open``) or, before an expansion that might not fit, ``_GROW_HEAP`` / ``_GROW_POOL``
+    with the size needed in ``qs[_NEED]``."""
+    flags = motion.flags
+    cell = motion.cell
+    _, ny, nz = flags.shape
+    by, bz = (ny + 7) >> 3, (nz + 7) >> 3
+    flat = flags.reshape(flags.size)
+    mode, weight, use_guide = query.mode, query.weight, query.guided
+    inv = 1.0 / (_BAND_CELLS * cell)
+    opened = 2 * query.stamp
+    closed = opened + 1
+    sel = 0
+    for d in range(26):
+        if mode != ASTAR6 or abs(MOVES[d, 0]) + abs(MOVES[d, 1]) + abs(MOVES[d, 2]) == 1:
+            sel |= 1 << d
+    ti, tj, tk = query.goal[0], query.goal[1], query.goal[2]
+    t = cell_slot(ti, tj, tk, by, bz)
     while True:
         if qs[_TAKEN]:  # the last node taken is still row 0: remove it
             _pop(heap, qs[_SIZE])
             qs[_SIZE] -= 1
             qs[_TAKEN] = 0
-        if qs[_SIZE] == 0:
-            heap = _q_refill(heap, pool, link, head, qs, state, closed)
+        if qs[_SIZE] + 26 > heap.shape[0]:  # room for every successor of the next node
+            qs[_NEED] = qs[_SIZE] + 26
+            return _GROW_HEAP
+        if qs[_USED] + 26 > link.shape[0]:  # a new chunk for every successor
+            qs[_NEED] = qs[_USED] + 26
+            return _GROW_POOL
+        if qs[_SIZE] == 0 or head[qs[_BAND]] >= 0:  # (a band half moved in: a heap grown)
+            if not _q_refill(heap, pool, link, head, qs, state, closed):
+                return _GROW_HEAP
             if qs[_SIZE] == 0:
                 break
         u = int(heap[0, 2])
@@ -638,8 +698,8 @@ def search(
         qs[_TAKEN] = 1
         if state[u].mark == closed or gu != state[u].g:  # expanded already, or a stale row
             continue
-        if stopped:
-            f_open = fu
+        if qs[_STOP]:
+            f_open[0] = fu
             break
         ui, uj, uk = slot_cell(u, by, bz)
         nxt = _best_child(heap, qs[_SIZE], 0)
@@ -647,23 +707,21 @@ def search(
             _prefetch_node(flat, state, int(heap[nxt, 2]), by, bz, ny, nz)
         free, near = _neighbourhood(flags, ui, uj, uk)
         if mode == LAZY_THETA and state[u].parent != u:
-            los += _set_vertex(motion, state, u, ui, uj, uk, sel, free, near, closed, p0, p1)
+            qs[_LOS] += _set_vertex(motion, state, u, ui, uj, uk, sel, free, near, closed, p0, p1)
         if u == t:
-            outcome = FOUND
-            f_open = fu
+            qs[_OUT] = FOUND
+            f_open[0] = fu
             break
         state[u].mark = closed
-        expansions += 1
-        if query.max_expansions > 0 and expansions >= query.max_expansions:
-            outcome = STOPPED
-            stopped = True  # (the loop goes on only to find the smallest f left open)
+        qs[_EXP] += 1
+        if query.max_expansions > 0 and qs[_EXP] >= query.max_expansions:
+            qs[_OUT] = STOPPED
+            qs[_STOP] = 1  # (the loop goes on only to find the smallest f left open)
             continue
-        mu, asked = _legal_moves(motion, ui, uj, uk, u, sel, free, near)
-        memo_cells += asked
-        if qs[_SIZE] + 26 > heap.shape[0]:  # room for every neighbour
-            heap = _grown(heap, qs[_SIZE] + 26)
-        if qs[_USED] + 26 > link.shape[0]:  # a new chunk for every neighbour
-            pool, link = _grown_pool(pool, link, qs[_USED] + 26)
+        mu, ask = _cell_moves(sel, free, near)
+        if ask:
+            mu |= _asked_moves(motion, ui, uj, uk, u, ask)
+            qs[_MEMO] += 1
         gu = state[u].g
         pu = state[u].parent
         pi, pj, pk, gp = 0, 0, 0, 0.0
@@ -696,9 +754,7 @@ def search(
                 if use_guide:
                     hv = _guided(hv, vi, vj, vk, guide)
                 _q_push(heap, pool, link, head, qs, inv, cand + weight * hv, cand, v)
-    _q_clear(head, qs)
-    work = SearchArrays(state, heap, pool, link, head)
-    return SearchResult(outcome, expansions, los, f_open, work, memo_cells)
+    return _ENDED
 
 
 @njit(cache=True)
