@@ -119,7 +119,7 @@ def test_open_list_and_state_reused_across_queries() -> None:
     assert all(r[0].name == "FOUND" for r in first)
     ws = grid_kernel.workspace(slot_dims(flags.shape)[2])
     ws.arrays = ws.arrays._replace(
-        heap=np.empty((1, 3)), pool=np.empty((1, 3)), link=np.empty((1, 2), dtype=np.int64)
+        heap=np.empty((1, 3)), pool=np.empty((1, 2)), link=np.empty((1, 2), dtype=np.int64)
     )
     assert run() == first
     assert ws.arrays.heap.shape[0] > 1 and ws.arrays.pool.shape[0] > 1

@@ -134,7 +134,8 @@ class SearchArrays(NamedTuple):
 
     state: np.ndarray  #: (slots,) records g, parent slot, mark
     heap: np.ndarray  #: (capacity, 3) float64 rows (f, g, slot): binary heap of the current band
-    pool: np.ndarray  #: (CHUNK * chunks, 3) float64 rows waiting in a later band, by chunks
+    pool: np.ndarray  #: (CHUNK * chunks, 2) float64 entries (h, slot) of the nodes in a later
+    #: band, by chunks (:func:`_q_push`)
     link: np.ndarray  #: (chunks, 2) int64 per chunk: next chunk of the same band (or of the
     #: free list), rows used
     head: np.ndarray  #: (MAX_BAND + 1,) int64 newest pool chunk of each band, -1 if empty (all
@@ -209,7 +210,7 @@ def _grown_pool(pool: np.ndarray, link: np.ndarray, need: int) -> tuple[np.ndarr
     """The pool and its chunk links copied into arrays of at least ``need`` chunks (twice as
     many)."""
     chunks = max(2 * link.shape[0], need)
-    out = np.empty((chunks * CHUNK, _HEAP_COLS))
+    out = np.empty((chunks * CHUNK, 2))
     out[: pool.shape[0]] = pool
     lo = np.empty((chunks, 2), dtype=np.int64)
     lo[: link.shape[0]] = link
@@ -286,19 +287,29 @@ def _q_push(
     inv: float,
     f: float,
     g: float,
+    h: float,
     slot: int,
+    was: int,
 ) -> None:
-    """Add the row ``(f, g, slot)`` to the open list (the caller made room in ``heap`` and
-    for a chunk in ``pool``): into the heap if its band :func:`_band` is the current one or
-    earlier, else into its band's newest chunk in the pool (a new chunk when that one is
-    full). Since the band never decreases with f, every row in a later band comes after
-    every row in the heap, so the heap's top is the open list's first row in the total order.
+    """Add node ``slot`` with the row ``(f, g, slot)`` to the open list, ``f = g + weight *
+    h`` (the caller made room in ``heap`` and for a chunk in ``pool``), ``was`` the band of
+    its previous row (-1 if it had none): into the heap if its band :func:`_band` is the
+    current one or earlier, else into its band's newest chunk in the pool as ``(h, slot)``,
+    unless it is already there (``was`` the same band). Since the band never decreases with
+    f, every row in a later band comes after every row in the heap, so the heap's top is the
+    open list's first row in the total order.
+
+    A pool entry stands for the node's row as the node is when its band is moved into the
+    heap (:func:`_refill_chunk` reads its g then and computes f with the same expression,
+    so the row is the one pushed last): a node improved several times before it is expanded
+    (on an open map, five times on average) keeps one entry per band instead of one row per
+    improvement. A band's entries lie in runs of :data:`CHUNK` consecutive rows, so writing
+    them (a few bands at a time) and reading them back at the refill stream through memory
+    instead of jumping from row to row.
+
     The first row into the heap while its top is the node being expanded replaces that row
     (one sift down instead of a pop and a push: on an open map the successor that carries on
-    along a plateau of f is usually the next node, and then it stays at the top).
-    A band's rows lie in runs of :data:`CHUNK` consecutive rows, so writing them (a few bands
-    at a time) and reading them back at the refill stream through memory instead of jumping
-    from row to row."""
+    along a plateau of f is usually the next node, and then it stays at the top)."""
     b = _band(f, inv)
     if b <= qs[_BAND]:
         if qs[_TAKEN]:  # the first row into the heap takes the expanded node's place
@@ -307,6 +318,8 @@ def _q_push(
         else:
             _push(heap, qs[_SIZE], f, g, slot)
             qs[_SIZE] += 1
+        return
+    if b == was:
         return
     c = head[b]
     if c < 0 or link[c, 1] == CHUNK:
@@ -322,9 +335,8 @@ def _q_push(
         c = n
     r = c * CHUNK + link[c, 1]
     link[c, 1] += 1
-    pool[r, 0] = f
-    pool[r, 1] = g
-    pool[r, 2] = slot
+    pool[r, 0] = h
+    pool[r, 1] = slot
     if b > qs[_LAST]:
         qs[_LAST] = b
 
@@ -337,27 +349,31 @@ def _refill_chunk(
     qs: np.ndarray,
     state: np.ndarray,
     closed: int,
+    weight: float,
     c: int,
 ) -> None:
-    """Push the live rows of pool chunk ``c`` into the heap (the caller made room)."""
+    """Push the rows of the nodes of pool chunk ``c`` into the heap (the caller made room),
+    with their g as it is now. A node expanded already is left out: it was improved into an
+    earlier band since (each node has at most one entry per band, and one that is not
+    expanded by the time its band is moved in is still in that band: f only decreases)."""
     r0 = c * CHUNK
     r1 = r0 + link[c, 1]
     nc = link[c, 0]
     if nc >= 0:  # the band's next chunk, while this one is read
-        for r in range(nc * CHUNK, (nc + 1) * CHUNK, 8):
+        for r in range(nc * CHUNK, (nc + 1) * CHUNK, 4):
             prefetch(pool, r)
     for r in range(r0, r1):  # their records, all at once
-        prefetch(state, int(pool[r, 2]))
+        prefetch(state, int(pool[r, 1]))
     n = r0
-    for r in range(r0, r1):  # the live rows to the front (no branch on the answer)
-        v = int(pool[r, 2])
-        live = (state[v].mark != closed) & (state[v].g == pool[r, 1])
+    for r in range(r0, r1):  # the open ones to the front (no branch on the answer)
+        v = int(pool[r, 1])
         pool[n, 0] = pool[r, 0]
         pool[n, 1] = pool[r, 1]
-        pool[n, 2] = pool[r, 2]
-        n += 1 if live else 0
+        n += 1 if state[v].mark != closed else 0
     for r in range(r0, n):
-        _push(heap, qs[_SIZE], pool[r, 0], pool[r, 1], int(pool[r, 2]))
+        v = int(pool[r, 1])
+        g = state[v].g
+        _push(heap, qs[_SIZE], g + weight * pool[r, 0], g, v)
         qs[_SIZE] += 1
 
 
@@ -370,6 +386,7 @@ def _q_refill(
     qs: np.ndarray,
     state: np.ndarray,
     closed: int,
+    weight: float,
 ) -> bool:
     """With the heap empty, move the next non-empty band's live rows into it (its chunks go
     to the free list). A row is dropped here when its node was expanded already or has
@@ -390,7 +407,7 @@ def _q_refill(
         if qs[_SIZE] + CHUNK + 26 > heap.shape[0]:
             qs[_NEED] = qs[_SIZE] + CHUNK + 26
             return False
-        _refill_chunk(heap, pool, link, qs, state, closed, c)
+        _refill_chunk(heap, pool, link, qs, state, closed, weight, c)
         head[qs[_BAND]] = link[c, 0]
         link[c, 0] = qs[_FREE]
         qs[_FREE] = c
@@ -626,7 +643,7 @@ def search(
         h0 = _guided(h0, si, sj, sk, guide)
     qs[_BAND] = _band(weight * h0, inv)
     qs[_LAST] = qs[_BAND]
-    _q_push(heap, pool, link, head, qs, inv, weight * h0, 0.0, s)
+    _q_push(heap, pool, link, head, qs, inv, weight * h0, 0.0, h0, s, -1)
     while True:
         why = _run(motion, query, guide, state, heap, pool, link, head, qs, f_open, p0, p1)
         if why == _GROW_HEAP:
@@ -688,7 +705,7 @@ def _run(
             qs[_NEED] = qs[_USED] + 26
             return _GROW_POOL
         if qs[_SIZE] == 0 or head[qs[_BAND]] >= 0:  # (a band half moved in: a heap grown)
-            if not _q_refill(heap, pool, link, head, qs, state, closed):
+            if not _q_refill(heap, pool, link, head, qs, state, closed, weight):
                 return _GROW_HEAP
             if qs[_SIZE] == 0:
                 break
@@ -747,13 +764,14 @@ def _run(
                 cand = gu + _DLEN[d] * cell
                 par = u
             if cand < gv:
-                state[v].mark = opened
-                state[v].g = cand
-                state[v].parent = par
                 hv = _heuristic(mode, vi - ti, vj - tj, vk - tk, cell)
                 if use_guide:
                     hv = _guided(hv, vi, vj, vk, guide)
-                _q_push(heap, pool, link, head, qs, inv, cand + weight * hv, cand, v)
+                was = _band(gv + weight * hv, inv) if mv == opened else -1
+                state[v].mark = opened
+                state[v].g = cand
+                state[v].parent = par
+                _q_push(heap, pool, link, head, qs, inv, cand + weight * hv, cand, hv, v, was)
     return _ENDED
 
 
@@ -784,7 +802,7 @@ class _Workspace:
         self.arrays = SearchArrays(
             state,
             np.empty((1024, _HEAP_COLS)),
-            np.empty((64 * CHUNK, _HEAP_COLS)),
+            np.empty((64 * CHUNK, 2)),
             np.empty((64, 2), dtype=np.int64),
             np.full(MAX_BAND + 1, -1, dtype=np.int64),
         )
