@@ -14,10 +14,18 @@ expansions), measured in ``benchmarks/bench_local.py --large``:
   one page, not one in each of seven arrays. The mark is ``2 * stamp`` once the search reached
   the slot and ``2 * stamp + 1`` once it expanded it, so a new query invalidates everything
   without touching the arrays.
-* **The open list holds its keys**: rows ``(f, g, slot)`` of a binary heap, compared
-  without reading the per-cell state; an improved node is pushed again and the stale row is
-  dropped when it surfaces (no position index). The order of expansions is the same as with a
-  decrease-key heap, since the key ``(f, -g, slot)`` is a total order.
+* **The open list holds its keys**: rows ``(f, g, slot)`` of a 4-ary heap for the current
+  half-cell band of f, compared without reading the per-cell state; an improved node in the
+  heap is pushed again and the stale row is dropped when it surfaces (no position index).
+  Later bands are lists of ``(h, slot)`` entries in 64-entry chunks, one per node and band,
+  read with the node's g when the band is moved into the heap (:func:`_q_push`), so a node
+  improved five times before it is expanded (typical on an open map) costs one entry, not
+  five rows. The order of expansions is the same as with a decrease-key heap, since the key
+  ``(f, -g, slot)`` is a total order.
+* **No reference counting and fewer cache misses in the loop**: the loop's helpers are
+  compiled without Numba's reference counts (:data:`_hot`), the loop returns to grow an
+  array instead of rebinding it, and the neighbourhood of the likely next node is
+  prefetched while this one is expanded (:mod:`weldpath.util.prefetch`).
 * **Moves from the 3 x 3 x 3 neighbourhood**: one pass over the 27 cells gives a traversable
   and a NEAR mask; a move is legal by cells when its bounding-box mask is covered, and only
   moves with a NEAR end go to the move memo (and the mesh). Neighbour slots inside a block are
