@@ -14,10 +14,18 @@ expansions), measured in ``benchmarks/bench_local.py --large``:
   one page, not one in each of seven arrays. The mark is ``2 * stamp`` once the search reached
   the slot and ``2 * stamp + 1`` once it expanded it, so a new query invalidates everything
   without touching the arrays.
-* **The open list holds its keys**: rows ``(f, g, slot)`` of a binary heap, compared
-  without reading the per-cell state; an improved node is pushed again and the stale row is
-  dropped when it surfaces (no position index). The order of expansions is the same as with a
-  decrease-key heap, since the key ``(f, -g, slot)`` is a total order.
+* **The open list holds its keys**: rows ``(f, g, slot)`` of a 4-ary heap for the current
+  half-cell band of f, compared without reading the per-cell state; an improved node in the
+  heap is pushed again and the stale row is dropped when it surfaces (no position index).
+  Later bands are lists of ``(h, slot)`` entries in 64-entry chunks, one per node and band,
+  read with the node's g when the band is moved into the heap (:func:`_q_push`), so a node
+  improved five times before it is expanded (typical on an open map) costs one entry, not
+  five rows. The order of expansions is the same as with a decrease-key heap, since the key
+  ``(f, -g, slot)`` is a total order.
+* **No reference counting and fewer cache misses in the loop**: the loop's helpers are
+  compiled without Numba's reference counts (:data:`_hot`), the loop returns to grow an
+  array instead of rebinding it, and the neighbourhood of the likely next node is
+  prefetched while this one is expanded (:mod:`weldpath.util.prefetch`).
 * **Moves from the 3 x 3 x 3 neighbourhood**: one pass over the 27 cells gives a traversable
   and a NEAR mask; a move is legal by cells when its bounding-box mask is covered, and only
   moves with a NEAR end go to the move memo (and the mesh). Neighbour slots inside a block are
@@ -29,7 +37,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -48,6 +56,7 @@ from weldpath.environment.motion import (
     small_pages,
 )
 from weldpath.local.kernel_types import GridMotion
+from weldpath.util.prefetch import prefetch
 
 #: Search modes of the kernel.
 ASTAR6, ASTAR26, LAZY_THETA = 0, 1, 2
@@ -80,6 +89,16 @@ def _box_masks() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 _BOX, _END, _STEP = _box_masks()
+#: Numba's option that compiles a function without reference counting (``_nrt``).
+_NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
+#: Decorator of the helpers of the search's inner loop that only read and write the arrays
+#: they are given. Compiled with reference counting, such a helper increments and decrements
+#: the count of every array it is passed, with atomic instructions, on every call, even once
+#: inlined: on the biw map those calls took 30 % of the search's time. ``forceinline`` lets
+#: LLVM inline it. What it calls is compiled the same way, so it must allocate nothing, nor
+#: call anything that does (the compiler refuses: "Only accept returning of array passed
+#: into the function as argument").
+_hot = njit(cache=True, forceinline=True, **_NO_REFCOUNTS)
 _CENTRE = 1 << 13  #: the cell itself in the 27-bit neighbourhood masks
 #: dtype of the per-slot search record (``parent`` int64 on grids of 2**31 slots or more).
 STATE = np.dtype([("g", np.float64), ("parent", np.int32), ("mark", np.int32)])
@@ -88,6 +107,9 @@ STATE64 = np.dtype([("g", np.float64), ("parent", np.int64), ("mark", np.int64)]
 _BAND_CELLS = 0.5
 #: Columns of an open-list row: f, g, slot (exact in a float64 below 2**53).
 _HEAP_COLS = 3
+#: Rows per chunk of the pool (:func:`_q_push`): a band's rows are written and read in runs of
+#: this many consecutive rows.
+CHUNK = 64
 
 
 class CoarseGuide(NamedTuple):
@@ -120,10 +142,12 @@ class SearchArrays(NamedTuple):
 
     state: np.ndarray  #: (slots,) records g, parent slot, mark
     heap: np.ndarray  #: (capacity, 3) float64 rows (f, g, slot): binary heap of the current band
-    pool: np.ndarray  #: (capacity, 3) float64 rows waiting in a later band
-    link: np.ndarray  #: (capacity,) int64 next row of the same band (or of the free list)
-    head: np.ndarray  #: (MAX_BAND + 1,) int64 first pool row of each band, -1 if empty (all -1
-    #: between searches)
+    pool: np.ndarray  #: (CHUNK * chunks, 2) float64 entries (h, slot) of the nodes in a later
+    #: band, by chunks (:func:`_q_push`)
+    link: np.ndarray  #: (chunks, 2) int64 per chunk: next chunk of the same band (or of the
+    #: free list), rows used
+    head: np.ndarray  #: (MAX_BAND + 1,) int64 newest pool chunk of each band, -1 if empty (all
+    #: -1 between searches)
 
 
 class SearchResult(NamedTuple):
@@ -143,35 +167,42 @@ def move_set(mode: int) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _before(heap: np.ndarray, a: int, b: int) -> bool:
-    """Row ``a`` of the open list comes before row ``b``: smaller f, then larger g, then
-    smaller slot."""
-    if heap[a, 0] != heap[b, 0]:
-        return heap[a, 0] < heap[b, 0]
-    if heap[a, 1] != heap[b, 1]:
-        return heap[a, 1] > heap[b, 1]
-    return heap[a, 2] < heap[b, 2]
+def _before(f: float, g: float, x: float, fb: float, gb: float, xb: float) -> bool:
+    """The row ``(f, g, x)`` of the open list comes before the row ``(fb, gb, xb)``: smaller
+    f, then larger g, then smaller slot ``x``."""
+    if f != fb:
+        return f < fb
+    if g != gb:
+        return g > gb
+    return x < xb
 
 
-@njit(cache=True, inline="always")
-def _swap(heap: np.ndarray, a: int, b: int) -> None:
+@_hot
+def _move(heap: np.ndarray, to: int, frm: int) -> None:
     for c in range(_HEAP_COLS):
-        heap[a, c], heap[b, c] = heap[b, c], heap[a, c]
+        heap[to, c] = heap[frm, c]
 
 
-@njit(cache=True, inline="always")
+#: Children per node of the open list's heap: a 4-ary heap has half the levels of a binary
+#: one, and a node's children are adjacent rows (one or two cache lines).
+_ARITY = 4
+
+
+@_hot
 def _push(heap: np.ndarray, size: int, f: float, g: float, slot: int) -> None:
-    """Add a row at position ``size`` (the caller made room) and sift it up."""
-    heap[size, 0] = f
-    heap[size, 1] = g
-    heap[size, 2] = slot
+    """Add the row ``(f, g, slot)`` to a heap of ``size`` rows (the caller made room): rows
+    that come after it move down along its path to the root, and it fills the hole."""
+    x = float(slot)
     pos = size
     while pos > 0:
-        up = (pos - 1) >> 1
-        if not _before(heap, pos, up):
+        up = (pos - 1) // _ARITY
+        if not _before(f, g, x, heap[up, 0], heap[up, 1], heap[up, 2]):
             break
-        _swap(heap, pos, up)
+        _move(heap, pos, up)
         pos = up
+    heap[pos, 0] = f
+    heap[pos, 1] = g
+    heap[pos, 2] = x
 
 
 @njit(cache=True)
@@ -183,32 +214,53 @@ def _grown(rows: np.ndarray, need: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _grown_links(link: np.ndarray, need: int) -> np.ndarray:
-    """``link`` copied into an int64 array of at least ``need`` entries (twice as many)."""
-    out = np.empty(max(2 * link.shape[0], need), dtype=np.int64)
-    out[: link.shape[0]] = link
-    return out
+def _grown_pool(pool: np.ndarray, link: np.ndarray, need: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pool and its chunk links copied into arrays of at least ``need`` chunks (twice as
+    many)."""
+    chunks = max(2 * link.shape[0], need)
+    out = np.empty((chunks * CHUNK, 2))
+    out[: pool.shape[0]] = pool
+    lo = np.empty((chunks, 2), dtype=np.int64)
+    lo[: link.shape[0]] = link
+    return out, lo
 
 
-@njit(cache=True, inline="always")
-def _pop(heap: np.ndarray, size: int) -> None:
-    """Remove row 0 (read it first) from a heap of ``size`` rows."""
-    size -= 1
-    if size == 0:
-        return
-    for c in range(_HEAP_COLS):
-        heap[0, c] = heap[size, c]
+@_hot
+def _best_child(heap: np.ndarray, size: int, pos: int) -> int:
+    """The first in order of the children of row ``pos`` in a heap of ``size`` rows (-1 if
+    it has none)."""
+    first = _ARITY * pos + 1
+    if first >= size:
+        return -1
+    best = first
+    for c in range(first + 1, min(first + _ARITY, size)):
+        if _before(heap[c, 0], heap[c, 1], heap[c, 2], heap[best, 0], heap[best, 1], heap[best, 2]):
+            best = c
+    return best
+
+
+@_hot
+def _sift_down(heap: np.ndarray, size: int, f: float, g: float, x: float) -> None:
+    """Put the row ``(f, g, x)`` in place of row 0 of a heap of ``size`` rows: the first
+    child moves up into the hole until the row fits there."""
     pos = 0
     while True:
-        child = 2 * pos + 1
-        if child >= size:
+        best = _best_child(heap, size, pos)
+        if best < 0 or not _before(heap[best, 0], heap[best, 1], heap[best, 2], f, g, x):
             break
-        if child + 1 < size and _before(heap, child + 1, child):
-            child += 1
-        if not _before(heap, child, pos):
-            break
-        _swap(heap, pos, child)
-        pos = child
+        _move(heap, pos, best)
+        pos = best
+    heap[pos, 0] = f
+    heap[pos, 1] = g
+    heap[pos, 2] = x
+
+
+@_hot
+def _pop(heap: np.ndarray, size: int) -> None:
+    """Remove row 0 from a heap of ``size`` rows (the last row takes its place)."""
+    size -= 1
+    if size > 0:
+        _sift_down(heap, size, heap[size, 0], heap[size, 1], heap[size, 2])
 
 
 #: Band of a row: ``int(f * inv)``, capped (at a fixed value, so the band stays monotone in f)
@@ -222,12 +274,18 @@ def _band(f: float, inv: float) -> int:
     return int(x) if x < MAX_BAND else MAX_BAND
 
 
-#: Queue scalars kept in a small int64 array: rows in the heap, current band, last band used,
-#: first free pool row, pool rows used.
-_SIZE, _BAND, _LAST, _FREE, _USED = 0, 1, 2, 3, 4
+#: The search's scalars, kept in a small int64 array: rows in the heap, current band, last
+#: band used, first free pool chunk, pool chunks used, whether row 0 of the heap is the node
+#: being expanded (taken, but not yet removed: :func:`_q_push`); expansions, line-of-sight
+#: tests, cells whose moves were asked of the memo, outcome, whether the search stopped, and
+#: the rows an array must grow to (:func:`_run`).
+_SIZE, _BAND, _LAST, _FREE, _USED, _TAKEN = 0, 1, 2, 3, 4, 5
+_EXP, _LOS, _MEMO, _OUT, _STOP, _NEED = 6, 7, 8, 9, 10, 11
+#: Why :func:`_run` returned: the search ended, or the heap or the pool must grow first.
+_ENDED, _GROW_HEAP, _GROW_POOL = 0, 1, 2
 
 
-@njit(cache=True, inline="always")
+@_hot
 def _q_push(
     heap: np.ndarray,
     pool: np.ndarray,
@@ -237,60 +295,136 @@ def _q_push(
     inv: float,
     f: float,
     g: float,
+    h: float,
     slot: int,
+    was: int,
 ) -> None:
-    """Add the row ``(f, g, slot)`` to the open list (the caller made room in ``heap`` and
-    ``pool``): into the heap if its band :func:`_band` is the current one or earlier, else
-    onto its band's list in the pool. Since the band never decreases with f, every row in a
-    later band comes after every row in the heap, so the heap's top is the open list's first
-    row in the total order."""
+    """Add node ``slot`` with the row ``(f, g, slot)`` to the open list, ``f = g + weight *
+    h`` (the caller made room in ``heap`` and for a chunk in ``pool``), ``was`` the band of
+    its previous row (-1 if it had none): into the heap if its band :func:`_band` is the
+    current one or earlier, else into its band's newest chunk in the pool as ``(h, slot)``,
+    unless it is already there (``was`` the same band). Since the band never decreases with
+    f, every row in a later band comes after every row in the heap, so the heap's top is the
+    open list's first row in the total order.
+
+    A pool entry stands for the node's row as the node is when its band is moved into the
+    heap (:func:`_refill_chunk` reads its g then and computes f with the same expression,
+    so the row is the one pushed last): a node improved several times before it is expanded
+    (on an open map, five times on average) keeps one entry per band instead of one row per
+    improvement. A band's entries lie in runs of :data:`CHUNK` consecutive rows, so writing
+    them (a few bands at a time) and reading them back at the refill stream through memory
+    instead of jumping from row to row.
+
+    The first row into the heap while its top is the node being expanded replaces that row
+    (one sift down instead of a pop and a push: on an open map the successor that carries on
+    along a plateau of f is usually the next node, and then it stays at the top)."""
     b = _band(f, inv)
     if b <= qs[_BAND]:
-        _push(heap, qs[_SIZE], f, g, slot)
-        qs[_SIZE] += 1
+        if qs[_TAKEN]:  # the first row into the heap takes the expanded node's place
+            _sift_down(heap, qs[_SIZE], f, g, float(slot))
+            qs[_TAKEN] = 0
+        else:
+            _push(heap, qs[_SIZE], f, g, slot)
+            qs[_SIZE] += 1
         return
-    r = qs[_FREE]
-    if r >= 0:
-        qs[_FREE] = link[r]
-    else:
-        r = qs[_USED]
-        qs[_USED] = r + 1
-    pool[r, 0] = f
-    pool[r, 1] = g
-    pool[r, 2] = slot
-    link[r] = head[b]
-    head[b] = r
+    if b == was:
+        return
+    c = head[b]
+    if c < 0 or link[c, 1] == CHUNK:
+        n = qs[_FREE]
+        if n >= 0:
+            qs[_FREE] = link[n, 0]
+        else:
+            n = qs[_USED]
+            qs[_USED] = n + 1
+        link[n, 0] = c
+        link[n, 1] = 0
+        head[b] = n
+        c = n
+    r = c * CHUNK + link[c, 1]
+    link[c, 1] += 1
+    pool[r, 0] = h
+    pool[r, 1] = slot
     if b > qs[_LAST]:
         qs[_LAST] = b
 
 
-@njit(cache=True)
+@_hot
+def _refill_chunk(
+    heap: np.ndarray,
+    pool: np.ndarray,
+    link: np.ndarray,
+    qs: np.ndarray,
+    state: np.ndarray,
+    closed: int,
+    weight: float,
+    c: int,
+) -> None:
+    """Push the rows of the nodes of pool chunk ``c`` into the heap (the caller made room),
+    with their g as it is now. A node expanded already is left out: it was improved into an
+    earlier band since (each node has at most one entry per band, and one that is not
+    expanded by the time its band is moved in is still in that band: f only decreases)."""
+    r0 = c * CHUNK
+    r1 = r0 + link[c, 1]
+    nc = link[c, 0]
+    if nc >= 0:  # the band's next chunk, while this one is read
+        for r in range(nc * CHUNK, (nc + 1) * CHUNK, 4):
+            prefetch(pool, r)
+    for r in range(r0, r1):  # their records, all at once
+        prefetch(state, int(pool[r, 1]))
+    n = r0
+    for r in range(r0, r1):  # the open ones to the front (no branch on the answer)
+        v = int(pool[r, 1])
+        pool[n, 0] = pool[r, 0]
+        pool[n, 1] = pool[r, 1]
+        n += 1 if state[v].mark != closed else 0
+    for r in range(r0, n):
+        v = int(pool[r, 1])
+        g = state[v].g
+        _push(heap, qs[_SIZE], g + weight * pool[r, 0], g, v)
+        qs[_SIZE] += 1
+
+
+@_hot
 def _q_refill(
-    heap: np.ndarray, pool: np.ndarray, link: np.ndarray, head: np.ndarray, qs: np.ndarray
-) -> np.ndarray:
-    """With the heap empty, move the next non-empty band's rows into it (their pool rows go
-    to the free list). Returns the heap (a larger array if it had to grow)."""
-    while qs[_SIZE] == 0 and qs[_BAND] < qs[_LAST]:
-        b = qs[_BAND] + 1
-        qs[_BAND] = b
-        r = head[b]
-        head[b] = -1
-        while r >= 0:
-            if qs[_SIZE] == heap.shape[0]:
-                heap = _grown(heap, 0)
-            _push(heap, qs[_SIZE], pool[r, 0], pool[r, 1], int(pool[r, 2]))
-            qs[_SIZE] += 1
-            nr = link[r]
-            link[r] = qs[_FREE]
-            qs[_FREE] = r
-            r = nr
-    return heap
+    heap: np.ndarray,
+    pool: np.ndarray,
+    link: np.ndarray,
+    head: np.ndarray,
+    qs: np.ndarray,
+    state: np.ndarray,
+    closed: int,
+    weight: float,
+) -> bool:
+    """With the heap empty, move the next non-empty band's live rows into it (its chunks go
+    to the free list). A row is dropped here when its node was expanded already or has
+    reached a smaller g since (``state``; the kernel would skip it when it surfaced, so the
+    order of expansions is the same): on an open map most rows of a band are such stale
+    copies (a node is improved several times before it is expanded), and each would cost a
+    pop from a heap of many thousands of rows. A band's chunks leave its list one by one;
+    False (with ``qs[_NEED]`` set) when the heap has no room for the next chunk and the
+    successors of one expansion: the caller grows it and calls again, and the band goes on
+    (the heap must hold all of the current band before a row is taken)."""
+    while True:
+        c = head[qs[_BAND]]
+        if c < 0:  # the current band is all in the heap: the next one if the heap is empty
+            if qs[_SIZE] > 0 or qs[_BAND] >= qs[_LAST]:
+                return True
+            qs[_BAND] += 1
+            continue
+        if qs[_SIZE] + CHUNK + 26 > heap.shape[0]:
+            qs[_NEED] = qs[_SIZE] + CHUNK + 26
+            return False
+        _refill_chunk(heap, pool, link, qs, state, closed, weight, c)
+        head[qs[_BAND]] = link[c, 0]
+        link[c, 0] = qs[_FREE]
+        qs[_FREE] = c
 
 
 @njit(cache=True)
 def _q_clear(head: np.ndarray, qs: np.ndarray) -> None:
     """Empty the bands left at the end of a search (their pool rows are simply forgotten)."""
-    for b in range(qs[_BAND] + 1, qs[_LAST] + 1):
+    for b in range(qs[_BAND], qs[_LAST] + 1):
         head[b] = -1
 
 
@@ -310,7 +444,7 @@ def _heuristic(mode: int, di: int, dj: int, dk: int, cell: float) -> float:
     return cell * math.sqrt(a * a + b * b + c * c)
 
 
-@njit(cache=True, inline="always")
+@_hot
 def _guided(h: float, i: int, j: int, k: int, guide: CoarseGuide) -> float:
     """The heuristic ``h`` raised to the coarse-level distance of cell ``(i, j, k)``'s region
     to the goal (:mod:`weldpath.environment.coarse`); ``floor`` for regions the bounded coarse
@@ -324,7 +458,24 @@ def _guided(h: float, i: int, j: int, k: int, guide: CoarseGuide) -> float:
     return max(h, d)
 
 
-@njit(cache=True, inline="always")
+@_hot
+def _prefetch_node(
+    flat: np.ndarray, state: np.ndarray, w: int, by: int, bz: int, ny: int, nz: int
+) -> None:
+    """Prefetch what expanding the node in slot ``w`` reads: the nine rows of three cells
+    of its neighbourhood in ``flat`` (the flags, flattened) and in ``state`` (both ends of
+    each row, whose records may lie in two lines). Cells off the grid are clamped to it."""
+    wi, wj, wk = slot_cell(w, by, bz)
+    nx = flat.shape[0] // (ny * nz)
+    k0, k1 = max(wk - 1, 0), min(wk + 1, nz - 1)
+    for a in range(max(wi - 1, 0), min(wi + 2, nx)):
+        for b in range(max(wj - 1, 0), min(wj + 2, ny)):
+            prefetch(flat, (a * ny + b) * nz + wk)
+            prefetch(state, cell_slot(a, b, k0, by, bz))
+            prefetch(state, cell_slot(a, b, k1, by, bz))
+
+
+@_hot
 def _neighbourhood(flags: np.ndarray, i: int, j: int, k: int) -> tuple[int, int]:
     """27-bit masks of the traversable and of the NEAR cells around ``(i, j, k)`` (bit layout
     of :func:`_box_masks`; cells outside the grid are not traversable)."""
@@ -346,13 +497,11 @@ def _neighbourhood(flags: np.ndarray, i: int, j: int, k: int) -> tuple[int, int]
     return free, near
 
 
-@njit(cache=True, inline="always")
-def _legal_moves(
-    motion: GridMotion, i: int, j: int, k: int, u: int, sel: int, free: int, near: int
-) -> tuple[int, int]:
-    """Bit mask of the legal moves among ``sel`` out of cell ``(i, j, k)`` (slot ``u``) and
-    whether the move memo was asked: by cells from the neighbourhood masks, and for moves
-    with a NEAR end by :func:`~weldpath.environment.motion.cell_moves` (the same rule)."""
+@_hot
+def _cell_moves(sel: int, free: int, near: int) -> tuple[int, int]:
+    """Bit masks of the moves among ``sel`` whose bounding box is traversable (the
+    neighbourhood masks ``free`` and ``near``): those legal by cells alone, and those with a
+    NEAR end, to be decided by the move memo (:func:`_asked_moves`)."""
     legal = 0
     ask = 0
     for d in range(26):
@@ -362,28 +511,33 @@ def _legal_moves(
                 ask |= bit
             else:
                 legal |= bit
-    if ask:
-        m = np.uint64(motion.memo[u])
-        known = np.uint64(ask) << np.uint64(32)
-        if (m & known) == known:  # decided before: no call
-            legal |= int(m & np.uint64(ask))
-        else:
-            legal |= int(
-                cell_moves(
-                    motion.flags,
-                    motion.memo,
-                    i,
-                    j,
-                    k,
-                    np.uint64(ask),
-                    motion.origin,
-                    motion.cell,
-                    motion.clearance,
-                    motion.mesh,
-                )
-            )
-        return legal, 1
-    return legal, 0
+    return legal, ask
+
+
+@njit(cache=True)
+def _asked_moves(motion: GridMotion, i: int, j: int, k: int, u: int, ask: int) -> int:
+    """Bit mask of the legal moves among ``ask`` (moves with a NEAR end) out of cell
+    ``(i, j, k)`` (slot ``u``): from the move memo, decided there first by
+    :func:`~weldpath.environment.motion.cell_moves` (the segment rule against the mesh) if it
+    has not decided all of them yet. (Compiled with reference counting: it may allocate.)"""
+    m = np.uint64(motion.memo[u])
+    known = np.uint64(ask) << np.uint64(32)
+    if (m & known) == known:  # decided before: no call
+        return int(m & np.uint64(ask))
+    return int(
+        cell_moves(
+            motion.flags,
+            motion.memo,
+            i,
+            j,
+            k,
+            np.uint64(ask),
+            motion.origin,
+            motion.cell,
+            motion.clearance,
+            motion.mesh,
+        )
+    )
 
 
 @njit(cache=True)
@@ -468,83 +622,137 @@ def search(
     indexed by slot, so a search makes resident memory for the blocks it touches only. With
     ``query.guided`` the heuristic is raised to the coarse-level distance (``guide``, see
     :func:`_guided`): it is then no longer admissible, but leads the search along the corridor
-    the coarse level found instead of flooding every cell nearer the goal as the crow flies."""
+    the coarse level found instead of flooding every cell nearer the goal as the crow flies.
+
+    The loop itself is :func:`_run`, which returns to grow the open-list arrays: an array
+    variable rebound inside the loop would make Numba count references on every iteration."""
     flags = motion.flags
     cell = motion.cell
     _, ny, nz = flags.shape
     by, bz = (ny + 7) >> 3, (nz + 7) >> 3
-    mode, weight, use_guide = query.mode, query.weight, query.guided
+    mode, weight = query.mode, query.weight
     state, heap, pool, link, head = work.state, work.heap, work.pool, work.link, work.head
     inv = 1.0 / (_BAND_CELLS * cell)
-    qs = np.zeros(5, dtype=np.int64)
+    qs = np.zeros(12, dtype=np.int64)
     qs[_FREE] = -1
+    qs[_OUT] = NO_PATH
+    f_open = np.full(1, np.inf)
     opened = 2 * query.stamp
-    closed = opened + 1
-    sel = 0
-    for d in range(26):
-        if mode != ASTAR6 or abs(MOVES[d, 0]) + abs(MOVES[d, 1]) + abs(MOVES[d, 2]) == 1:
-            sel |= 1 << d
     si, sj, sk = query.start[0], query.start[1], query.start[2]
     ti, tj, tk = query.goal[0], query.goal[1], query.goal[2]
     s = cell_slot(si, sj, sk, by, bz)
-    t = cell_slot(ti, tj, tk, by, bz)
     p0 = np.empty(3)
     p1 = np.empty(3)
     state[s].mark = opened
     state[s].g = 0.0
     state[s].parent = s
     h0 = _heuristic(mode, si - ti, sj - tj, sk - tk, cell)
-    if use_guide:
+    if query.guided:
         h0 = _guided(h0, si, sj, sk, guide)
     qs[_BAND] = _band(weight * h0, inv)
     qs[_LAST] = qs[_BAND]
-    _q_push(heap, pool, link, head, qs, inv, weight * h0, 0.0, s)
-    expansions = 0
-    los = 0
-    memo_cells = 0
-    outcome = NO_PATH
-    stopped = False
-    f_open = np.inf
+    _q_push(heap, pool, link, head, qs, inv, weight * h0, 0.0, h0, s, -1)
     while True:
-        if qs[_SIZE] == 0:
-            heap = _q_refill(heap, pool, link, head, qs)
+        why = _run(motion, query, guide, state, heap, pool, link, head, qs, f_open, p0, p1)
+        if why == _GROW_HEAP:
+            heap = _grown(heap, qs[_NEED])
+        elif why == _GROW_POOL:
+            pool, link = _grown_pool(pool, link, qs[_NEED])
+        else:
+            break
+    _q_clear(head, qs)
+    work = SearchArrays(state, heap, pool, link, head)
+    return SearchResult(
+        int(qs[_OUT]), int(qs[_EXP]), int(qs[_LOS]), f_open[0], work, int(qs[_MEMO])
+    )
+
+
+@njit(cache=True)
+def _run(
+    motion: GridMotion,
+    query: Query,
+    guide: CoarseGuide,
+    state: np.ndarray,
+    heap: np.ndarray,
+    pool: np.ndarray,
+    link: np.ndarray,
+    head: np.ndarray,
+    qs: np.ndarray,
+    f_open: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+) -> int:
+    """The loop of :func:`search`, from the open list in ``heap``, ``pool`` and ``qs`` as it
+    is: returns ``_ENDED`` (outcome and counts in ``qs``, the smallest f left open in
+    ``f_open``) or, before an expansion that might not fit, ``_GROW_HEAP`` / ``_GROW_POOL``
+    with the size needed in ``qs[_NEED]``."""
+    flags = motion.flags
+    cell = motion.cell
+    _, ny, nz = flags.shape
+    by, bz = (ny + 7) >> 3, (nz + 7) >> 3
+    flat = flags.reshape(flags.size)
+    mode, weight, use_guide = query.mode, query.weight, query.guided
+    inv = 1.0 / (_BAND_CELLS * cell)
+    opened = 2 * query.stamp
+    closed = opened + 1
+    sel = 0
+    for d in range(26):
+        if mode != ASTAR6 or abs(MOVES[d, 0]) + abs(MOVES[d, 1]) + abs(MOVES[d, 2]) == 1:
+            sel |= 1 << d
+    ti, tj, tk = query.goal[0], query.goal[1], query.goal[2]
+    t = cell_slot(ti, tj, tk, by, bz)
+    while True:
+        if qs[_TAKEN]:  # the last node taken is still row 0: remove it
+            _pop(heap, qs[_SIZE])
+            qs[_SIZE] -= 1
+            qs[_TAKEN] = 0
+        if qs[_SIZE] + 26 > heap.shape[0]:  # room for every successor of the next node
+            qs[_NEED] = qs[_SIZE] + 26
+            return _GROW_HEAP
+        if qs[_USED] + 26 > link.shape[0]:  # a new chunk for every successor
+            qs[_NEED] = qs[_USED] + 26
+            return _GROW_POOL
+        if qs[_SIZE] == 0 or head[qs[_BAND]] >= 0:  # (a band half moved in: a heap grown)
+            if not _q_refill(heap, pool, link, head, qs, state, closed, weight):
+                return _GROW_HEAP
             if qs[_SIZE] == 0:
                 break
         u = int(heap[0, 2])
         gu = heap[0, 1]
         fu = heap[0, 0]
-        _pop(heap, qs[_SIZE])
-        qs[_SIZE] -= 1
+        qs[_TAKEN] = 1
         if state[u].mark == closed or gu != state[u].g:  # expanded already, or a stale row
             continue
-        if stopped:
-            f_open = fu
+        if qs[_STOP]:
+            f_open[0] = fu
             break
         ui, uj, uk = slot_cell(u, by, bz)
+        nxt = _best_child(heap, qs[_SIZE], 0)
+        if nxt > 0:  # the next node to expand unless a successor is: start loading its cells
+            _prefetch_node(flat, state, int(heap[nxt, 2]), by, bz, ny, nz)
         free, near = _neighbourhood(flags, ui, uj, uk)
         if mode == LAZY_THETA and state[u].parent != u:
-            los += _set_vertex(motion, state, u, ui, uj, uk, sel, free, near, closed, p0, p1)
+            qs[_LOS] += _set_vertex(motion, state, u, ui, uj, uk, sel, free, near, closed, p0, p1)
         if u == t:
-            outcome = FOUND
-            f_open = fu
+            qs[_OUT] = FOUND
+            f_open[0] = fu
             break
         state[u].mark = closed
-        expansions += 1
-        if query.max_expansions > 0 and expansions >= query.max_expansions:
-            outcome = STOPPED
-            stopped = True  # (the loop goes on only to find the smallest f left open)
+        qs[_EXP] += 1
+        if query.max_expansions > 0 and qs[_EXP] >= query.max_expansions:
+            qs[_OUT] = STOPPED
+            qs[_STOP] = 1  # (the loop goes on only to find the smallest f left open)
             continue
-        mu, asked = _legal_moves(motion, ui, uj, uk, u, sel, free, near)
-        memo_cells += asked
-        if qs[_SIZE] + 26 > heap.shape[0]:  # room for every neighbour
-            heap = _grown(heap, qs[_SIZE] + 26)
-        if qs[_USED] + 26 > pool.shape[0]:
-            pool = _grown(pool, qs[_USED] + 26)
-            link = _grown_links(link, qs[_USED] + 26)
+        mu, ask = _cell_moves(sel, free, near)
+        if ask:
+            mu |= _asked_moves(motion, ui, uj, uk, u, ask)
+            qs[_MEMO] += 1
         gu = state[u].g
         pu = state[u].parent
-        pi, pj, pk = slot_cell(pu, by, bz) if mode == LAZY_THETA else (0, 0, 0)
-        gp = state[pu].g
+        pi, pj, pk, gp = 0, 0, 0, 0.0
+        if mode == LAZY_THETA:  # (A*: the parent's record, often a cache miss, is not read)
+            pi, pj, pk = slot_cell(pu, by, bz)
+            gp = state[pu].g
         li, lj, lk = ui & 7, uj & 7, uk & 7
         inner = 0 < li < 7 and 0 < lj < 7 and 0 < lk < 7  # every neighbour in u's block
         for d in range(26):
@@ -564,16 +772,15 @@ def search(
                 cand = gu + _DLEN[d] * cell
                 par = u
             if cand < gv:
-                state[v].mark = opened
-                state[v].g = cand
-                state[v].parent = par
                 hv = _heuristic(mode, vi - ti, vj - tj, vk - tk, cell)
                 if use_guide:
                     hv = _guided(hv, vi, vj, vk, guide)
-                _q_push(heap, pool, link, head, qs, inv, cand + weight * hv, cand, v)
-    _q_clear(head, qs)
-    work = SearchArrays(state, heap, pool, link, head)
-    return SearchResult(outcome, expansions, los, f_open, work, memo_cells)
+                was = _band(gv + weight * hv, inv) if mv == opened else -1
+                state[v].mark = opened
+                state[v].g = cand
+                state[v].parent = par
+                _q_push(heap, pool, link, head, qs, inv, cand + weight * hv, cand, hv, v, was)
+    return _ENDED
 
 
 @njit(cache=True)
@@ -603,8 +810,8 @@ class _Workspace:
         self.arrays = SearchArrays(
             state,
             np.empty((1024, _HEAP_COLS)),
-            np.empty((1024, _HEAP_COLS)),
-            np.empty(1024, dtype=np.int64),
+            np.empty((64 * CHUNK, 2)),
+            np.empty((64, 2), dtype=np.int64),
             np.full(MAX_BAND + 1, -1, dtype=np.int64),
         )
         self.stamp = 0
