@@ -99,3 +99,42 @@ def test_capped_search_proves_its_target(space: tuple[RelaxedSpace, float]) -> N
     res = rs.query(p, q, target=40.0)
     assert not res.reached
     assert res.bound == pytest.approx(40.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    coord,
+    st.floats(-30, 30),
+    side,
+    st.lists(st.tuples(coord, st.floats(-30, 30), side), min_size=1, max_size=4),
+)
+def test_escape_bounds_never_exceed_the_shortest_free_path(
+    space: tuple[RelaxedSpace, float],
+    xp: float,
+    yp: float,
+    hp: float,
+    others: list[tuple[float, float, float]],
+) -> None:
+    """One flood from a point above the plate bounds the legs to several points below it."""
+    rs, z = space
+    p = np.array([xp, yp, z + hp])
+    qs = np.array([[x, y, z - h] for x, y, h in others])
+    true = np.array([around_edge(p - [0, 0, z], q - [0, 0, z]) for q in qs])
+    res = rs.escape(p, None, qs, [None] * len(qs), cap=float(true.max()))
+    straight = np.linalg.norm(qs - p, axis=1)
+    assert np.all(res.bound >= straight - 1e-9)
+    assert np.all(res.bound <= true + 1e-9)
+
+
+def test_escape_separates_the_two_sides_of_the_plate(space: tuple[RelaxedSpace, float]) -> None:
+    """12 mm apart through the plate, 136 mm round its edge: the escape bound is close to the
+    way round, and far above the straight line; a capped flood proves only its cap."""
+    rs, z = space
+    p = np.array([-30.0, 0.0, z + 6.0])
+    q = np.array([-30.0, 0.0, z - 6.0])
+    true = around_edge(p - [0, 0, z], q - [0, 0, z])
+    res = rs.escape(p, None, q[None], [None], cap=200.0)
+    assert 0.8 * true < res.bound[0] <= true
+    capped = rs.escape(p, None, q[None], [None], cap=30.0)
+    assert capped.radius[0] == pytest.approx(30.0)
+    assert capped.bound[0] == pytest.approx(2 * 30.0 - 12.0)

@@ -64,11 +64,19 @@ def test_capped_legs_never_raise_the_bound_above_the_optimum(
     assert not capped_ids & {frozenset((leg.from_id, leg.to_id)) for leg in p.legs}
 
 
-@pytest.mark.parametrize("relaxed", [0, 8])
-def test_estimates_guide_but_the_bound_uses_lower_bounds(scene: ClampScene, relaxed: int) -> None:
+@pytest.mark.parametrize(("relaxed", "escape"), [(0, False), (8, False), (0, True)])
+def test_estimates_guide_but_the_bound_uses_lower_bounds(
+    scene: ClampScene, relaxed: int, escape: bool
+) -> None:
     """Unplanned pairs enter the bound at the straight line, or raised to the relaxed grid's
-    lower bound (``bound_relaxed``), never at the estimate."""
-    legs_p = quick_legs(mode="neighbours", neighbours=1, bound_rounds=0, bound_relaxed=relaxed)
+    lower bounds (``bound_relaxed``, ``bound_escape``), never at the estimate."""
+    legs_p = quick_legs(
+        mode="neighbours",
+        neighbours=1,
+        bound_rounds=0,
+        bound_relaxed=relaxed,
+        bound_escape=escape,
+    )
     p = dataclasses.replace(PlanParams(sequencer="ils"), legs=legs_p)
     st = run_stages(scene.workpiece, scene.joints, p)
     legs = st.legs
@@ -76,7 +84,7 @@ def test_estimates_guide_but_the_bound_uses_lower_bounds(scene: ClampScene, rela
     straight = np.linalg.norm(legs.points[:, None] - legs.points[None], axis=-1)
     assert (legs.estimate >= straight - 1e-9).all()
     unplanned = ~legs.exact
-    if relaxed:
+    if relaxed or escape:
         assert (legs.dist[unplanned] >= straight[unplanned] - 1e-9).all()
     else:
         assert np.allclose(legs.dist[unplanned], straight[unplanned])
@@ -99,6 +107,48 @@ def test_relaxed_bounds_stay_below_the_planned_legs(scene: ClampScene) -> None:
             res = space.query(legs.points[i], legs.points[j], 1e4, stops[i], stops[j])
             assert res.reached or res.expansions == 0
             assert res.bound <= legs.dist[i, j] + 1e-9
+
+
+def test_escape_bounds_stay_below_the_planned_legs(scene: ClampScene) -> None:
+    """One escape flood from each joint bounds every other joint's leg (approach zones
+    included): never above the leg the planner finds (how far above the straight line it gets
+    round a sheet is tests/environment/test_relaxed.py's)."""
+    p = dataclasses.replace(PlanParams(sequencer="ils"), legs=quick_legs(mode="all"))
+    st = run_stages(scene.workpiece, scene.joints, p)
+    legs = st.legs
+    job = LegJob(st.environment, p.local, p.local_params, 0, p.legs, None, False)
+    space = relaxed_space(job)
+    assert space is not None
+    stops = zone_stops(job, legs)
+    for i in range(legs.n):
+        others = [j for j in range(legs.n) if j != i]
+        res = space.escape(
+            legs.points[i], stops[i], legs.points[others], [stops[j] for j in others], 500.0
+        )
+        straight = np.linalg.norm(legs.points[others] - legs.points[i], axis=1)
+        assert (res.bound >= straight - 1e-9).all()
+        assert (res.bound <= legs.dist[i, others] + 1e-9).all()
+
+
+def test_escape_pairs_cover_every_detour_candidate() -> None:
+    """The greedy choice of floods covers every candidate pair once, from one of its ends."""
+    from weldpath.legs.lazy import ESCAPE_PARTNERS, WORTH, escape_pairs
+    from weldpath.legs.matrix import straight_matrix
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 100, (30, 3))
+    legs = straight_matrix(pts, [str(k) for k in range(30)])
+    est = legs.dist * rng.choice([1.0, 3.0], size=legs.dist.shape)
+    legs.estimate = np.maximum(est, est.T)
+    plan = escape_pairs(legs)
+    covered = {(min(s, j), max(s, j)) for s, todo in plan.items() for j in todo}
+    worth = (legs.estimate >= WORTH * legs.dist) & ~np.eye(30, dtype=bool)
+    for i in range(30):
+        cand = np.flatnonzero(worth[i])
+        near = cand[np.argsort(legs.dist[i, cand], kind="stable")][:ESCAPE_PARTNERS]
+        for j in near:
+            assert (min(i, int(j)), max(i, int(j))) in covered
+    assert len(covered) == sum(len(t) for t in plan.values())  # each pair once
 
 
 def test_neighbours_are_chosen_by_the_collision_aware_estimate(scene: ClampScene) -> None:
@@ -137,6 +187,8 @@ def test_settling_rounds_use_planned_legs_only(scene: ClampScene, objective: str
 def test_bound_relaxed_must_not_be_negative() -> None:
     with pytest.raises(ParameterError, match="bound_relaxed"):
         quick_legs(bound_relaxed=-1)
+    with pytest.raises(ParameterError, match="escape_radius"):
+        quick_legs(escape_radius=0.0)
 
 
 def test_the_bound_legs_can_only_shorten_the_route(scene: ClampScene) -> None:

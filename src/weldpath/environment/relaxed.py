@@ -36,8 +36,10 @@ import numpy as np
 from numba import njit
 
 from weldpath.environment.clearance import BucketedMesh, ClearanceChecker, point_min_dist2
+from weldpath.environment.geometry import point_triangle_dist2
 from weldpath.environment.grid import VoxelGrid
 from weldpath.environment.labelling import OBSTACLE
+from weldpath.util.jit import hot
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +49,12 @@ K = math.sqrt(3.0)
 MARGIN = 1e-5
 #: Largest local box side, in cells, of one search (about 8 M cells: 100 MB of search state).
 MAX_BOX = 200
+#: Escape floods: block side in cells (clear blocks are one node) and the largest radius, mm.
+BLOCK = 8
+_SHIFT = 3  #: log2(BLOCK): block indices by shifts (cell indices may be negative)
+_MASK = BLOCK - 1
+_B3 = BLOCK**3
+ESCAPE_CAP = 2000.0
 
 _MOVES = np.array(
     [
@@ -401,6 +409,16 @@ class RelaxedResult:
     expansions: int
 
 
+@dataclass(frozen=True)
+class EscapeResult:
+    """One escape flood (:meth:`RelaxedSpace.escape`): ``bound[t]`` <= the length of every leg
+    from the source to target ``t``; ``radius[t]`` the proven escape radius."""
+
+    bound: np.ndarray
+    radius: np.ndarray
+    reached: int  #: cells the flood reached
+
+
 class RelaxedSpace:
     """Lower bounds on leg lengths from the relaxed grid (module docstring, docs/lower-bound.md).
 
@@ -422,6 +440,8 @@ class RelaxedSpace:
         self.checker = ClearanceChecker.build(
             triangles, max(c, 1e-3), bucket_size=max(2 * c, 4 * grid.cell)
         )
+        self._clear: np.ndarray | None = None  #: clear blocks, built on the first escape
+        self._pool = 1024  #: non-clear blocks one flood may hold (doubled when short)
 
     def ends(
         self, a: np.ndarray, b: np.ndarray, za: np.ndarray | None, zb: np.ndarray | None
@@ -495,6 +515,85 @@ class RelaxedSpace:
         )
         return RelaxedResult(max(s, extra + d / K - self.cell), bool(reached), int(expanded))
 
+    def prepare(self) -> np.ndarray:
+        """The clear blocks of the escape floods (built once, about a second on a car body's
+        90 M cells; call it before forking workers so that they share it)."""
+        if self._clear is None:
+            self._clear = clear_blocks(self.grid.flags, BLOCK)
+        return self._clear
+
+    def _seed(self, v: np.ndarray, z: np.ndarray | None) -> tuple[np.ndarray, float]:
+        """The ball (centre, radius) an end's free part starts in: the approach zone round its
+        stop ``z`` (radius ``max(zone, |v - z|)``), or the end itself."""
+        if z is None:
+            return v, 0.0
+        return z, max(self.zone, float(np.linalg.norm(v - z)))
+
+    def escape(
+        self,
+        a: np.ndarray,
+        za: np.ndarray | None,
+        targets: np.ndarray,
+        zones: list[np.ndarray | None],
+        cap: float,
+    ) -> EscapeResult:
+        """Lower bounds on every leg from ``a`` to each of ``targets`` (k, 3) from one flood,
+        proven up to about ``2 * cap`` (docs/lower-bound.md, "escape radius").
+
+        Every point ``x`` of a leg from ``a`` to ``b`` gives ``L >= |a x| + |x b| >= 2 |a x| -
+        |a b|``, and the leg's free part must reach a cell at least the escape radius ``R`` from
+        ``a``: ``L >= 2 R - |a b|``. ``za``, ``zones``: the stops whose approach zones relax
+        the clearance near the ends (see :meth:`ends`); a target whose zone meets ``a``'s gets
+        the straight line only (the leg need not leave the zones)."""
+        a = np.asarray(a, dtype=np.float64)
+        pts = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
+        straight = np.linalg.norm(pts - a, axis=1)
+        grid = self.grid
+        cap = min(cap, ESCAPE_CAP)
+        width = 0.5 * grid.cell
+        buckets = int(cap / width)
+        ca, ra = self._seed(a, za)
+        seeds = [self._seed(p, z) for p, z in zip(pts, zones, strict=True)]
+        apart = np.array([float(np.linalg.norm(c - ca)) > ra + r for c, r in seeds], dtype=bool)
+        if buckets <= 0 or not apart.any():
+            return EscapeResult(straight, np.zeros(len(pts)), 0)
+        clear = self.prepare()
+        half = grid.cell * math.sqrt(3.0) / 2.0
+        centre = np.rint((a - grid.origin) / grid.cell).astype(np.int64)
+        reach = math.ceil(cap / grid.cell) + 1  # cells closer than cap to a lie within
+        blo = np.floor_divide(centre - reach, BLOCK)
+        bdims = np.floor_divide(centre + reach, BLOCK) - blo + 1
+        tc = np.array([c for c, _ in seeds], dtype=np.float64).reshape(-1, 3)
+        tr = np.array([r + half for _, r in seeds], dtype=np.float64)
+        pool = self._pool
+        while True:
+            radii, reached, ok = escape_flood(
+                grid.flags,
+                grid.origin,
+                grid.cell,
+                self.thr2,
+                self.fthr2,
+                self.checker.mesh,
+                clear,
+                a,
+                ca,
+                ra + half,
+                width,
+                buckets,
+                blo,
+                bdims,
+                pool,
+                tc,
+                tr,
+            )
+            if ok:  # (a flood that ran out of room may have missed a chain: run it again)
+                break
+            pool *= 2
+            self._pool = pool
+        radii = np.where(apart, radii, 0.0)
+        bound = np.maximum(straight, 2.0 * radii - straight)
+        return EscapeResult(bound, radii, int(reached))
+
     def _box(
         self, ia: np.ndarray, ib: np.ndarray, cap: float, radius: float, sc: float
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -507,3 +606,489 @@ class RelaxedSpace:
         lo = np.floor(mid - half).astype(np.int64)
         hi = np.ceil(mid + half).astype(np.int64)
         return lo, hi - lo + 1
+
+
+@njit(cache=True)
+def clear_blocks(flags: np.ndarray, block: int) -> np.ndarray:  # pragma: no cover
+    """``out[bi + 1, bj + 1, bk + 1]``: block (bi, bj, bk) of ``block``\\ ^3 cells (blocks -1 to
+    the last one past the grid on every axis) holds no obstacle cell, nor does the layer of
+    cells round it. Every cell of such a block is in S and every face touching one of its
+    cells is open, without a test (cells outside the grid are free)."""
+    nx, ny, nz = flags.shape
+    bx = (nx + block - 1) // block + 2
+    by = (ny + block - 1) // block + 2
+    bz = (nz + block - 1) // block + 2
+    out = np.ones((bx, by, bz), dtype=np.bool_)
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                if (flags[i, j, k] & OBSTACLE) == 0:
+                    continue
+                # every block whose cells or surrounding layer hold (i, j, k)
+                for a in (i - 1, i, i + 1):
+                    for b in (j - 1, j, j + 1):
+                        for c in (k - 1, k, k + 1):
+                            out[a // block + 1, b // block + 1, c // block + 1] = False
+    return out
+
+
+#: The escape flood's helpers: compiled without reference counts (:data:`weldpath.util.jit.hot`:
+#: with them, the atomic count updates of every array passed, the mesh's too, took most of its
+#: time). They allocate nothing.
+_hot = hot
+
+
+@_hot
+def _dist2(x: float, y: float, z: float, q: np.ndarray, mesh: BucketedMesh) -> float:
+    """:func:`point_min_dist2` of (x, y, z), through the scratch point ``q``."""
+    q[0], q[1], q[2] = x, y, z
+    best = mesh.cap2
+    dims = mesh.dims
+    b = 0
+    for ax in range(3):
+        c = int(np.floor((q[ax] - mesh.bmin[ax]) / mesh.bsize))
+        if c < 0 or c >= dims[ax]:
+            return best
+        b = b * dims[ax] + c
+    tris, items = mesh.tris, mesh.items
+    for s in range(mesh.start[b], mesh.start[b + 1]):
+        t = items[s]
+        best = min(best, point_triangle_dist2(q, tris[t, 0], tris[t, 1], tris[t, 2]))
+    return best
+
+
+@_hot
+def _hot_in_s(
+    i: int,
+    j: int,
+    k: int,
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    thr2: float,
+    mesh: BucketedMesh,
+    q: np.ndarray,
+) -> bool:  # pragma: no cover
+    """:func:`_in_s` without reference counts."""
+    nx, ny, nz = flags.shape
+    if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
+        return True
+    if (flags[i, j, k] & OBSTACLE) == 0:
+        return True
+    h = 0.25 * cell
+    for a in (-1.0, 1.0):
+        for b in (-1.0, 1.0):
+            for c in (-1.0, 1.0):
+                x = origin[0] + i * cell + a * h
+                y = origin[1] + j * cell + b * h
+                z = origin[2] + k * cell + c * h
+                if _dist2(x, y, z, q, mesh) >= thr2:
+                    return True
+    return False
+
+
+@_hot
+def _hot_obstacle(i: int, j: int, k: int, flags: np.ndarray) -> bool:  # pragma: no cover
+    nx, ny, nz = flags.shape
+    if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
+        return False
+    return (flags[i, j, k] & OBSTACLE) != 0
+
+
+@_hot
+def _hot_face_open(
+    i: int,
+    j: int,
+    k: int,
+    ax: int,
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    fthr2: float,
+    mesh: BucketedMesh,
+    q: np.ndarray,
+) -> bool:  # pragma: no cover
+    """:func:`_face_open` without reference counts."""
+    di = 1 if ax == 0 else 0
+    dj = 1 if ax == 1 else 0
+    dk = 1 if ax == 2 else 0
+    if not _hot_obstacle(i, j, k, flags) and not _hot_obstacle(i + di, j + dj, k + dk, flags):
+        return True
+    base0 = origin[0] + (i + 0.5 * di) * cell
+    base1 = origin[1] + (j + 0.5 * dj) * cell
+    base2 = origin[2] + (k + 0.5 * dk) * cell
+    h = 0.25 * cell
+    for a in (-1.0, 1.0):
+        for b in (-1.0, 1.0):
+            x, y, z = base0, base1, base2
+            if ax == 0:
+                y += a * h
+                z += b * h
+            elif ax == 1:
+                x += a * h
+                z += b * h
+            else:
+                x += a * h
+                y += b * h
+            if _dist2(x, y, z, q, mesh) >= fthr2:
+                return True
+    return False
+
+
+@_hot
+def _lblock(gi: int, gj: int, gk: int, blo: np.ndarray, bdims: np.ndarray) -> int:
+    """Local index of the block holding cell (gi, gj, gk), -1 outside the local box."""
+    bi = (gi >> _SHIFT) - blo[0]
+    bj = (gj >> _SHIFT) - blo[1]
+    bk = (gk >> _SHIFT) - blo[2]
+    if bi < 0 or bj < 0 or bk < 0 or bi >= bdims[0] or bj >= bdims[1] or bk >= bdims[2]:
+        return -1
+    return (bi * bdims[1] + bj) * bdims[2] + bk
+
+
+@_hot
+def _is_clear(lb: int, blo: np.ndarray, bdims: np.ndarray, clear: np.ndarray) -> bool:
+    """Is local block ``lb`` clear (:func:`clear_blocks`; blocks past its padding are)?"""
+    nby, nbz = bdims[1], bdims[2]
+    ci = lb // (nby * nbz) + blo[0] + 1
+    cj = (lb // nbz) % nby + blo[1] + 1
+    ck = lb % nbz + blo[2] + 1
+    if ci < 0 or cj < 0 or ck < 0:
+        return True
+    if ci >= clear.shape[0] or cj >= clear.shape[1] or ck >= clear.shape[2]:
+        return True
+    return clear[ci, cj, ck]
+
+
+@_hot
+def _block_r(
+    lb: int, blo: np.ndarray, bdims: np.ndarray, origin: np.ndarray, cell: float, a: np.ndarray
+) -> float:
+    """Distance from ``a`` to the box of local block ``lb`` (its cells' boxes together)."""
+    nby, nbz = bdims[1], bdims[2]
+    g0 = ((lb // (nby * nbz) + blo[0]) << _SHIFT) * cell + origin[0] - 0.5 * cell
+    g1 = (((lb // nbz) % nby + blo[1]) << _SHIFT) * cell + origin[1] - 0.5 * cell
+    g2 = ((lb % nbz + blo[2]) << _SHIFT) * cell + origin[2] - 0.5 * cell
+    span = BLOCK * cell
+    e0 = max(0.0, g0 - a[0], a[0] - g0 - span)
+    e1 = max(0.0, g1 - a[1], a[1] - g1 - span)
+    e2 = max(0.0, g2 - a[2], a[2] - g2 - span)
+    return math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+
+
+@_hot
+def _fine(gi: int, gj: int, gk: int, slot: int) -> int:
+    """Index of cell (gi, gj, gk) in its block's slot."""
+    inner = ((gi & _MASK) << (2 * _SHIFT)) | ((gj & _MASK) << _SHIFT) | (gk & _MASK)
+    return (slot << (3 * _SHIFT)) | inner
+
+
+@_hot
+def _cell_r(gi: int, gj: int, gk: int, origin: np.ndarray, cell: float, a: np.ndarray) -> float:
+    """Distance from ``a`` to the box of cell (gi, gj, gk)."""
+    half = 0.5 * cell
+    e0 = max(0.0, abs(origin[0] + gi * cell - a[0]) - half)
+    e1 = max(0.0, abs(origin[1] + gj * cell - a[1]) - half)
+    e2 = max(0.0, abs(origin[2] + gk * cell - a[2]) - half)
+    return math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+
+
+@_hot
+def _target_best(
+    t: int,
+    targets: np.ndarray,
+    target_r: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    blo: np.ndarray,
+    bdims: np.ndarray,
+    bkey: np.ndarray,
+    bslot: np.ndarray,
+    fkey: np.ndarray,
+    buckets: int,
+) -> int:
+    """Least key of a node holding a cell of target ball ``t`` (``buckets`` if none)."""
+    rt = int(np.ceil(target_r[t] / cell)) + 1
+    c0 = int(np.rint((targets[t, 0] - origin[0]) / cell))
+    c1 = int(np.rint((targets[t, 1] - origin[1]) / cell))
+    c2 = int(np.rint((targets[t, 2] - origin[2]) / cell))
+    rr = target_r[t] * target_r[t]
+    best = buckets
+    for di in range(-rt, rt + 1):
+        for dj in range(-rt, rt + 1):
+            for dk in range(-rt, rt + 1):
+                gi, gj, gk = c0 + di, c1 + dj, c2 + dk
+                x = origin[0] + gi * cell - targets[t, 0]
+                y = origin[1] + gj * cell - targets[t, 1]
+                z = origin[2] + gk * cell - targets[t, 2]
+                if x * x + y * y + z * z > rr:
+                    continue
+                lb = _lblock(gi, gj, gk, blo, bdims)
+                if lb < 0:
+                    continue
+                if bkey[lb] >= 0:  # (only clear blocks get a key)
+                    kk = bkey[lb]
+                elif bslot[lb] >= 0:
+                    kk = fkey[_fine(gi, gj, gk, bslot[lb])]
+                else:
+                    kk = -1
+                if 0 <= kk < best:
+                    best = kk
+    return best
+
+
+@njit(cache=True)
+def escape_flood(
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    thr2: float,
+    fthr2: float,
+    mesh: BucketedMesh,
+    clear: np.ndarray,
+    a: np.ndarray,
+    seed: np.ndarray,
+    seed_r: float,
+    width: float,
+    buckets: int,
+    blo: np.ndarray,
+    bdims: np.ndarray,
+    pool: int,
+    targets: np.ndarray,
+    target_r: np.ndarray,
+) -> tuple[np.ndarray, int, bool]:  # pragma: no cover
+    """Escape radii from ``a`` (docs/lower-bound.md, "escape radius").
+
+    For each target ball (centre ``targets[t]``, radius ``target_r[t]``): the least ``R``, in
+    steps of ``width`` rounded down, such that a chain of S-cells joined by open faces leads
+    from a cell within ``seed_r`` of ``seed`` to a cell within the target ball while every
+    cell of the chain is closer than ``R`` to ``a`` (distance from ``a`` to the cell's box);
+    ``buckets * width`` when no chain stays below that. Breadth-first by bucket: a node's key
+    is final when first reached, since buckets are taken in increasing order.
+
+    Two kinds of nodes: a **clear block** (``clear``, no obstacle in or next to it) is one node
+    with the distance from ``a`` to the block's box, at most that of any of its cells; every
+    other block's cells are nodes of their own (``pool`` blocks of them at most). A chain of
+    cells maps onto a chain of nodes whose keys are no larger, so the radii stay lower bounds.
+    Work follows the cells near the mesh, not the volume of the ball.
+
+    The local box is ``bdims`` blocks from block ``blo``. Returns (radii, nodes reached, the
+    pool was large enough)."""
+    nbx, nby, nbz = bdims[0], bdims[1], bdims[2]
+    nb = nbx * nby * nbz
+    bkey = np.full(nb, -1, dtype=np.int32)
+    bslot = np.full(nb, -1, dtype=np.int32)
+    slot_block = np.empty(pool, dtype=np.int64)
+    fkey = np.full(pool * _B3, -1, dtype=np.int32)
+    fins = np.full(pool * _B3, -1, dtype=np.int8)
+    ffo = np.full((3, pool * _B3), -1, dtype=np.int8)
+    nxt = np.full(nb + pool * _B3, -1, dtype=np.int64)
+    head = np.full(buckets, -1, dtype=np.int64)
+    q = np.empty(3)
+    used = 0
+    reached = 0
+    ok_pool = True
+    # node ids: block node lb in [0, nb); fine cell node nb + slot * _B3 + in-block index
+
+    r = int(np.ceil(seed_r / cell)) + 1
+    cs0 = int(np.rint((seed[0] - origin[0]) / cell))
+    cs1 = int(np.rint((seed[1] - origin[1]) / cell))
+    cs2 = int(np.rint((seed[2] - origin[2]) / cell))
+    for di in range(-r, r + 1):
+        for dj in range(-r, r + 1):
+            for dk in range(-r, r + 1):
+                gi, gj, gk = cs0 + di, cs1 + dj, cs2 + dk
+                x = origin[0] + gi * cell - seed[0]
+                y = origin[1] + gj * cell - seed[1]
+                z = origin[2] + gk * cell - seed[2]
+                if x * x + y * y + z * z > seed_r * seed_r:
+                    continue
+                lb = _lblock(gi, gj, gk, blo, bdims)
+                if lb < 0:
+                    continue
+                if _is_clear(lb, blo, bdims, clear):
+                    if bkey[lb] < 0:
+                        kq = int(_block_r(lb, blo, bdims, origin, cell, a) / width)
+                        if kq < buckets:
+                            bkey[lb] = kq
+                            nxt[lb] = head[kq]
+                            head[kq] = lb
+                            reached += 1
+                    continue
+                if bslot[lb] < 0:
+                    if used == pool:
+                        ok_pool = False
+                        continue
+                    bslot[lb] = used
+                    slot_block[used] = lb
+                    used += 1
+                f = _fine(gi, gj, gk, bslot[lb])
+                if fkey[f] >= 0:
+                    continue
+                if fins[f] < 0:
+                    fins[f] = 1 if _hot_in_s(gi, gj, gk, flags, origin, cell, thr2, mesh, q) else 0
+                if fins[f] == 0:
+                    continue
+                kq = int(_cell_r(gi, gj, gk, origin, cell, a) / width)
+                if kq >= buckets:
+                    continue
+                fkey[f] = kq
+                nxt[nb + f] = head[kq]
+                head[kq] = nb + f
+                reached += 1
+
+    nt = targets.shape[0]
+    settled = 0  # targets before this one have their final radius (it stays final)
+    for k in range(buckets):
+        if k % 8 == 0:
+            while settled < nt and (
+                _target_best(
+                    settled,
+                    targets,
+                    target_r,
+                    origin,
+                    cell,
+                    blo,
+                    bdims,
+                    bkey,
+                    bslot,
+                    fkey,
+                    buckets,
+                )
+                <= k
+            ):
+                settled += 1
+            if settled == nt:
+                break
+        while head[k] >= 0:
+            u = head[k]
+            head[k] = nxt[u]
+            if u < nb:  # a clear block: its six face neighbours
+                bk = u % nbz
+                bj = (u // nbz) % nby
+                bi = u // (nby * nbz)
+                for ax in range(3):
+                    for sgn in (-1, 1):
+                        ni, nj, nk = bi, bj, bk
+                        if ax == 0:
+                            ni += sgn
+                        elif ax == 1:
+                            nj += sgn
+                        else:
+                            nk += sgn
+                        if ni < 0 or nj < 0 or nk < 0 or ni >= nbx or nj >= nby or nk >= nbz:
+                            continue
+                        lb = (ni * nby + nj) * nbz + nk
+                        if _is_clear(lb, blo, bdims, clear):
+                            if bkey[lb] < 0:
+                                kq = max(k, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
+                                if kq < buckets:
+                                    bkey[lb] = kq
+                                    nxt[lb] = head[kq]
+                                    head[kq] = lb
+                                    reached += 1
+                            continue
+                        # the block's cells on the shared face: they lie in the clear block's
+                        # surrounding layer, so they and their faces with it are free
+                        if bslot[lb] < 0:
+                            if used == pool:
+                                ok_pool = False
+                                continue
+                            bslot[lb] = used
+                            slot_block[used] = lb
+                            used += 1
+                        sl = bslot[lb]
+                        g0 = (ni + blo[0]) << _SHIFT
+                        g1 = (nj + blo[1]) << _SHIFT
+                        g2 = (nk + blo[2]) << _SHIFT
+                        fixed = 0 if sgn > 0 else BLOCK - 1
+                        for x in range(BLOCK):
+                            for y in range(BLOCK):
+                                if ax == 0:
+                                    gi, gj, gk = g0 + fixed, g1 + x, g2 + y
+                                elif ax == 1:
+                                    gi, gj, gk = g0 + x, g1 + fixed, g2 + y
+                                else:
+                                    gi, gj, gk = g0 + x, g1 + y, g2 + fixed
+                                f = _fine(gi, gj, gk, sl)
+                                if fkey[f] >= 0:
+                                    continue
+                                kq = max(k, int(_cell_r(gi, gj, gk, origin, cell, a) / width))
+                                if kq >= buckets:
+                                    continue
+                                fins[f] = 1
+                                fkey[f] = kq
+                                nxt[nb + f] = head[kq]
+                                head[kq] = nb + f
+                                reached += 1
+                continue
+            f = u - nb
+            sl = f >> (3 * _SHIFT)
+            lb0 = slot_block[sl]
+            inb = f & (_B3 - 1)
+            gi = ((lb0 // (nby * nbz) + blo[0]) << _SHIFT) + (inb >> (2 * _SHIFT))
+            gj = ((((lb0 // nbz) % nby) + blo[1]) << _SHIFT) + ((inb >> _SHIFT) & _MASK)
+            gk = ((lb0 % nbz + blo[2]) << _SHIFT) + (inb & _MASK)
+            for ax in range(3):
+                for sgn in (-1, 1):
+                    ni, nj, nk = gi, gj, gk
+                    if ax == 0:
+                        ni += sgn
+                    elif ax == 1:
+                        nj += sgn
+                    else:
+                        nk += sgn
+                    lb = _lblock(ni, nj, nk, blo, bdims)
+                    if lb < 0:
+                        continue
+                    # the face between the lower of the two cells along ax and the upper one
+                    li, lj, lk = (gi, gj, gk) if sgn > 0 else (ni, nj, nk)
+                    if _is_clear(lb, blo, bdims, clear):
+                        if bkey[lb] >= 0:
+                            continue
+                        if not _hot_face_open(li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q):
+                            continue
+                        kq = max(k, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
+                        if kq < buckets:
+                            bkey[lb] = kq
+                            nxt[lb] = head[kq]
+                            head[kq] = lb
+                            reached += 1
+                        continue
+                    if bslot[lb] < 0:
+                        if used == pool:
+                            ok_pool = False
+                            continue
+                        bslot[lb] = used
+                        slot_block[used] = lb
+                        used += 1
+                    fn = _fine(ni, nj, nk, bslot[lb])
+                    if fkey[fn] >= 0:
+                        continue
+                    if fins[fn] < 0:
+                        ok = _hot_in_s(ni, nj, nk, flags, origin, cell, thr2, mesh, q)
+                        fins[fn] = 1 if ok else 0
+                    if fins[fn] == 0:
+                        continue
+                    lower = _fine(li, lj, lk, bslot[_lblock(li, lj, lk, blo, bdims)])
+                    fo = ffo[ax, lower]
+                    if fo < 0:
+                        ok = _hot_face_open(li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q)
+                        fo = 1 if ok else 0
+                        ffo[ax, lower] = fo
+                    if fo == 0:
+                        continue
+                    kq = max(k, int(_cell_r(ni, nj, nk, origin, cell, a) / width))
+                    if kq >= buckets:
+                        continue
+                    fkey[fn] = kq
+                    nxt[nb + fn] = head[kq]
+                    head[kq] = nb + fn
+                    reached += 1
+    out = np.empty(nt)
+    for t in range(nt):
+        best = _target_best(
+            t, targets, target_r, origin, cell, blo, bdims, bkey, bslot, fkey, buckets
+        )
+        out[t] = best * width
+    return out, reached, ok_pool

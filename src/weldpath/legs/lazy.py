@@ -18,17 +18,19 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from weldpath.environment.relaxed import RelaxedSpace
+from weldpath.environment.relaxed import EscapeResult, RelaxedSpace
 from weldpath.environment.rules import TOL
 from weldpath.errors import JointError, ParameterError
 from weldpath.legs.estimate import coarse_estimates
 from weldpath.legs.matrix import LegMatrix, Pair, straight_matrix
 from weldpath.legs.planning import LegJob
+from weldpath.util.pool import forked_map
 
 log = logging.getLogger(__name__)
 
@@ -194,6 +196,101 @@ def relax_bound(
     return legs
 
 
+#: Escape floods: candidate partners per joint (nearest unplanned pairs by straight line whose
+#: estimate shows a detour, at least :data:`WORTH` times the straight line).
+ESCAPE_PARTNERS = 12
+
+
+def escape_pairs(legs: LegMatrix) -> dict[int, list[int]]:
+    """Which floods to run: for each source joint the partners its flood bounds.
+
+    Candidates are each joint's :data:`ESCAPE_PARTNERS` nearest unplanned partners whose
+    coarse estimate is at least :data:`WORTH` times the straight line (the pairs a 1-tree on
+    straight lines takes although the torch must go round a sheet). A flood bounds every
+    partner of its source at once, so sources are picked greedily by how many uncovered pairs
+    they hold. A choice of pairs only: every bound written stays valid."""
+    if legs.estimate is None or legs.n < 3:
+        return {}
+    d = legs.dist
+    worth = ~legs.exact & np.isfinite(legs.estimate) & (legs.estimate >= WORTH * d)
+    np.fill_diagonal(worth, False)
+    masked = np.where(worth, d, np.inf)
+    k = min(ESCAPE_PARTNERS, legs.n - 1)
+    near = np.argpartition(masked, k - 1, axis=1)[:, :k]
+    partners: dict[int, set[int]] = {}
+    for i in range(legs.n):
+        for j in near[i]:
+            j = int(j)
+            if math.isfinite(masked[i, j]):
+                partners.setdefault(i, set()).add(j)
+                partners.setdefault(j, set()).add(i)
+    out: dict[int, list[int]] = {}
+    while partners:
+        src = max(partners, key=lambda u: (len(partners[u]), -u))
+        todo = sorted(partners.pop(src))
+        out[src] = todo
+        for j in todo:
+            left = partners.get(j)
+            if left is not None:
+                left.discard(src)
+                if not left:
+                    del partners[j]
+    return out
+
+
+def escape_bound(job: LegJob, legs: LegMatrix) -> LegMatrix:
+    """Raise unplanned detour pairs to their escape bounds (no leg planned).
+
+    One flood from a source joint proves, for every partner, that each leg to it is at least
+    ``2 R - |a b|`` long, ``R`` the radius the leg must leave the source's ball to get round
+    the sheets (:meth:`~weldpath.environment.relaxed.RelaxedSpace.escape`,
+    docs/lower-bound.md). ``legs.dist`` of those pairs becomes the larger of that and its
+    previous lower bound, so everything that reads unplanned entries as lower bounds stays
+    valid; the sequencer's estimates are never below it either."""
+    space = relaxed_space(job)
+    if space is None or not job.params.bound_escape:
+        return legs
+    t0 = time.perf_counter()
+    plan = escape_pairs(legs)
+    if not plan:
+        return legs
+    stops = zone_stops(job, legs)
+    est_m = legs.estimate
+    assert est_m is not None
+    pts, dist = legs.points, legs.dist
+    radius = job.params.escape_radius
+
+    def flood(item: tuple[int, list[int]]) -> EscapeResult:
+        src, todo = item
+        s = dist[src, todo]
+        cap = min(float(np.max(0.5 * (est_m[src, todo] + s))) + space.cell, radius)
+        return space.escape(pts[src], stops[src], pts[todo], [stops[j] for j in todo], cap)
+
+    items = list(plan.items())
+    if len(items) > 1:  # build the clear blocks once, before the workers fork
+        space.prepare()
+    workers = job.params.workers or os.cpu_count() or 1
+    raised = cells = 0
+    for (src, todo), res in zip(items, forked_map(flood, items, workers), strict=True):
+        cells += res.reached
+        for j, b in zip(todo, res.bound, strict=True):
+            if b > legs.dist[src, j] and not legs.exact[src, j]:
+                legs.dist[src, j] = legs.dist[j, src] = float(b)
+                raised += 1
+    legs.stats.escape_floods = (legs.stats.escape_floods or 0) + len(plan)
+    legs.stats.escape_raised = (legs.stats.escape_raised or 0) + raised
+    legs.stats.escape_cells = (legs.stats.escape_cells or 0) + cells
+    legs.stats.escape_time_s = (legs.stats.escape_time_s or 0.0) + time.perf_counter() - t0
+    log.info(
+        "escape bounds: %d floods raised %d pairs (%d cells, %.1f s)",
+        len(plan),
+        raised,
+        cells,
+        time.perf_counter() - t0,
+    )
+    return legs
+
+
 def tighten_bound(
     job: LegJob,
     legs: LegMatrix,
@@ -209,6 +306,7 @@ def tighten_bound(
     takes exactly those. Planning them raises the bound to what the legs really cost; it stays
     a bound, since a planned length is never below a lower bound.
     """
+    legs = escape_bound(job, legs)
     legs = relax_bound(job, legs, bound_pairs, bound_needs)
     for k in range(job.params.bound_rounds):
         pairs = bound_pairs(legs)

@@ -52,6 +52,15 @@ class LegParams:
         for the bound (0 = off, the default: on biw at 300 welds 8 rounds raised 5 pairs and
         moved the gap from 11.0 % to 10.9 % for about 15 s; docs/lower-bound.md). No leg is
         planned in these rounds; try 8 on bodies with long closed panels.
+    bound_escape
+        Lazy mode, when the order is not proven optimal: before the bound rounds, raise the
+        unplanned pairs whose coarse estimate shows a detour round a sheet to their escape
+        bounds (:func:`weldpath.legs.lazy.escape_bound`, docs/lower-bound.md), one flood of
+        the relaxed grid per source joint, no leg planned (default on).
+    escape_radius
+        The largest escape radius a flood proves, mm; its bounds reach about twice it. The
+        work grows with its cube: on biw-closed at 300 welds 400 mm (default) gave a gap of
+        13.0 % for 18 s of floods in one process, 600 mm 12.6 % for 42 s.
     estimates
         Lazy mode with a sequencer that does not prove optimality: sequence unplanned pairs on
         the coarse level's collision-aware estimate (:mod:`weldpath.legs.estimate`) instead of
@@ -76,6 +85,8 @@ class LegParams:
     explore_rounds: int = 6
     bound_rounds: int = 2
     bound_relaxed: int = 0
+    bound_escape: bool = True
+    escape_radius: float = 400.0
     estimates: bool = True
     cache: bool = True
     cache_dir: str | os.PathLike[str] | None = None
@@ -96,10 +107,11 @@ class LegParams:
             or self.explore_rounds < 1
             or self.bound_rounds < 0
             or self.bound_relaxed < 0
+            or not self.escape_radius > 0
         ):
             raise ParameterError(
                 "legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1, "
-                "explore_rounds >= 1, bound_rounds >= 0, bound_relaxed >= 0"
+                "explore_rounds >= 1, bound_rounds >= 0, bound_relaxed >= 0, escape_radius > 0"
             )
         if self.workers is not None and self.workers < 1:
             raise ParameterError(f"workers must be >= 1, got {self.workers}")

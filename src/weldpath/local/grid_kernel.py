@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -56,6 +56,7 @@ from weldpath.environment.motion import (
     small_pages,
 )
 from weldpath.local.kernel_types import GridMotion
+from weldpath.util.jit import hot
 from weldpath.util.prefetch import prefetch
 
 #: Search modes of the kernel.
@@ -89,16 +90,8 @@ def _box_masks() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 _BOX, _END, _STEP = _box_masks()
-#: Numba's option that compiles a function without reference counting (``_nrt``).
-_NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
-#: Decorator of the helpers of the search's inner loop that only read and write the arrays
-#: they are given. Compiled with reference counting, such a helper increments and decrements
-#: the count of every array it is passed, with atomic instructions, on every call, even once
-#: inlined: on the biw map those calls took 30 % of the search's time. ``forceinline`` lets
-#: LLVM inline it. What it calls is compiled the same way, so it must allocate nothing, nor
-#: call anything that does (the compiler refuses: "Only accept returning of array passed
-#: into the function as argument").
-_hot = njit(cache=True, forceinline=True, **_NO_REFCOUNTS)
+#: The inner loop's helpers: compiled without reference counts (:data:`weldpath.util.jit.hot`).
+_hot = hot
 _CENTRE = 1 << 13  #: the cell itself in the 27-bit neighbourhood masks
 #: dtype of the per-slot search record (``parent`` int64 on grids of 2**31 slots or more).
 STATE = np.dtype([("g", np.float64), ("parent", np.int32), ("mark", np.int32)])

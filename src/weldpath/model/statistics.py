@@ -44,6 +44,12 @@ class LegStats:
     relaxed_raised: int | None = None
     relaxed_expansions: int | None = None
     relaxed_time_s: float | None = None
+    #: escape floods (``LegParams.bound_escape``): floods run, pairs raised above the straight
+    #: line, cells reached, seconds (docs/lower-bound.md, "escape radius")
+    escape_floods: int | None = None
+    escape_raised: int | None = None
+    escape_cells: int | None = None
+    escape_time_s: float | None = None
 
     def to_dict(self) -> dict[str, float]:
         """As the plan file writes it (the lazy-mode fields only when set)."""

@@ -10,7 +10,20 @@ from __future__ import annotations
 import logging
 from typing import Any
 
+from numba import njit
+
 log = logging.getLogger(__name__)
+
+#: Numba's option that compiles a function without reference counting (``_nrt``).
+NO_REFCOUNTS: dict[str, Any] = {"_nrt": False}
+#: Decorator of the helpers of a kernel's inner loop that only read and write the arrays they
+#: are given. Compiled with reference counting, such a helper increments and decrements the
+#: count of every array it is passed, with atomic instructions, on every call, even once
+#: inlined: on the biw map those calls took 30 % of the grid search's time, and most of the
+#: escape flood's. ``forceinline`` lets LLVM inline it. What it calls is compiled the same way,
+#: so it must allocate nothing, nor call anything that does (the compiler refuses: "Only accept
+#: returning of array passed into the function as argument").
+hot = njit(cache=True, forceinline=True, **NO_REFCOUNTS)
 
 
 def kernels_cached(*dispatchers: Any) -> bool | None:
