@@ -132,17 +132,17 @@ def test_escape_bounds_stay_below_the_planned_legs(scene: ClampScene) -> None:
 
 def test_escape_pairs_cover_every_detour_candidate() -> None:
     """The greedy choice of floods covers every candidate pair once, from one of its ends."""
-    from weldpath.legs.lazy import ESCAPE_PARTNERS, WORTH, escape_pairs
+    from weldpath.legs.lazy import ESCAPE_PARTNERS, ESCAPE_WORTH, escape_pairs
     from weldpath.legs.matrix import straight_matrix
 
     rng = np.random.default_rng(3)
     pts = rng.uniform(0, 100, (30, 3))
     legs = straight_matrix(pts, [str(k) for k in range(30)])
-    est = legs.dist * rng.choice([1.0, 3.0], size=legs.dist.shape)
+    est = legs.dist * rng.choice([1.0, 4.0], size=legs.dist.shape)
     legs.estimate = np.maximum(est, est.T)
     plan = escape_pairs(legs)
     covered = {(min(s, j), max(s, j)) for s, todo in plan.items() for j in todo}
-    worth = (legs.estimate >= WORTH * legs.dist) & ~np.eye(30, dtype=bool)
+    worth = (legs.estimate >= ESCAPE_WORTH * legs.dist) & ~np.eye(30, dtype=bool)
     for i in range(30):
         cand = np.flatnonzero(worth[i])
         near = cand[np.argsort(legs.dist[i, cand], kind="stable")][:ESCAPE_PARTNERS]

@@ -197,22 +197,26 @@ def relax_bound(
 
 
 #: Escape floods: candidate partners per joint (nearest unplanned pairs by straight line whose
-#: estimate shows a detour, at least :data:`WORTH` times the straight line).
+#: estimate shows a detour of at least :data:`ESCAPE_WORTH` times the straight line: the bound
+#: ``2 R - |a b|`` beats the straight line only when the way out is much longer than it. At
+#: 300 welds, 2 against 1.8: biw 49 floods instead of 57, the same gap (7.65 %); biw-closed the
+#: same gap (12.98 %); 3 lost 0.9 points on biw-closed).
 ESCAPE_PARTNERS = 12
+ESCAPE_WORTH = 2.0
 
 
 def escape_pairs(legs: LegMatrix) -> dict[int, list[int]]:
     """Which floods to run: for each source joint the partners its flood bounds.
 
     Candidates are each joint's :data:`ESCAPE_PARTNERS` nearest unplanned partners whose
-    coarse estimate is at least :data:`WORTH` times the straight line (the pairs a 1-tree on
+    coarse estimate is at least :data:`ESCAPE_WORTH` times the straight line (the pairs a 1-tree on
     straight lines takes although the torch must go round a sheet). A flood bounds every
     partner of its source at once, so sources are picked greedily by how many uncovered pairs
     they hold. A choice of pairs only: every bound written stays valid."""
     if legs.estimate is None or legs.n < 3:
         return {}
     d = legs.dist
-    worth = ~legs.exact & np.isfinite(legs.estimate) & (legs.estimate >= WORTH * d)
+    worth = ~legs.exact & np.isfinite(legs.estimate) & (legs.estimate >= ESCAPE_WORTH * d)
     np.fill_diagonal(worth, False)
     masked = np.where(worth, d, np.inf)
     k = min(ESCAPE_PARTNERS, legs.n - 1)
