@@ -168,6 +168,7 @@ def bench_size(
         "grid": st.get("environment", {}).get("cells"),
         "coarse": (st.get("coarse") or {}).get("time_s", 0.0),
         "relaxed": {k: v for k, v in st.get("legs", {}).items() if k.startswith("relaxed")},
+        "escape": {k: v for k, v in st.get("legs", {}).items() if k.startswith("escape")},
         "detours": detours(plan),
     }
 
@@ -335,6 +336,7 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
         t = r["times"]
         (rr, rl, rs), (br, bl, bs) = _split_rounds(r["rounds"])
         dt = r["detours"]
+        esc = r["escape"]
         rows.append(
             [
                 r["n"],
@@ -342,6 +344,12 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
                 f"{r['wall']:.1f}",
                 f"{t.get('environment', 0):.1f} ({r['coarse']:.1f})",
                 f"{rs:.1f} ({rr} rounds, {rl} legs)",
+                (
+                    f"{esc.get('escape_time_s', 0):.1f} ({int(esc.get('escape_floods', 0))} "
+                    f"floods, {int(esc.get('escape_raised', 0))} pairs)"
+                    if esc
+                    else "-"
+                ),
                 f"{bs:.1f} ({br} rounds, {bl} legs" + (f", {bs / bl:.2f} s each)" if bl else ")"),
                 f"{t.get('sequence', 0):.1f}",
                 f"{t.get('bound', 0):.1f}",
@@ -358,6 +366,7 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
             "wall s",
             "grid + coarse (coarse) s",
             "legs for the route s",
+            "escape bounds s",
             "legs for the bound s",
             "sequence s",
             "bound s",
@@ -379,9 +388,9 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
         f"{max(load):.1f} on {os.cpu_count()} cores during the run, so wall times are high "
         "and noisy. *Legs for the route*: the lazy rounds the sequencer's orders need; *legs "
         "for the bound*: the `bound_rounds` rounds that plan the unplanned pairs the 1-tree "
-        "rests on. *Across a sheet*: route legs planned at least 10 x their straight line.\n\n"
-        + table
-        + "\n"
+        "rests on; *escape bounds*: the floods that raise unplanned detour pairs to their proven "
+        "escape bounds first (docs/lower-bound.md). *Across a sheet*: route legs planned at "
+        "least 10 x their straight line.\n\n" + table + "\n"
     )
     print(body)
     if not args.no_write:
