@@ -2,8 +2,8 @@
 workers, writing) exits 130 within 2 s with one line and no traceback, leaves no worker
 behind, never a half-written or mixed output folder, a loadable cache, and a rerun succeeds.
 
-Subprocesses (a real signal, a real pool), two at a time; the scene is small and figures are
-off, so the 16 runs take about half a minute."""
+Subprocesses (a real signal, a real pool), two at a time (the next starts when one is
+judged); the scene is small and figures are off, so the 16 runs take about 15 s."""
 
 from __future__ import annotations
 
@@ -147,18 +147,26 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
     t0 = time.monotonic()
     subprocess.run([sys.executable, "-c", "import runpy, signal"], check=True, timeout=60)
     boot = max(0.25, 3.0 * (time.monotonic() - t0))
+    # the 16 runs and their moments, drawn in order as always
+    todo = []
+    for k in range(RUNS):
+        workers = 1 + k % 2
+        out = prev if k % 4 == 0 else tmp_path / f"out-{k}"
+        # a third of the moments in the start (imports), the rest in grid, legs, writing
+        delay = float(
+            rng.uniform(boot, max(boot, 0.55 * whole))
+            if k % 3 == 0
+            else rng.uniform(0.55 * whole, 0.95 * whole)
+        )
+        todo.append((k, workers, out, delay))
+    # two runs at a time (each with its own moment): a run starts as soon as one of the two
+    # is judged, not when both of a pair are, unless it writes into the folder of the one
+    # still running (the runs into the previous complete run's folder never overlap)
     outcomes: list[int] = []
-    for pair in range(0, RUNS, 2):  # two runs at a time (each with its own moment)
-        runs = []
-        for k in (pair, pair + 1):
-            workers = 1 + k % 2
-            out = prev if k % 4 == 0 else tmp_path / f"out-{k}"
-            # a third of the moments in the start (imports), the rest in grid, legs, writing
-            delay = float(
-                rng.uniform(boot, max(boot, 0.55 * whole))
-                if k % 3 == 0
-                else rng.uniform(0.55 * whole, 0.95 * whole)
-            )
+    running: list[tuple[int, int, Path, float, subprocess.Popen, float]] = []
+    while todo or running:
+        while todo and len(running) < 2 and all(r[2] != todo[0][2] for r in running):
+            k, workers, out, delay = todo.pop(0)
             proc = subprocess.Popen(
                 _command(folder, out, workers),
                 env=env,
@@ -167,19 +175,21 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
                 stderr=subprocess.PIPE,
                 start_new_session=True,
             )
-            runs.append((k, workers, out, delay, proc, time.monotonic()))
-        for k, workers, out, delay, proc, started in sorted(runs, key=lambda r: r[3]):
-            time.sleep(max(0.0, started + delay - time.monotonic()))
-            sent = time.monotonic()
-            proc.send_signal(signal.SIGINT)
-            try:
-                _, err = proc.communicate(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.communicate()
-                pytest.fail(f"run {k} (delay {delay:.2f} s, {workers} workers) hung")
-            took = time.monotonic() - sent
-            outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder))
+            running.append((k, workers, out, delay, proc, time.monotonic()))
+        run = min(running, key=lambda r: r[5] + r[3])  # the next moment due
+        running.remove(run)
+        k, workers, out, delay, proc, started = run
+        time.sleep(max(0.0, started + delay - time.monotonic()))
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            pytest.fail(f"run {k} (delay {delay:.2f} s, {workers} workers) hung")
+        took = time.monotonic() - sent
+        outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder))
     assert outcomes.count(130) >= RUNS // 3  # signals that came while working
     # a rerun succeeds, from the legs cached by the interrupted runs (in this process, with
     # its pool of 2 worker processes)
