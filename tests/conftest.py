@@ -18,6 +18,13 @@ from weldpath.inputs import Joint, Workpiece
 # back on 2 cores. Popped here, before the workers and the subprocesses start.
 sys.dont_write_bytecode = False
 os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+# One BLAS thread per process. The suite runs one pytest-xdist worker per core, so OpenBLAS's
+# own pool (a thread per core in every worker and every CLI subprocess) only oversubscribes the
+# cores, and its threads spin while they wait: the gun-access brute force (matrix products of
+# the gun's sampled surface) took 5.6-8.9 s with the pool and 1.8-4.6 s without, alone in one
+# process, and 21 s beside a second worker. Set here, before NumPy is first imported (in the
+# controller, which passes it on to the workers, and in each worker); a value already set wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 def plate_workpiece(size: float = 100.0, thickness: float = 4.0) -> Workpiece:
