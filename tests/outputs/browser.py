@@ -22,6 +22,9 @@ FLAGS = (
     "--no-sandbox",
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
+    # the page's layers composited in software: the same screenshot (WebGL still draws on
+    # SwiftShader), and each report page loads in 6-8 s instead of 9-12 s on 2 shared cores
+    "--disable-gpu-compositing",
     "--disable-dev-shm-usage",
     "--hide-scrollbars",
     "--no-first-run",
