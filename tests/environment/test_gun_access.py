@@ -193,6 +193,24 @@ def test_cut_ball_keeps_everything_outside_the_ball() -> None:
     assert trimesh.proximity.closest_point(m, grid)[1].max() < 1e-6
 
 
+def test_local_colliders_are_kept_and_equal_to_fresh_ones() -> None:
+    """Collider.local gives the same collider for the same neighbourhood (built once, not
+    again per move checked there), equal to one made afresh, and keeps a bounded number."""
+    rects = flange_scene()
+    col = Collider.of_workpiece(triangles(rects), None, ["flange"])
+    centre = np.array([0.0, 10.0, 0.0])
+    a = col.local(centre, 60.0, 10.0)
+    assert col.local(centre.copy(), 60.0, 10.0) is a
+    fresh = Collider.of_workpiece(triangles(rects), None, ["flange"]).local(centre, 60.0, 10.0)
+    np.testing.assert_array_equal(a.fixed.triangles, fresh.fixed.triangles)
+    np.testing.assert_array_equal(a.fixed.label, fresh.fixed.label)
+    assert col.local(centre, 60.0, 5.0) is not a  # another exempt ball, another collider
+    for k in range(Collider.LOCAL_CACHE + 5):
+        col.local(np.array([0.0, float(k), 0.0]), 30.0, 5.0)
+    assert len(col._locals) <= Collider.LOCAL_CACHE
+    assert col.local(centre, 60.0, 10.0) is not a  # (dropped by then, made again)
+
+
 def test_gun_rule() -> None:
     need = required(np.array([False, True]), 5.0)
     np.testing.assert_allclose(need, [5.0, TOUCH])

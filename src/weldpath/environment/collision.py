@@ -18,6 +18,7 @@ weld poses, and a moving gun would cross the piece's triangles first.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -102,9 +103,18 @@ class Collider:
     """Queries between a moving triangle set placed at poses (4x4, e.g. a gun in its TCP
     frame) and a fixed one (the workpiece, in the part frame)."""
 
+    #: How many of its :meth:`local` colliders a collider keeps (the first made is dropped
+    #: first): the same weld's neighbourhood is asked for by every move checked there (the 13
+    #: approach candidates, each leg from and to the weld, the closing check, the check), and
+    #: each time its ball cut and its BVH were built again (a C-gun plan of five welds: 109
+    #: builds for 10 distinct neighbourhoods, 0.6 s of 7 s). Bounded, since a neighbourhood
+    #: on a car body holds thousands of triangles.
+    LOCAL_CACHE = 16
+
     def __init__(self, fixed: TriangleSet) -> None:
         coal = require_coal()
         self.fixed = fixed
+        self._locals: dict[tuple[float, ...], Collider] = {}
         self._identity = coal.Transform3s()
         self._lo = fixed.triangles.min(axis=1) if len(fixed.triangles) else np.zeros((0, 3))
         self._hi = fixed.triangles.max(axis=1) if len(fixed.triangles) else np.zeros((0, 3))
@@ -192,12 +202,23 @@ class Collider:
         self, centre: np.ndarray, radius: float, exempt: float = 0.0, max_edge: float = 1.0
     ) -> Collider:
         """A collider over the fixed triangles within ``radius`` of ``centre``, with the ball
-        of radius ``exempt`` round ``centre`` cut out (:func:`cut_ball`)."""
-        idx = self.near(centre, radius)
+        of radius ``exempt`` round ``centre`` cut out (:func:`cut_ball`); the same arguments
+        give the same (kept, read-only) collider, :data:`LOCAL_CACHE` of them at a time."""
+        c = np.asarray(centre, dtype=np.float64).reshape(3)
+        key = (*c.tolist(), float(radius), float(exempt), float(max_edge))
+        kept = self._locals.get(key)
+        if kept is not None:
+            return kept
+        idx = self.near(c, radius)
         tri, lab = self.fixed.triangles[idx], self.fixed.label[idx]
         if exempt > 0 and len(tri):
-            tri, lab = cut_ball(tri, lab, centre, exempt, max_edge)
-        return Collider(TriangleSet(tri, lab, self.fixed.names))
+            tri, lab = cut_ball(tri, lab, c, exempt, max_edge)
+        made = Collider(TriangleSet(tri, lab, self.fixed.names))
+        if len(self._locals) >= self.LOCAL_CACHE:
+            with contextlib.suppress(StopIteration, KeyError, RuntimeError):  # (threads)
+                del self._locals[next(iter(self._locals))]
+        self._locals[key] = made
+        return made
 
 
 def _point_triangle_distance(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
