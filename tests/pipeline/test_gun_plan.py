@@ -19,7 +19,7 @@ import trimesh
 
 pytest.importorskip("coal")
 
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import CliResult, run_cli
 from tests.environment.test_gun_access import flange_scene, triangles
 from tests.pipeline.scenes import quick_legs
 
@@ -47,12 +47,32 @@ def scene(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def planned(scene: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Plan, Path]:
-    params = PlanParams(legs=quick_legs(), gun=GunParams("c-gun"), skip_unreachable=True)
-    work = load_workpiece([scene / "flange.stl"])
-    p = plan_job(work, weldpath.read_joints(scene / "joints.csv"), params)
-    out = tmp_path_factory.mktemp("gunplan")
-    path = weldpath.write_plan(p, out / "plan.json")
+def cli_plan(scene: Path, tmp_path_factory: pytest.TempPathFactory) -> CliResult:
+    """``weldpath plan --gun c-gun --skip-unreachable --json`` on the scene, once: the plan
+    the other tests tamper with is the one this run wrote (a plan in this process with the
+    same parameters is the same plan, and cost another 2-3 s)."""
+    out = tmp_path_factory.mktemp("gunplan") / "out"
+    return run_cli(
+        "plan",
+        "--mesh",
+        scene / "flange.stl",
+        "--joints",
+        scene / "joints.csv",
+        "--gun",
+        "c-gun",
+        "--skip-unreachable",
+        "--no-cache",
+        "--no-figures",
+        "--out",
+        out,
+        "--json",
+    )
+
+
+@pytest.fixture(scope="module")
+def planned(cli_plan: CliResult) -> tuple[Plan, Path]:
+    assert cli_plan.returncode == 0, cli_plan.stderr
+    path = Path(cli_plan.args[cli_plan.args.index("--out") + 1]) / "plan.json"
     return weldpath.load_plan(path), path
 
 
@@ -205,26 +225,13 @@ def test_export_refuses_unproven_gun_legs(planned: tuple[Plan, Path], tmp_path: 
     assert not (tmp_path / "no").exists()
 
 
-def test_plan_cli_with_a_gun(scene: Path, tmp_path: Path) -> None:
-    r = run_cli(
-        "plan",
-        "--mesh",
-        scene / "flange.stl",
-        "--joints",
-        scene / "joints.csv",
-        "--gun",
-        "c-gun",
-        "--skip-unreachable",
-        "--no-cache",
-        "--no-figures",
-        "--out",
-        tmp_path / "out",
-        "--json",
-    )
+def test_plan_cli_with_a_gun(scene: Path, tmp_path: Path, cli_plan: CliResult) -> None:
+    r = cli_plan
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
     assert summary["unreachable"] == [{"id": "wall", "reason": REASON_GUN}]
-    written = weldpath.load_plan(tmp_path / "out" / "plan.json")
+    plan_file = Path(r.args[r.args.index("--out") + 1]) / "plan.json"
+    written = weldpath.load_plan(plan_file)
     assert summary["gun"] == {
         "name": "c-gun",
         "welds": len(WELDS_Y),
@@ -234,7 +241,7 @@ def test_plan_cli_with_a_gun(scene: Path, tmp_path: Path) -> None:
         "reroutes": 0,
         "avoided_pairs": 0,
     }
-    assert run_cli("check", tmp_path / "out" / "plan.json").returncode == 0
+    assert run_cli("check", plan_file).returncode == 0
     r = run_cli(
         "plan",
         "--mesh",
