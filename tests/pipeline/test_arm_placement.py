@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.cli.helpers import run_cli
+from tests.cli.helpers import CliResult, run_cli
 from tests.pipeline.scenes import quick_legs
 from tests.pipeline.test_arm_plan import BASE, scene  # noqa: F401 (the module's fixture)
 
@@ -33,11 +33,26 @@ from weldpath.robot.kinematics import ArmKinematics
 from weldpath.robot.reach import Placement, reach_at_welds
 
 
+def _auto_args(folder: Path) -> list[str]:
+    """``weldpath plan`` of the scene in ``folder`` with the KR 210 placed by the search."""
+    args = ["plan", "--mesh", str(folder / "flange.stl"), "--joints", str(folder / "joints.csv")]
+    return [*args, "--robot", "kr210", "--robot-base", "auto", "--no-cache", "--no-figures"]
+
+
 @pytest.fixture(scope="module")
-def placed(scene: Path) -> Plan:  # noqa: F811
-    params = PlanParams(legs=quick_legs(), arm=ArmParams("kr210", base="auto"))
-    work = load_workpiece([scene / "flange.stl"])
-    return plan_job(work, weldpath.read_joints(scene / "joints.csv"), params)
+def placed_cli(scene: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[CliResult, Path]:  # noqa: F811
+    """``weldpath plan --robot kr210 --robot-base auto`` on the scene, once: (the run, its
+    plan file). The placed plan the tests read is the one it wrote (the same parameters
+    planned again in this process give the same plan, at 2 s more)."""
+    out = tmp_path_factory.mktemp("placed") / "out"
+    return run_cli(*_auto_args(scene), "--out", out, "--no-progress"), out / "plan.json"
+
+
+@pytest.fixture(scope="module")
+def placed(placed_cli: tuple[CliResult, Path]) -> Plan:
+    res, path = placed_cli
+    assert res.returncode == 0, res.stderr
+    return weldpath.load_plan(path)
 
 
 def test_the_placed_robot_reaches_every_weld(placed: Plan) -> None:
@@ -114,11 +129,13 @@ def test_auto_and_home_round_trip_through_toml(tmp_path: Path) -> None:
         ArmParams("kr210", home=(0.0, 1.0))
 
 
-def test_plan_cli_robot_base_auto(scene: Path, tmp_path: Path) -> None:  # noqa: F811
-    out = tmp_path / "out"
-    args = ["plan", "--mesh", str(scene / "flange.stl"), "--joints", str(scene / "joints.csv")]
-    args += ["--robot", "kr210", "--robot-base", "auto", "--no-cache", "--no-figures"]
-    res = run_cli(*args, "--out", out, "--no-progress")
+def test_plan_cli_robot_base_auto(
+    scene: Path,  # noqa: F811
+    tmp_path: Path,
+    placed_cli: tuple[CliResult, Path],
+) -> None:
+    args = _auto_args(scene)
+    res = placed_cli[0]
     assert res.returncode == 0, res.stderr
     line = next(s for s in res.stdout.splitlines() if s.startswith("robot "))
     assert "kr210 at base" in line and "reaches 5 of 5 welds, 5 collision-free" in line
