@@ -321,10 +321,10 @@ def announce_compile() -> None:
     """On a terminal: say that this run compiles the kernels first (a cold Numba cache: the
     first run after an install), so a silent minute is not taken for a hang."""
     from weldpath.environment.labelling import label_cells
-    from weldpath.local.grid_kernel import search
+    from weldpath.local.grid_kernel import search_kernel
     from weldpath.util.jit import kernels_cached
 
-    if kernels_cached(label_cells, search) is False:
+    if kernels_cached(label_cells, search_kernel) is False:
         print(
             "weldpath: first run: compiling the numerical kernels (a minute or two on 2 "
             "cores; later runs load them from the cache)",

@@ -61,7 +61,7 @@ class Ends(NamedTuple):
 
 
 class Colony(NamedTuple):
-    """What :func:`colony` returns."""
+    """What :func:`colony` returns, field by field (it returns a plain tuple in this order)."""
 
     route: np.ndarray  #: best route, flat cell indices from start to goal (empty if none)
     length: float  #: its length, mm (inf if no ant arrived)
@@ -376,7 +376,9 @@ def _update(ph: Pheromone, rule: AcoRule, walk: Walk) -> Pheromone:
 
 
 @njit(cache=True)
-def colony(motion: GridMotion, rule: AcoRule, ends: Ends, rng: np.random.Generator) -> Colony:
+def colony(
+    motion: GridMotion, rule: AcoRule, ends: Ends, rng: np.random.Generator
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, int, int]:
     """Run N iterations of M ants (steps 3-12) from ``ends.start`` to ``ends.goal``.
     Pheromone is per directed move (``rule.on_edges``: tau_ij, 6 per cell) or per cell
     (tau_j)."""
@@ -430,4 +432,6 @@ def colony(motion: GridMotion, rule: AcoRule, ends: Ends, rng: np.random.Generat
         if improved >= 0:
             best_route = walk.cells[walk.offset[improved] : walk.offset[improved + 1]].copy()
         ph = _update(ph, rule, walk)
-    return Colony(best_route, best_len, hist[0], hist[1], hist[2], counts[0], counts[1])
+    # a plain tuple: Numba boxes a named tuple by calling its Python class, and a Ctrl-C
+    # handled inside that call crashes the process (see weldpath.local.grid_kernel.search)
+    return best_route, best_len, hist[0], hist[1], hist[2], counts[0], counts[1]

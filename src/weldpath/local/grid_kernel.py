@@ -605,7 +605,6 @@ def _set_vertex(
     return 1
 
 
-@njit(cache=True)
 def search(
     motion: GridMotion, query: Query, work: SearchArrays, guide: CoarseGuide
 ) -> SearchResult:
@@ -616,6 +615,25 @@ def search(
     ``query.guided`` the heuristic is raised to the coarse-level distance (``guide``, see
     :func:`_guided`): it is then no longer admissible, but leads the search along the corridor
     the coarse level found instead of flooding every cell nearer the goal as the crow flies.
+
+    The compiled :func:`search_kernel` returns a plain tuple, wrapped here: Numba boxes a
+    named tuple by calling its Python class, and a Ctrl-C whose handler runs inside that call
+    leaves the boxing half done and the process crashing (seen as a segmentation fault in about
+    3 % of Ctrl-Cs during the legs stage; tests/trust/test_kernel_returns.py)."""
+    out, expansions, los, f_open, state, heap, pool, link, head, memo = search_kernel(
+        motion, query, work, guide
+    )
+    return SearchResult(
+        out, expansions, los, f_open, SearchArrays(state, heap, pool, link, head), memo
+    )
+
+
+@njit(cache=True)
+def search_kernel(
+    motion: GridMotion, query: Query, work: SearchArrays, guide: CoarseGuide
+) -> tuple[int, int, int, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """:func:`search`, compiled; returns (outcome, expansions, line-of-sight tests, smallest f
+    left open, the five work arrays, memo cells) as a plain tuple.
 
     The loop itself is :func:`_run`, which returns to grow the open-list arrays: an array
     variable rebound inside the loop would make Numba count references on every iteration."""
@@ -654,9 +672,17 @@ def search(
         else:
             break
     _q_clear(head, qs)
-    work = SearchArrays(state, heap, pool, link, head)
-    return SearchResult(
-        int(qs[_OUT]), int(qs[_EXP]), int(qs[_LOS]), f_open[0], work, int(qs[_MEMO])
+    return (
+        int(qs[_OUT]),
+        int(qs[_EXP]),
+        int(qs[_LOS]),
+        f_open[0],
+        state,
+        heap,
+        pool,
+        link,
+        head,
+        int(qs[_MEMO]),
     )
 
 
