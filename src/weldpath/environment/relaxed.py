@@ -837,6 +837,29 @@ def _target_best(
     return best
 
 
+@_hot
+def _push(head: np.ndarray, nxt: np.ndarray, key: np.ndarray, at: int, node: int, kq: int) -> None:
+    """Give ``node`` the key ``kq`` (``key[at]``) and put it in bucket ``kq``."""
+    key[at] = kq
+    nxt[node] = head[kq]
+    head[kq] = node
+
+
+@_hot
+def _slot(lb: int, bslot: np.ndarray, slot_block: np.ndarray, used: np.ndarray) -> int:
+    """The slot of local block ``lb``'s cells, taken from the pool on first use (``used``:
+    slots taken, pool size); -1 when the pool is full."""
+    sl = bslot[lb]
+    if sl < 0:
+        if used[0] == used[1]:
+            return -1
+        sl = used[0]
+        bslot[lb] = sl
+        slot_block[sl] = lb
+        used[0] += 1
+    return sl
+
+
 @njit(cache=True)
 def escape_flood(
     flags: np.ndarray,
@@ -885,7 +908,7 @@ def escape_flood(
     nxt = np.full(nb + pool * _B3, -1, dtype=np.int64)
     head = np.full(buckets, -1, dtype=np.int64)
     q = np.empty(3)
-    used = 0
+    used = np.array([0, pool], dtype=np.int64)  # slots taken, pool size
     reached = 0
     ok_pool = True
     # node ids: block node lb in [0, nb); fine cell node nb + slot * _B3 + in-block index
@@ -910,19 +933,14 @@ def escape_flood(
                     if bkey[lb] < 0:
                         kq = int(_block_r(lb, blo, bdims, origin, cell, a) / width)
                         if kq < buckets:
-                            bkey[lb] = kq
-                            nxt[lb] = head[kq]
-                            head[kq] = lb
+                            _push(head, nxt, bkey, lb, lb, kq)
                             reached += 1
                     continue
-                if bslot[lb] < 0:
-                    if used == pool:
-                        ok_pool = False
-                        continue
-                    bslot[lb] = used
-                    slot_block[used] = lb
-                    used += 1
-                f = _fine(gi, gj, gk, bslot[lb])
+                sl = _slot(lb, bslot, slot_block, used)
+                if sl < 0:
+                    ok_pool = False
+                    continue
+                f = _fine(gi, gj, gk, sl)
                 if fkey[f] >= 0:
                     continue
                 if fins[f] < 0:
@@ -932,9 +950,7 @@ def escape_flood(
                 kq = int(_cell_r(gi, gj, gk, origin, cell, a) / width)
                 if kq >= buckets:
                     continue
-                fkey[f] = kq
-                nxt[nb + f] = head[kq]
-                head[kq] = nb + f
+                _push(head, nxt, fkey, f, nb + f, kq)
                 reached += 1
 
     nt = targets.shape[0]
@@ -983,21 +999,15 @@ def escape_flood(
                             if bkey[lb] < 0:
                                 kq = max(k, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
                                 if kq < buckets:
-                                    bkey[lb] = kq
-                                    nxt[lb] = head[kq]
-                                    head[kq] = lb
+                                    _push(head, nxt, bkey, lb, lb, kq)
                                     reached += 1
                             continue
                         # the block's cells on the shared face: they lie in the clear block's
                         # surrounding layer, so they and their faces with it are free
-                        if bslot[lb] < 0:
-                            if used == pool:
-                                ok_pool = False
-                                continue
-                            bslot[lb] = used
-                            slot_block[used] = lb
-                            used += 1
-                        sl = bslot[lb]
+                        sl = _slot(lb, bslot, slot_block, used)
+                        if sl < 0:
+                            ok_pool = False
+                            continue
                         g0 = (ni + blo[0]) << _SHIFT
                         g1 = (nj + blo[1]) << _SHIFT
                         g2 = (nk + blo[2]) << _SHIFT
@@ -1017,9 +1027,7 @@ def escape_flood(
                                 if kq >= buckets:
                                     continue
                                 fins[f] = 1
-                                fkey[f] = kq
-                                nxt[nb + f] = head[kq]
-                                head[kq] = nb + f
+                                _push(head, nxt, fkey, f, nb + f, kq)
                                 reached += 1
                 continue
             f = u - nb
@@ -1050,19 +1058,14 @@ def escape_flood(
                             continue
                         kq = max(k, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
                         if kq < buckets:
-                            bkey[lb] = kq
-                            nxt[lb] = head[kq]
-                            head[kq] = lb
+                            _push(head, nxt, bkey, lb, lb, kq)
                             reached += 1
                         continue
-                    if bslot[lb] < 0:
-                        if used == pool:
-                            ok_pool = False
-                            continue
-                        bslot[lb] = used
-                        slot_block[used] = lb
-                        used += 1
-                    fn = _fine(ni, nj, nk, bslot[lb])
+                    sl = _slot(lb, bslot, slot_block, used)
+                    if sl < 0:
+                        ok_pool = False
+                        continue
+                    fn = _fine(ni, nj, nk, sl)
                     if fkey[fn] >= 0:
                         continue
                     if fins[fn] < 0:
@@ -1081,9 +1084,7 @@ def escape_flood(
                     kq = max(k, int(_cell_r(ni, nj, nk, origin, cell, a) / width))
                     if kq >= buckets:
                         continue
-                    fkey[fn] = kq
-                    nxt[nb + fn] = head[kq]
-                    head[kq] = nb + fn
+                    _push(head, nxt, fkey, fn, nb + fn, kq)
                     reached += 1
     out = np.empty(nt)
     for t in range(nt):
