@@ -55,6 +55,9 @@ _SHIFT = 3  #: log2(BLOCK): block indices by shifts (cell indices may be negativ
 _MASK = BLOCK - 1
 _B3 = BLOCK**3
 ESCAPE_CAP = 2000.0
+#: Blocks whose cell and face tests the escape floods remember (2 KB each: 20,000 blocks are
+#: 40 MB; past that the tests are just run).
+MEMO_BLOCKS = 20_000
 
 _MOVES = np.array(
     [
@@ -441,6 +444,11 @@ class RelaxedSpace:
             triangles, max(c, 1e-3), bucket_size=max(2 * c, 4 * grid.cell)
         )
         self._clear: np.ndarray | None = None  #: clear blocks, built on the first escape
+        #: the memo of cell and face tests (:meth:`prepare`)
+        self._gslot: np.ndarray = np.empty((0, 0, 0), dtype=np.int32)
+        self._gused: np.ndarray = np.zeros(2, dtype=np.int64)
+        self._gins: np.ndarray = np.empty(0, dtype=np.int8)
+        self._gfo: np.ndarray = np.empty((3, 0), dtype=np.int8)
         self._pool = 1024  #: non-clear blocks one flood may hold (doubled when short)
 
     def ends(
@@ -517,9 +525,14 @@ class RelaxedSpace:
 
     def prepare(self) -> np.ndarray:
         """The clear blocks of the escape floods (built once, about a second on a car body's
-        90 M cells; call it before forking workers so that they share it)."""
+        90 M cells; call it before forking workers so that they share it) and the memo of
+        cell and face tests (:data:`MEMO_BLOCKS` blocks, filled as floods go)."""
         if self._clear is None:
             self._clear = clear_blocks(self.grid.flags, BLOCK)
+            self._gslot = np.full(self._clear.shape, -1, dtype=np.int32)
+            self._gused = np.array([0, MEMO_BLOCKS], dtype=np.int64)
+            self._gins = np.full(MEMO_BLOCKS * _B3, -1, dtype=np.int8)
+            self._gfo = np.full((3, MEMO_BLOCKS * _B3), -1, dtype=np.int8)
         return self._clear
 
     def _seed(self, v: np.ndarray, z: np.ndarray | None) -> tuple[np.ndarray, float]:
@@ -585,6 +598,10 @@ class RelaxedSpace:
                 pool,
                 tc,
                 tr,
+                self._gslot,
+                self._gused,
+                self._gins,
+                self._gfo,
             )
             if ok:  # (a flood that ran out of room may have missed a chain: run it again)
                 break
@@ -860,6 +877,77 @@ def _slot(lb: int, bslot: np.ndarray, slot_block: np.ndarray, used: np.ndarray) 
     return sl
 
 
+@_hot
+def _memo_index(gi: int, gj: int, gk: int, gslot: np.ndarray, gused: np.ndarray) -> int:
+    """Index of cell (gi, gj, gk) in the space's memo of cell and face tests (its block gets a
+    slot on first use; ``gused``: slots taken, capacity); -1 when the block lies past the
+    padding of :func:`clear_blocks` or the memo is full (the test is then just run)."""
+    bi, bj, bk = (gi >> _SHIFT) + 1, (gj >> _SHIFT) + 1, (gk >> _SHIFT) + 1
+    if bi < 0 or bj < 0 or bk < 0:
+        return -1
+    if bi >= gslot.shape[0] or bj >= gslot.shape[1] or bk >= gslot.shape[2]:
+        return -1
+    sl = gslot[bi, bj, bk]
+    if sl < 0:
+        if gused[0] == gused[1]:
+            return -1
+        sl = gused[0]
+        gslot[bi, bj, bk] = sl
+        gused[0] += 1
+    return _fine(gi, gj, gk, sl)
+
+
+@_hot
+def _memo_in_s(
+    gi: int,
+    gj: int,
+    gk: int,
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    thr2: float,
+    mesh: BucketedMesh,
+    q: np.ndarray,
+    gslot: np.ndarray,
+    gused: np.ndarray,
+    gins: np.ndarray,
+) -> bool:
+    """:func:`_hot_in_s`, remembered across floods (it depends on the cell only)."""
+    m = _memo_index(gi, gj, gk, gslot, gused)
+    if m >= 0 and gins[m] >= 0:
+        return gins[m] == 1
+    ok = _hot_in_s(gi, gj, gk, flags, origin, cell, thr2, mesh, q)
+    if m >= 0:
+        gins[m] = 1 if ok else 0
+    return ok
+
+
+@_hot
+def _memo_face(
+    gi: int,
+    gj: int,
+    gk: int,
+    ax: int,
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    fthr2: float,
+    mesh: BucketedMesh,
+    q: np.ndarray,
+    gslot: np.ndarray,
+    gused: np.ndarray,
+    gfo: np.ndarray,
+) -> bool:
+    """:func:`_hot_face_open` of the face above (gi, gj, gk) along ``ax``, remembered."""
+    m = _memo_index(gi, gj, gk, gslot, gused)
+    if m >= 0 and gfo[ax, m] >= 0:
+        return gfo[ax, m] == 1
+    ok = _hot_face_open(gi, gj, gk, ax, flags, origin, cell, fthr2, mesh, q)
+    if m >= 0:
+        gfo[ax, m] = 1 if ok else 0
+    return ok
+
+
 @njit(cache=True)
 def escape_flood(
     flags: np.ndarray,
@@ -879,6 +967,10 @@ def escape_flood(
     pool: int,
     targets: np.ndarray,
     target_r: np.ndarray,
+    gslot: np.ndarray,
+    gused: np.ndarray,
+    gins: np.ndarray,
+    gfo: np.ndarray,
 ) -> tuple[np.ndarray, int, bool]:  # pragma: no cover
     """Escape radii from ``a`` (docs/lower-bound.md, "escape radius").
 
@@ -894,6 +986,9 @@ def escape_flood(
     other block's cells are nodes of their own (``pool`` blocks of them at most). A chain of
     cells maps onto a chain of nodes whose keys are no larger, so the radii stay lower bounds.
     Work follows the cells near the mesh, not the volume of the ball.
+
+    The cell and face tests are remembered across floods in ``gslot``, ``gused``, ``gins`` and
+    ``gfo`` (:meth:`RelaxedSpace.prepare`): neighbouring sources flood the same cells.
 
     The local box is ``bdims`` blocks from block ``blo``. Returns (radii, nodes reached, the
     pool was large enough)."""
@@ -944,7 +1039,10 @@ def escape_flood(
                 if fkey[f] >= 0:
                     continue
                 if fins[f] < 0:
-                    fins[f] = 1 if _hot_in_s(gi, gj, gk, flags, origin, cell, thr2, mesh, q) else 0
+                    ok = _memo_in_s(
+                        gi, gj, gk, flags, origin, cell, thr2, mesh, q, gslot, gused, gins
+                    )
+                    fins[f] = 1 if ok else 0
                 if fins[f] == 0:
                     continue
                 kq = int(_cell_r(gi, gj, gk, origin, cell, a) / width)
@@ -1069,14 +1167,18 @@ def escape_flood(
                     if fkey[fn] >= 0:
                         continue
                     if fins[fn] < 0:
-                        ok = _hot_in_s(ni, nj, nk, flags, origin, cell, thr2, mesh, q)
+                        ok = _memo_in_s(
+                            ni, nj, nk, flags, origin, cell, thr2, mesh, q, gslot, gused, gins
+                        )
                         fins[fn] = 1 if ok else 0
                     if fins[fn] == 0:
                         continue
                     lower = _fine(li, lj, lk, bslot[_lblock(li, lj, lk, blo, bdims)])
                     fo = ffo[ax, lower]
                     if fo < 0:
-                        ok = _hot_face_open(li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q)
+                        ok = _memo_face(
+                            li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q, gslot, gused, gfo
+                        )
                         fo = 1 if ok else 0
                         ffo[ax, lower] = fo
                     if fo == 0:
