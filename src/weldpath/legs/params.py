@@ -60,7 +60,8 @@ class LegParams:
     escape_radius
         The largest escape radius a flood proves, mm; its bounds reach about twice it. The
         work grows with its cube: on biw-closed at 300 welds 400 mm (default) gave a gap of
-        13.0 % for 18 s of floods in one process, 600 mm 12.6 % for 42 s.
+        13.0 % for 18 s of floods in one process, 600 mm 12.6 % for 42 s (before the floods
+        shared a memo of their cell tests).
     estimates
         Lazy mode with a sequencer that does not prove optimality: sequence unplanned pairs on
         the coarse level's collision-aware estimate (:mod:`weldpath.legs.estimate`) instead of
