@@ -4,7 +4,9 @@ ignored with a warning and rebuilt, and the file is written atomically."""
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -92,3 +94,34 @@ def test_cache_is_written_atomically(tmp_path: Path, monkeypatch: pytest.MonkeyP
         cache.save()
     assert (tmp_path / "ctx.npz").read_bytes() == good
     assert [p.name for p in tmp_path.iterdir()] == ["ctx.npz"]
+
+
+def test_legs_planned_before_ctrl_c_are_cached(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ctrl-C in the legs stage keeps what was planned: the legs finished before it are in the
+    cache, exactly those (what the SIGINT test's rerun then reads)."""
+    import dataclasses
+
+    from tests.pipeline.scenes import quick_legs, write_clamp_scene
+
+    import weldpath.legs.planning as planning
+    from weldpath.pipeline import run_stages
+    from weldpath.pipeline.config import PlanParams
+
+    scene = write_clamp_scene(tmp_path / "scene")
+    real = planning._run
+
+    def interrupted(*args: Any, **kw: Any) -> Iterator[Any]:
+        for k, leg in enumerate(real(*args, **kw)):
+            if k == 5:
+                raise KeyboardInterrupt
+            yield leg
+
+    monkeypatch.setattr(planning, "_run", interrupted)
+    legs = quick_legs(mode="all", cache=True, cache_dir=str(tmp_path / "cache"))
+    p = dataclasses.replace(PlanParams(sequencer="ils"), legs=legs)
+    with pytest.raises(KeyboardInterrupt):
+        run_stages(scene.workpiece, scene.joints, p)
+    (path,) = (tmp_path / "cache").glob("*.npz")
+    assert len(LegCache.open(tmp_path / "cache", path.stem).legs) == 5

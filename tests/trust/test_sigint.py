@@ -191,9 +191,15 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
         took = time.monotonic() - sent
         outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder))
     assert outcomes.count(130) >= RUNS // 3  # signals that came while working
-    # a rerun succeeds, from the legs cached by the interrupted runs (in this process, with
-    # its pool of 2 worker processes)
+    # a rerun succeeds, from exactly the legs the runs above cached (in this process, with its
+    # pool of 2 worker processes). How many that is depends on where the signals fell under
+    # the machine's load (none at all when every signal came before a leg was finished);
+    # that the legs finished before a Ctrl-C are cached is tests/trust/test_cache_trust.py's
+    stored = 0
+    for f in (folder / "cache").glob("*.npz"):
+        with np.load(f) as z:
+            stored += len(z["length"])
     done = run_cli(*_command(folder, prev, 2)[3:], "--json")
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout)["legs"]["cached"] > 0
+    assert json.loads(done.stdout)["legs"]["cached"] == stored
     _consistent(prev, folder)
