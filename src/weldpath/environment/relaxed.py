@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from weldpath.environment.clearance import BucketedMesh, ClearanceChecker, point_min_dist2
+from weldpath.environment.clearance import BucketedMesh, ClearanceChecker
 from weldpath.environment.geometry import point_triangle_dist2
 from weldpath.environment.grid import VoxelGrid
 from weldpath.environment.labelling import OBSTACLE
@@ -71,7 +71,34 @@ _MOVES = np.array(
 )
 
 
-@njit(cache=True)
+#: The searches' cell and face tests: compiled without reference counts
+#: (:data:`weldpath.util.jit.hot`: with them, the atomic count updates of every array passed, the
+#: mesh's too, took most of the escape flood's time). They allocate nothing.
+_hot = hot
+
+
+@_hot
+def _dist2(x: float, y: float, z: float, q: np.ndarray, mesh: BucketedMesh) -> float:
+    """:func:`~weldpath.environment.clearance.point_min_dist2` of (x, y, z), through the
+    scratch point ``q``. Its own loop, not a call: calling that function (compiled with
+    reference counts) made the escape floods on biw-closed 300 take 3.97 s instead of 2.75 s."""
+    q[0], q[1], q[2] = x, y, z
+    best = mesh.cap2
+    dims = mesh.dims
+    b = 0
+    for ax in range(3):
+        c = int(np.floor((q[ax] - mesh.bmin[ax]) / mesh.bsize))
+        if c < 0 or c >= dims[ax]:
+            return best
+        b = b * dims[ax] + c
+    tris, items = mesh.tris, mesh.items
+    for s in range(mesh.start[b], mesh.start[b + 1]):
+        t = items[s]
+        best = min(best, point_triangle_dist2(q, tris[t, 0], tris[t, 1], tris[t, 2]))
+    return best
+
+
+@_hot
 def _in_s(
     i: int,
     j: int,
@@ -81,27 +108,28 @@ def _in_s(
     cell: float,
     thr2: float,
     mesh: BucketedMesh,
+    q: np.ndarray,
 ) -> bool:  # pragma: no cover
-    """May cell (i, j, k) hold a free point? (conservative: True unless proven not)."""
+    """May cell (i, j, k) hold a free point? (conservative: True unless proven not).
+    ``q``: a scratch point."""
     nx, ny, nz = flags.shape
     if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
         return True
     if (flags[i, j, k] & OBSTACLE) == 0:
         return True
-    q = np.empty(3)
     h = 0.25 * cell
     for a in (-1.0, 1.0):
-        q[0] = origin[0] + i * cell + a * h
         for b in (-1.0, 1.0):
-            q[1] = origin[1] + j * cell + b * h
             for c in (-1.0, 1.0):
-                q[2] = origin[2] + k * cell + c * h
-                if point_min_dist2(q, mesh) >= thr2:
+                x = origin[0] + i * cell + a * h
+                y = origin[1] + j * cell + b * h
+                z = origin[2] + k * cell + c * h
+                if _dist2(x, y, z, q, mesh) >= thr2:
                     return True
     return False
 
 
-@njit(cache=True)
+@_hot
 def _obstacle(i: int, j: int, k: int, flags: np.ndarray) -> bool:  # pragma: no cover
     nx, ny, nz = flags.shape
     if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
@@ -109,7 +137,7 @@ def _obstacle(i: int, j: int, k: int, flags: np.ndarray) -> bool:  # pragma: no 
     return (flags[i, j, k] & OBSTACLE) != 0
 
 
-@njit(cache=True)
+@_hot
 def _face_open(
     i: int,
     j: int,
@@ -120,34 +148,34 @@ def _face_open(
     cell: float,
     fthr2: float,
     mesh: BucketedMesh,
+    q: np.ndarray,
 ) -> bool:  # pragma: no cover
     """May the face between cell (i, j, k) and its neighbour +1 along ``ax`` hold a free
     point? True unless proven not: a free point of the face lies in one of its four quarter
     squares, within ``cell / (2 sqrt 2)`` of its centre. Faces between two cells whose centres
-    are free are taken as open without a test."""
+    are free are taken as open without a test. ``q``: a scratch point."""
     di = 1 if ax == 0 else 0
     dj = 1 if ax == 1 else 0
     dk = 1 if ax == 2 else 0
     if not _obstacle(i, j, k, flags) and not _obstacle(i + di, j + dj, k + dk, flags):
         return True
-    q = np.empty(3)
     base0 = origin[0] + (i + 0.5 * di) * cell
     base1 = origin[1] + (j + 0.5 * dj) * cell
     base2 = origin[2] + (k + 0.5 * dk) * cell
     h = 0.25 * cell
     for a in (-1.0, 1.0):
         for b in (-1.0, 1.0):
-            q[0], q[1], q[2] = base0, base1, base2
+            x, y, z = base0, base1, base2
             if ax == 0:
-                q[1] += a * h
-                q[2] += b * h
+                y += a * h
+                z += b * h
             elif ax == 1:
-                q[0] += a * h
-                q[2] += b * h
+                x += a * h
+                z += b * h
             else:
-                q[0] += a * h
-                q[1] += b * h
-            if point_min_dist2(q, mesh) >= fthr2:
+                x += a * h
+                y += b * h
+            if _dist2(x, y, z, q, mesh) >= fthr2:
                 return True
     return False
 
@@ -165,6 +193,7 @@ def _local_in_s(
     thr2: float,
     mesh: BucketedMesh,
     ins: np.ndarray,
+    q: np.ndarray,
 ) -> bool:  # pragma: no cover
     """:func:`_in_s` of a cell of the local box, cached in ``ins``."""
     if li < 0 or lj < 0 or lk < 0 or li >= dims[0] or lj >= dims[1] or lk >= dims[2]:
@@ -172,7 +201,7 @@ def _local_in_s(
     idx = (li * dims[1] + lj) * dims[2] + lk
     s = ins[idx]
     if s < 0:
-        ok = _in_s(li + lo[0], lj + lo[1], lk + lo[2], flags, origin, cell, thr2, mesh)
+        ok = _in_s(li + lo[0], lj + lo[1], lk + lo[2], flags, origin, cell, thr2, mesh, q)
         s = 1 if ok else 0
         ins[idx] = s
     return s == 1
@@ -194,6 +223,7 @@ def _reach27(
     ins: np.ndarray,
     fo: np.ndarray,
     reach: np.ndarray,
+    q: np.ndarray,
 ) -> None:  # pragma: no cover
     """``reach[m]``: the neighbour ``_MOVES[m]`` of local cell (li, lj, lk) can be reached
     from it through cells of S and open faces without leaving its 3 x 3 x 3 neighbourhood
@@ -232,7 +262,7 @@ def _reach27(
                 if seen[no]:
                     continue
                 if not _local_in_s(
-                    li + na, lj + nb, lk + nc, lo, dims, flags, origin, cell, thr2, mesh, ins
+                    li + na, lj + nb, lk + nc, lo, dims, flags, origin, cell, thr2, mesh, ins, q
                 ):
                     continue
                 # the face between the lower of the two cells along ax and the upper one
@@ -240,7 +270,9 @@ def _reach27(
                 fidx = ((li + fa) * dims[1] + (lj + fb)) * dims[2] + (lk + fc)
                 f = fo[ax, fidx]
                 if f < 0:
-                    ok = _face_open(gi + fa, gj + fb, gk + fc, ax, flags, origin, cell, fthr2, mesh)
+                    ok = _face_open(
+                        gi + fa, gj + fb, gk + fc, ax, flags, origin, cell, fthr2, mesh, q
+                    )
                     f = 1 if ok else 0
                     fo[ax, fidx] = f
                 if f == 0:
@@ -319,6 +351,7 @@ def relaxed_search(
     ins = np.full(ncell, -1, dtype=np.int8)
     fo = np.full((3, ncell), -1, dtype=np.int8)
     reach = np.zeros(26, dtype=np.bool_)
+    q = np.empty(3)  # scratch point of the cell and face tests
     cap_heap = 1 << 16
     keys = np.empty(cap_heap)
     vals = np.empty(cap_heap, dtype=np.int64)
@@ -345,7 +378,7 @@ def relaxed_search(
                 if da > radius:
                     continue
                 idx = (li * ny + lj) * nz + lk
-                ok = _in_s(gi, gj, gk, flags, origin, cell, thr2, mesh)
+                ok = _in_s(gi, gj, gk, flags, origin, cell, thr2, mesh, q)
                 ins[idx] = 1 if ok else 0
                 if not ok:
                     continue
@@ -377,7 +410,7 @@ def relaxed_search(
         if db <= radius:
             return g[idx], True, expanded
         gu = g[idx]
-        _reach27(li, lj, lk, lo, dims, flags, origin, cell, thr2, fthr2, mesh, ins, fo, reach)
+        _reach27(li, lj, lk, lo, dims, flags, origin, cell, thr2, fthr2, mesh, ins, fo, reach, q)
         for m in range(26):
             if not reach[m]:
                 continue
@@ -649,109 +682,6 @@ def clear_blocks(flags: np.ndarray, block: int) -> np.ndarray:  # pragma: no cov
     return out
 
 
-#: The escape flood's helpers: compiled without reference counts (:data:`weldpath.util.jit.hot`:
-#: with them, the atomic count updates of every array passed, the mesh's too, took most of its
-#: time). They allocate nothing.
-_hot = hot
-
-
-@_hot
-def _dist2(x: float, y: float, z: float, q: np.ndarray, mesh: BucketedMesh) -> float:
-    """:func:`point_min_dist2` of (x, y, z), through the scratch point ``q``."""
-    q[0], q[1], q[2] = x, y, z
-    best = mesh.cap2
-    dims = mesh.dims
-    b = 0
-    for ax in range(3):
-        c = int(np.floor((q[ax] - mesh.bmin[ax]) / mesh.bsize))
-        if c < 0 or c >= dims[ax]:
-            return best
-        b = b * dims[ax] + c
-    tris, items = mesh.tris, mesh.items
-    for s in range(mesh.start[b], mesh.start[b + 1]):
-        t = items[s]
-        best = min(best, point_triangle_dist2(q, tris[t, 0], tris[t, 1], tris[t, 2]))
-    return best
-
-
-@_hot
-def _hot_in_s(
-    i: int,
-    j: int,
-    k: int,
-    flags: np.ndarray,
-    origin: np.ndarray,
-    cell: float,
-    thr2: float,
-    mesh: BucketedMesh,
-    q: np.ndarray,
-) -> bool:  # pragma: no cover
-    """:func:`_in_s` without reference counts."""
-    nx, ny, nz = flags.shape
-    if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
-        return True
-    if (flags[i, j, k] & OBSTACLE) == 0:
-        return True
-    h = 0.25 * cell
-    for a in (-1.0, 1.0):
-        for b in (-1.0, 1.0):
-            for c in (-1.0, 1.0):
-                x = origin[0] + i * cell + a * h
-                y = origin[1] + j * cell + b * h
-                z = origin[2] + k * cell + c * h
-                if _dist2(x, y, z, q, mesh) >= thr2:
-                    return True
-    return False
-
-
-@_hot
-def _hot_obstacle(i: int, j: int, k: int, flags: np.ndarray) -> bool:  # pragma: no cover
-    nx, ny, nz = flags.shape
-    if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
-        return False
-    return (flags[i, j, k] & OBSTACLE) != 0
-
-
-@_hot
-def _hot_face_open(
-    i: int,
-    j: int,
-    k: int,
-    ax: int,
-    flags: np.ndarray,
-    origin: np.ndarray,
-    cell: float,
-    fthr2: float,
-    mesh: BucketedMesh,
-    q: np.ndarray,
-) -> bool:  # pragma: no cover
-    """:func:`_face_open` without reference counts."""
-    di = 1 if ax == 0 else 0
-    dj = 1 if ax == 1 else 0
-    dk = 1 if ax == 2 else 0
-    if not _hot_obstacle(i, j, k, flags) and not _hot_obstacle(i + di, j + dj, k + dk, flags):
-        return True
-    base0 = origin[0] + (i + 0.5 * di) * cell
-    base1 = origin[1] + (j + 0.5 * dj) * cell
-    base2 = origin[2] + (k + 0.5 * dk) * cell
-    h = 0.25 * cell
-    for a in (-1.0, 1.0):
-        for b in (-1.0, 1.0):
-            x, y, z = base0, base1, base2
-            if ax == 0:
-                y += a * h
-                z += b * h
-            elif ax == 1:
-                x += a * h
-                z += b * h
-            else:
-                x += a * h
-                y += b * h
-            if _dist2(x, y, z, q, mesh) >= fthr2:
-                return True
-    return False
-
-
 @_hot
 def _lblock(gi: int, gj: int, gk: int, blo: np.ndarray, bdims: np.ndarray) -> int:
     """Local index of the block holding cell (gi, gj, gk), -1 outside the local box."""
@@ -916,7 +846,7 @@ def _memo_in_s(
     m = _memo_index(gi, gj, gk, gslot, gused)
     if m >= 0 and gins[m] >= 0:
         return gins[m] == 1
-    ok = _hot_in_s(gi, gj, gk, flags, origin, cell, thr2, mesh, q)
+    ok = _in_s(gi, gj, gk, flags, origin, cell, thr2, mesh, q)
     if m >= 0:
         gins[m] = 1 if ok else 0
     return ok
@@ -942,7 +872,7 @@ def _memo_face(
     m = _memo_index(gi, gj, gk, gslot, gused)
     if m >= 0 and gfo[ax, m] >= 0:
         return gfo[ax, m] == 1
-    ok = _hot_face_open(gi, gj, gk, ax, flags, origin, cell, fthr2, mesh, q)
+    ok = _face_open(gi, gj, gk, ax, flags, origin, cell, fthr2, mesh, q)
     if m >= 0:
         gfo[ax, m] = 1 if ok else 0
     return ok
@@ -1152,7 +1082,7 @@ def escape_flood(
                     if _is_clear(lb, blo, bdims, clear):
                         if bkey[lb] >= 0:
                             continue
-                        if not _hot_face_open(li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q):
+                        if not _face_open(li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q):
                             continue
                         kq = max(k, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
                         if kq < buckets:
