@@ -1,0 +1,203 @@
+"""Build backend: setuptools, plus the Numba kernels of ``weldpath demo`` compiled into the wheel.
+
+A first run used to spend most of its time compiling (issue 18 item 6: 46.9 s of a cold
+``weldpath demo``, 41.7 s of it in ``numba:compile``). ``pip install .`` builds the wheel on
+the machine it installs on, so the build can compile the kernels ahead of time for exactly this
+CPU, Python and Numba: it runs ``weldpath demo`` once with ``NUMBA_CACHE_DIR`` pointing at a
+fresh folder and puts the cache files (``*.nbi`` index, ``*.nbc`` code) into each package's
+``__pycache__`` in the wheel, where Numba's in-tree locator looks for them. They are Numba's own
+cache files, validated by it on load: its index holds a hash of the source file, the Numba
+version and the CPU, so a wheel moved to another machine, Python or Numba simply compiles as
+before. Nothing else in the wheel changes.
+
+``WELDPATH_BUILD_KERNELS=0`` skips the step (a plain setuptools wheel). If the compile run
+fails, the wheel is built without kernels and the build says so; it never fails the install.
+The compiled files are kept in ``build/weldpath-kernels/`` keyed by a hash of the sources, so
+building the same tree twice (``pip install .`` then ``pip install ".[test]"``) compiles once.
+Editable installs and sdists are plain setuptools: a source tree compiles into its own
+``__pycache__`` on first use, as before.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from setuptools import build_meta as _st
+
+ROOT = Path(__file__).resolve().parents[2]
+SRC = ROOT / "src"
+PKG = SRC / "weldpath"
+#: Where compiled kernels are kept between builds of the same sources (``build/`` is ignored).
+STORE = ROOT / "build" / "weldpath-kernels"
+#: Environment variable that turns the compile step off ("0").
+SWITCH = "WELDPATH_BUILD_KERNELS"
+#: What the build runs to compile the kernels: the README's first job, without figures and
+#: without the user's leg cache (legs are planned, so the planners' kernels compile too).
+WARMUP = (
+    "-c",
+    "import sys; from weldpath.cli.main import main; sys.exit(main(sys.argv[1:]))",
+    *("demo", "--workers", "1", "--no-cache", "--no-figures"),
+)
+#: A compile run that takes longer than this is abandoned (the wheel is built without it).
+TIMEOUT_S = 1200
+
+# setuptools' hooks that need nothing from here
+get_requires_for_build_sdist = _st.get_requires_for_build_sdist
+prepare_metadata_for_build_wheel = _st.prepare_metadata_for_build_wheel
+build_sdist = _st.build_sdist
+get_requires_for_build_editable = _st.get_requires_for_build_editable
+prepare_metadata_for_build_editable = _st.prepare_metadata_for_build_editable
+build_editable = _st.build_editable
+
+
+def _enabled() -> bool:
+    return os.environ.get(SWITCH, "1").strip().lower() not in ("0", "no", "false", "off")
+
+
+def _say(msg: str) -> None:
+    sys.stderr.write(f"weldpath build: {msg}\n")  # a build backend's report goes to stderr
+    sys.stderr.flush()
+
+
+def _runtime_requirements() -> list[str]:
+    """The package's own dependencies: the compile run imports and runs weldpath."""
+    with open(ROOT / "pyproject.toml", "rb") as f:
+        return list(tomllib.load(f)["project"]["dependencies"])
+
+
+def get_requires_for_build_wheel(config_settings: dict[str, Any] | None = None) -> list[str]:
+    """setuptools' build requirements, plus the runtime ones when the kernels are compiled."""
+    extra = _runtime_requirements() if _enabled() else []
+    return list(_st.get_requires_for_build_wheel(config_settings)) + extra
+
+
+def _source_key() -> str:
+    """Hash of everything a compiled kernel depends on: sources, Python, Numba, this machine."""
+    h = hashlib.sha256()
+    for path in sorted(PKG.rglob("*.py")):
+        h.update(str(path.relative_to(PKG)).encode())
+        h.update(path.read_bytes())
+    h.update(sys.version.encode())
+    try:
+        import numba  # only in the build environment
+
+        h.update(numba.__version__.encode())
+    except ImportError:
+        pass
+    h.update(os.uname().machine.encode() if hasattr(os, "uname") else b"")
+    return h.hexdigest()[:20]
+
+
+def _cache_subdir(package_dir: Path) -> str:
+    """The folder Numba's ``NUMBA_CACHE_DIR`` locator gives the functions of ``package_dir``:
+    its name and a SHA-1 of its absolute path (``_CacheLocator.get_suitable_cache_subpath``)."""
+    path = os.path.abspath(package_dir)
+    return "_".join([os.path.basename(path), hashlib.sha1(path.encode()).hexdigest()])
+
+
+def _compile(cache_dir: Path) -> bool:
+    """Run the compile job with ``cache_dir`` as Numba's cache; ``True`` when it succeeded."""
+    env = dict(os.environ)
+    env["NUMBA_CACHE_DIR"] = str(cache_dir)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(SRC), env.get("PYTHONPATH", "")) if p)
+    env["MPLBACKEND"] = "Agg"
+    with tempfile.TemporaryDirectory(prefix="weldpath-build-") as tmp:
+        env["WELDPATH_CACHE"] = str(Path(tmp) / "legs")
+        cmd = [sys.executable, *WARMUP, "--out", str(Path(tmp) / "demo")]
+        t0 = time.perf_counter()
+        try:
+            run = subprocess.run(
+                cmd, env=env, cwd=tmp, capture_output=True, text=True, timeout=TIMEOUT_S
+            )
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            _say(f"compiling the kernels failed ({exc}); the wheel has none, a first run compiles")
+            return False
+    if run.returncode != 0:
+        tail = "\n".join((run.stderr or run.stdout).strip().splitlines()[-5:])
+        _say(f"compiling the kernels failed (exit {run.returncode}):\n{tail}")
+        return False
+    _say(f"compiled the kernels of `weldpath demo` in {time.perf_counter() - t0:.0f} s")
+    return True
+
+
+def _kernels() -> dict[str, bytes]:
+    """Wheel path -> content of every compiled kernel file, compiled now or kept from before."""
+    store = STORE / _source_key()
+    if not (store / "done").exists():
+        shutil.rmtree(store, ignore_errors=True)
+        try:
+            store.parent.mkdir(parents=True, exist_ok=True)
+            fresh = Path(tempfile.mkdtemp(prefix="numba-", dir=store.parent))
+        except OSError:  # a read-only tree: compile in a temporary folder, keep nothing
+            fresh = Path(tempfile.mkdtemp(prefix="weldpath-numba-"))
+        if not _compile(fresh):
+            shutil.rmtree(fresh, ignore_errors=True)
+            return {}
+        (fresh / "done").write_text("")
+        try:
+            fresh.rename(store)
+        except OSError:
+            store = fresh
+    files: dict[str, bytes] = {}
+    for init in sorted(PKG.rglob("__init__.py")):
+        package_dir = init.parent
+        cached = store / _cache_subdir(package_dir)
+        if not cached.is_dir():
+            continue
+        rel = package_dir.relative_to(SRC).as_posix()
+        for f in sorted(cached.iterdir()):
+            if f.suffix in (".nbi", ".nbc"):
+                files[f"{rel}/__pycache__/{f.name}"] = f.read_bytes()
+    return files
+
+
+def _record_line(name: str, data: bytes) -> str:
+    digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
+    return f"{name},sha256={digest},{len(data)}"
+
+
+def _add_to_wheel(wheel: Path, files: dict[str, bytes]) -> None:
+    """Rewrite ``wheel`` with ``files`` added and its RECORD updated (PEP 376/427)."""
+    tmp = wheel.with_suffix(".tmp")
+    with zipfile.ZipFile(wheel) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        record_name = next(n for n in src.namelist() if n.endswith(".dist-info/RECORD"))
+        record = src.read(record_name).decode().splitlines()
+        for info in src.infolist():
+            if info.filename != record_name:
+                dst.writestr(info, src.read(info))
+        for name, data in files.items():
+            dst.writestr(name, data)
+        lines = [ln for ln in record if ln and not ln.startswith(record_name + ",")]
+        lines += [_record_line(n, d) for n, d in files.items()]
+        lines.append(f"{record_name},,")
+        dst.writestr(record_name, "\n".join(lines) + "\n")
+    os.replace(tmp, wheel)
+
+
+def build_wheel(
+    wheel_directory: str,
+    config_settings: dict[str, Any] | None = None,
+    metadata_directory: str | None = None,
+) -> str:
+    """setuptools' wheel, with the compiled kernels of ``weldpath demo`` added."""
+    name = _st.build_wheel(wheel_directory, config_settings, metadata_directory)
+    if not _enabled():
+        _say(f"{SWITCH}=0: no compiled kernels in the wheel")
+        return name
+    files = _kernels()
+    if files:
+        _add_to_wheel(Path(wheel_directory) / name, files)
+        size = sum(len(d) for d in files.values()) / 2**20
+        _say(f"{len(files)} compiled kernel files ({size:.1f} MiB) added to the wheel")
+    return name
