@@ -148,4 +148,5 @@ def test_a_failed_compile_or_the_switch_off_gives_a_plain_wheel(
     assert wb.get_requires_for_build_wheel() == ["wheel"]
     monkeypatch.delenv(wb.SWITCH)
     needs = wb.get_requires_for_build_wheel()
-    assert needs[0] == "wheel" and any(r.startswith("numba") for r in needs[1:])
+    assert needs[0] == "wheel" and any(r.startswith("numba>=") for r in needs[1:])
+    assert not any(r.startswith(("matplotlib", "plotly")) for r in needs)  # not for --no-figures

@@ -23,6 +23,7 @@ from __future__ import annotations
 import base64
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -49,6 +50,8 @@ WARMUP = (
     "import sys; from weldpath.cli.main import main; sys.exit(main(sys.argv[1:]))",
     *("demo", "--workers", "1", "--no-cache", "--no-figures"),
 )
+#: The dependencies the compile run imports (``--no-figures``: no matplotlib or plotly).
+COMPILE_NEEDS = frozenset({"numpy", "scipy", "numba", "trimesh", "tqdm"})
 #: A compile run that takes longer than this is abandoned (the wheel is built without it).
 TIMEOUT_S = 1200
 
@@ -71,9 +74,12 @@ def _say(msg: str) -> None:
 
 
 def _runtime_requirements() -> list[str]:
-    """The package's own dependencies: the compile run imports and runs weldpath."""
+    """What the compile run needs of the package's dependencies (``COMPILE_NEEDS``), with the
+    package's own version bounds: the build environment installs them a second time, so only
+    these (16 s from pip's cache instead of 30 s for all of them)."""
     with open(ROOT / "pyproject.toml", "rb") as f:
-        return list(tomllib.load(f)["project"]["dependencies"])
+        deps = tomllib.load(f)["project"]["dependencies"]
+    return [d for d in deps if re.split(r"[\s<>=!~\[;]", d, maxsplit=1)[0] in COMPILE_NEEDS]
 
 
 def get_requires_for_build_wheel(config_settings: dict[str, Any] | None = None) -> list[str]:
@@ -111,7 +117,6 @@ def _compile(cache_dir: Path) -> bool:
     env = dict(os.environ)
     env["NUMBA_CACHE_DIR"] = str(cache_dir)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(SRC), env.get("PYTHONPATH", "")) if p)
-    env["MPLBACKEND"] = "Agg"
     with tempfile.TemporaryDirectory(prefix="weldpath-build-") as tmp:
         env["WELDPATH_CACHE"] = str(Path(tmp) / "legs")
         cmd = [sys.executable, *WARMUP, "--out", str(Path(tmp) / "demo")]
