@@ -137,16 +137,51 @@ def test_a_failed_compile_or_the_switch_off_gives_a_plain_wheel(
 
     monkeypatch.setattr(wb, "_compile", failing)
     monkeypatch.setattr(wb, "STORE", tmp_path / "store")
+    original = tmp_path / "original.whl"
+    original.write_bytes(before)
+
+    def only_the_manifest() -> None:
+        with zipfile.ZipFile(wheel) as z, zipfile.ZipFile(original) as o:
+            assert set(z.namelist()) - set(o.namelist()) == {"weldpath/_kernels.txt"}
+            manifest = z.read("weldpath/_kernels.txt").decode().splitlines()
+            assert len(manifest) == 1 and manifest[0].startswith("key ")  # no kernel listed
+        wheel.write_bytes(before)
+
     assert wb.build_wheel(str(tmp_path)) == wheel.name
-    assert len(compiles) == 1 and wheel.read_bytes() == before
+    assert len(compiles) == 1
+    only_the_manifest()
     assert not any((tmp_path / "store").rglob("*"))  # nothing kept of a failed compile
 
     monkeypatch.setattr(wb._st, "get_requires_for_build_wheel", lambda *a: ["wheel"])
     monkeypatch.setenv(wb.SWITCH, "0")
     assert wb.build_wheel(str(tmp_path)) == wheel.name
     assert len(compiles) == 1  # not compiled again
+    only_the_manifest()
     assert wb.get_requires_for_build_wheel() == ["wheel"]
     monkeypatch.delenv(wb.SWITCH)
     needs = wb.get_requires_for_build_wheel()
     assert needs[0] == "wheel" and any(r.startswith("numba>=") for r in needs[1:])
     assert not any(r.startswith(("matplotlib", "plotly")) for r in needs)  # not for --no-figures
+
+
+def test_the_manifest_lists_the_shipped_files_as_the_runtime_reads_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from weldpath.util.kernel_cache import MANIFEST, read_manifest
+
+    wb = _backend()
+    assert wb.MANIFEST == MANIFEST
+    files = {
+        "weldpath/local/__pycache__/grid_kernel._run-689.py311.nbi": b"i",
+        "weldpath/local/__pycache__/grid_kernel._run-689.py311.1.nbc": b"c",
+        "weldpath/__pycache__/top.k-1.py311.nbi": b"i",
+    }
+    (tmp_path / MANIFEST).write_bytes(wb._manifest(files))
+    manifest = read_manifest(tmp_path)
+    assert manifest is not None
+    key, shipped = manifest
+    assert key == wb._source_key()
+    assert shipped == {
+        "local": {"grid_kernel._run-689.py311.nbi", "grid_kernel._run-689.py311.1.nbc"},
+        ".": {"top.k-1.py311.nbi"},
+    }

@@ -39,6 +39,8 @@ from setuptools import build_meta as _st
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "src"
 PKG = SRC / "weldpath"
+#: The manifest of the shipped kernels in the package root (weldpath.util.kernel_cache.MANIFEST).
+MANIFEST = "_kernels.txt"
 #: Where compiled kernels are kept between builds of the same sources (``build/`` is ignored).
 STORE = ROOT / "build" / "weldpath-kernels"
 #: Environment variable that turns the compile step off ("0").
@@ -197,12 +199,22 @@ def build_wheel(
 ) -> str:
     """setuptools' wheel, with the compiled kernels of ``weldpath demo`` added."""
     name = _st.build_wheel(wheel_directory, config_settings, metadata_directory)
-    if not _enabled():
-        _say(f"{SWITCH}=0: no compiled kernels in the wheel")
-        return name
-    files = _kernels()
-    if files:
-        _add_to_wheel(Path(wheel_directory) / name, files)
+    files: dict[str, bytes] = {}
+    if _enabled():
+        files = _kernels()
         size = sum(len(d) for d in files.values()) / 2**20
         _say(f"{len(files)} compiled kernel files ({size:.1f} MiB) added to the wheel")
+    else:
+        _say(f"{SWITCH}=0: no compiled kernels in the wheel")
+    # always a manifest: a run after an upgrade removes the kernels earlier installs compiled
+    # (weldpath.util.kernel_cache)
+    files[f"weldpath/{MANIFEST}"] = _manifest(files)
+    _add_to_wheel(Path(wheel_directory) / name, files)
     return name
+
+
+def _manifest(files: dict[str, bytes]) -> bytes:
+    """``key <hash of the sources>``, then each shipped file relative to the package root."""
+    lines = [f"key {_source_key()}"]
+    lines += sorted(n.removeprefix("weldpath/") for n in files)
+    return ("\n".join(lines) + "\n").encode()

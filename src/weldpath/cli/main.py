@@ -33,6 +33,7 @@ from typing import Any, NoReturn
 
 from weldpath.errors import NoPathError, PlanVerificationError, WeldpathError
 from weldpath.inputs.ids import terminal
+from weldpath.util.kernel_cache import prepare_kernel_cache
 from weldpath.util.version import __version__
 
 #: Sub-commands in help order; each is ``weldpath.cli.cmd_<name>`` with ``register`` and ``run``.
@@ -96,6 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not args.command:
                 parser.print_help()
                 return EXIT_INPUT
+            prepare_kernel_cache()  # no stale kernels; the shipped ones where Numba looks
             code = int(args.run(args) or 0)
             # a library that swallowed KeyboardInterrupt let the run finish: still Ctrl-C
             return _report_interrupt() if interrupted() else code

@@ -47,7 +47,7 @@ from weldpath.pipeline.route import HOME, Route
 from weldpath.pipeline.route_stage import route_of
 from weldpath.pipeline.solver import Solver, prove, proves_optimality, sequence
 from weldpath.sequencing.base import SequenceProblem, SequenceResult
-from weldpath.util.jit import seed_kernel_cache
+from weldpath.util.kernel_cache import prepare_kernel_cache
 
 #: reasons found by the environment's snap (the others: approach move, no leg)
 SNAP_REASONS = tuple(r for r in REASONS if r not in (REASON_APPROACH, REASON_NO_LEG))
@@ -103,7 +103,7 @@ def run_stages(
     from weldpath.util import progress as bars
 
     with bars.shown(progress):
-        seed_kernel_cache()  # the wheel's compiled kernels, where Numba will look
+        prepare_kernel_cache()  # no stale kernels; the shipped ones where Numba looks
         return _run_stages(workpiece, joints, params, seed, executor, progress)
 
 
