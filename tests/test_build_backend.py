@@ -142,8 +142,8 @@ def test_a_failed_compile_or_the_switch_off_gives_a_plain_wheel(
 
     def only_the_manifest() -> None:
         with zipfile.ZipFile(wheel) as z, zipfile.ZipFile(original) as o:
-            assert set(z.namelist()) - set(o.namelist()) == {"weldpath/_kernels.txt"}
-            manifest = z.read("weldpath/_kernels.txt").decode().splitlines()
+            assert set(z.namelist()) - set(o.namelist()) == {f"weldpath/{wb.MANIFEST}"}
+            manifest = z.read(f"weldpath/{wb.MANIFEST}").decode().splitlines()
             assert len(manifest) == 1 and manifest[0].startswith("key ")  # no kernel listed
         wheel.write_bytes(before)
 
@@ -176,6 +176,7 @@ def test_the_manifest_lists_the_shipped_files_as_the_runtime_reads_them(
         "weldpath/local/__pycache__/grid_kernel._run-689.py311.1.nbc": b"c",
         "weldpath/__pycache__/top.k-1.py311.nbi": b"i",
     }
+    (tmp_path / MANIFEST).parent.mkdir(parents=True, exist_ok=True)
     (tmp_path / MANIFEST).write_bytes(wb._manifest(files))
     manifest = read_manifest(tmp_path)
     assert manifest is not None

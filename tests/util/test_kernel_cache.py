@@ -42,6 +42,7 @@ def _installed(folder: Path, key: str) -> tuple[Path, list[str]]:
     shipped = sorted(f.name for f in (pkg / "sub" / "__pycache__").iterdir() if ".nb" in f.name)
     assert shipped
     lines = [f"key {key}"] + [f"sub/__pycache__/{n}" for n in shipped]
+    (pkg / MANIFEST).parent.mkdir(parents=True, exist_ok=True)
     (pkg / MANIFEST).write_text("\n".join(lines) + "\n")
     return pkg, shipped
 

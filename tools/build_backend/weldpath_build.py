@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "src"
 PKG = SRC / "weldpath"
 #: The manifest of the shipped kernels in the package root (weldpath.util.kernel_cache.MANIFEST).
-MANIFEST = "_kernels.txt"
+MANIFEST = "util/_kernels.txt"
 #: Where compiled kernels are kept between builds of the same sources (``build/`` is ignored).
 STORE = ROOT / "build" / "weldpath-kernels"
 #: Environment variable that turns the compile step off ("0").

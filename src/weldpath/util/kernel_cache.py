@@ -2,7 +2,7 @@
 
 ``pip install .`` builds a wheel whose packages' ``__pycache__`` folders hold the demo's Numba
 kernels, compiled for this machine (tools/build_backend/weldpath_build.py), and a manifest,
-``_kernels.txt``: the hash of the sources they were compiled from and the files shipped.
+``util/_kernels.txt``: the hash of the sources they were compiled from and the files shipped.
 :func:`prepare_kernel_cache` (run before any command's work) does two things with it:
 
 * **No stale kernels.** Numba checks a cached kernel against its own source file only: a kernel
@@ -34,7 +34,7 @@ log = logging.getLogger(__name__)
 
 #: The manifest in the package root: ``key <hash>`` then one shipped file per line, relative
 #: to the package root (``local/__pycache__/grid_kernel._run-689.py311.nbi``).
-MANIFEST = "_kernels.txt"
+MANIFEST = "util/_kernels.txt"
 #: The stamp in each managed cache folder: the hash its compiled files belong to.
 STAMP = ".weldpath-kernels"
 SUFFIXES = (".nbi", ".nbc")
