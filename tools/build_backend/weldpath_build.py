@@ -3,8 +3,9 @@
 A first run used to spend most of its time compiling (issue 18 item 6: 46.9 s of a cold
 ``weldpath demo``, 41.7 s of it in ``numba:compile``). ``pip install .`` builds the wheel on
 the machine it installs on, so the build can compile the kernels ahead of time for exactly this
-CPU, Python and Numba: it runs ``weldpath demo`` once with ``NUMBA_CACHE_DIR`` pointing at a
-fresh folder and puts the cache files (``*.nbi`` index, ``*.nbc`` code) into each package's
+CPU, Python and Numba: it runs ``warmup.py`` (``weldpath demo`` the way a car body is planned,
+and the sequencers, in two processes) with ``NUMBA_CACHE_DIR`` pointing at a fresh folder and
+puts the cache files (``*.nbi`` index, ``*.nbc`` code) into each package's
 ``__pycache__`` in the wheel, where Numba's in-tree locator looks for them. They are Numba's own
 cache files, validated by it on load: its index holds a hash of the source file, the Numba
 version and the CPU, so a wheel moved to another machine, Python or Numba simply compiles as
@@ -45,13 +46,9 @@ MANIFEST = "util/_kernels.txt"
 STORE = ROOT / "build" / "weldpath-kernels"
 #: Environment variable that turns the compile step off ("0").
 SWITCH = "WELDPATH_BUILD_KERNELS"
-#: What the build runs to compile the kernels: the README's first job, without figures and
-#: without the user's leg cache (legs are planned, so the planners' kernels compile too).
-WARMUP = (
-    "-c",
-    "import sys; from weldpath.cli.main import main; sys.exit(main(sys.argv[1:]))",
-    *("demo", "--workers", "1", "--no-cache", "--no-figures"),
-)
+#: What the build runs to compile the kernels (``warmup.py`` beside this file): the demo the
+#: way a car body is planned, and the sequencing kernels in a second process beside it.
+WARMUP = Path(__file__).resolve().parent / "warmup.py"
 #: The dependencies the compile run imports (``--no-figures``: no matplotlib or plotly).
 COMPILE_NEEDS = frozenset({"numpy", "scipy", "numba", "trimesh", "tqdm"})
 #: A compile run that takes longer than this is abandoned (the wheel is built without it).
@@ -115,27 +112,51 @@ def _cache_subdir(package_dir: Path) -> str:
 
 
 def _compile(cache_dir: Path) -> bool:
-    """Run the compile job with ``cache_dir`` as Numba's cache; ``True`` when it succeeded."""
+    """Run the compile jobs with ``cache_dir`` as Numba's cache; ``True`` when they succeeded.
+
+    Two processes, for the 2 cores a build has at least: ``warmup.py --part sequencing``
+    compiles the sequencers while ``--part plan`` builds the grid and plans legs; the plan waits
+    for the first to finish before its first sequencing problem (``--after``), so no kernel is
+    compiled, nor its cache index written, by both."""
     env = dict(os.environ)
     env["NUMBA_CACHE_DIR"] = str(cache_dir)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(SRC), env.get("PYTHONPATH", "")) if p)
     with tempfile.TemporaryDirectory(prefix="weldpath-build-") as tmp:
         env["WELDPATH_CACHE"] = str(Path(tmp) / "legs")
-        cmd = [sys.executable, *WARMUP, "--out", str(Path(tmp) / "demo")]
+        flag = Path(tmp) / "sequencing-done"
+        py = [sys.executable, str(WARMUP)]
         t0 = time.perf_counter()
+        jobs: list[tuple[str, subprocess.Popen[bytes]]] = []
         try:
-            run = subprocess.run(
-                cmd, env=env, cwd=tmp, capture_output=True, text=True, timeout=TIMEOUT_S
-            )
+            seq_cmd = [*py, "--part", "sequencing"]
+            jobs.append(("sequencing", _start(seq_cmd, env, tmp, "sequencing")))
+            plan_cmd = [*py, "--part", "plan", "--out", str(Path(tmp) / "demo")]
+            jobs.append(("plan", _start([*plan_cmd, "--after", str(flag)], env, tmp, "plan")))
+            results = []
+            for name, job in jobs:
+                job.wait(timeout=max(1.0, TIMEOUT_S - (time.perf_counter() - t0)))
+                out = (Path(tmp) / f"{name}.log").read_text(errors="replace")
+                results.append((name, job.returncode, out))
+                if name == "sequencing":
+                    flag.write_text("")  # the plan may sequence now, whatever became of this
         except (OSError, subprocess.TimeoutExpired) as exc:
+            for _, job in jobs:
+                job.kill()
             _say(f"compiling the kernels failed ({exc}); the wheel has none, a first run compiles")
             return False
-    if run.returncode != 0:
-        tail = "\n".join((run.stderr or run.stdout).strip().splitlines()[-5:])
-        _say(f"compiling the kernels failed (exit {run.returncode}):\n{tail}")
-        return False
-    _say(f"compiled the kernels of `weldpath demo` in {time.perf_counter() - t0:.0f} s")
+    for name, code, out in results:
+        if code != 0:
+            tail = "\n".join((out or "").strip().splitlines()[-5:])
+            _say(f"compiling the kernels failed ({name}, exit {code}):\n{tail}")
+            return False
+    _say(f"compiled the kernels in {time.perf_counter() - t0:.0f} s")
     return True
+
+
+def _start(cmd: list[str], env: dict[str, str], cwd: str, name: str) -> subprocess.Popen[bytes]:
+    """Start ``cmd`` with its output in ``cwd/name.log`` (a pipe could fill and stall it)."""
+    with open(Path(cwd) / f"{name}.log", "wb") as log:
+        return subprocess.Popen(cmd, env=env, cwd=cwd, stdout=log, stderr=subprocess.STDOUT)
 
 
 def _kernels() -> dict[str, bytes]:
