@@ -2,8 +2,9 @@
 
 For each wheel (plain setuptools, ``WELDPATH_BUILD_KERNELS=0``; and with the demo's kernels
 compiled at install, tools/build_backend/weldpath_build.py) a fresh clone of HEAD and a fresh
-venv: the install's wall time, then ``weldpath demo`` twice with an empty leg cache, and how
-many compiled kernel files the wheel shipped and the first demo added (0: it compiled nothing).
+venv: the install's wall time, then ``weldpath demo`` twice with an empty leg cache, how many
+compiled kernel files the wheel shipped and the first demo added (0: it compiled nothing), and
+then the first ``weldpath demo --scene biw`` (a 300-weld car body: what it compiles on top).
 pip's download cache is used as it is (warm after the first install on a machine).
 
 Usage: ``python benchmarks/bench_install.py [--no-write]``; writes the "install" section.
@@ -52,13 +53,16 @@ def measure(kernels: bool, tmp: Path) -> list[object]:
     first = _timed(demo, env, tmp)
     added = _kernel_files(venv) - shipped
     second = _timed(demo, env, tmp)
-    name = "with the demo's kernels" if kernels else "plain (`WELDPATH_BUILD_KERNELS=0`)"
+    body = [*demo[:2], "--scene", "biw", "--no-figures", "--out", str(tmp / "biw")]
+    biw = _timed(body, env, tmp)  # after the paper demos: what a car body adds
+    name = "with compiled kernels" if kernels else "plain (`WELDPATH_BUILD_KERNELS=0`)"
     return [
         name,
         f"{install:.1f}",
         f"{first:.1f}",
         f"{second:.1f}",
         f"{install + first:.1f}",
+        f"{biw:.1f}",
         shipped,
         added,
     ]
@@ -81,6 +85,7 @@ def main() -> None:
             "first demo s",
             "second demo s",
             "install + first demo s",
+            "then first `demo --scene biw` s",
             "kernel files shipped",
             "added by the first demo",
         ],
@@ -91,7 +96,8 @@ def main() -> None:
         body = (
             "`python benchmarks/bench_install.py`: a fresh clone of HEAD and a fresh venv per "
             "row, `pip install .` (pip's download cache as it is), then `weldpath demo` twice "
-            f"with an empty leg cache; the rows one after the other, load {load:.1f} at the end."
+            "with an empty leg cache, then `weldpath demo --scene biw --no-figures`; the rows one "
+            f"after the other, load {load:.1f} at the end."
             "\n\n" + table + "\n"
         )
         update_section("install", "First run after `pip install .` (issue 18 item 6)", body)
