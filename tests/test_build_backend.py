@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
-import importlib.util
 import shutil
-import sys
 import zipfile
 from pathlib import Path
 from types import ModuleType
@@ -22,27 +20,17 @@ import numba
 import pytest
 from numba.core.caching import _CacheLocator
 
+from tests.util.modules import load_module
 from weldpath.util.jit import kernels_cached
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _backend() -> ModuleType:
-    path = ROOT / "tools" / "build_backend" / "weldpath_build.py"
-    spec = importlib.util.spec_from_file_location("weldpath_build_under_test", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module(ROOT / "tools" / "build_backend" / "weldpath_build.py", "weldpath_build_t")
 
 
-def _load(path: Path, name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+_load = load_module
 
 
 def test_the_cache_subfolder_is_numbas_own(tmp_path: Path) -> None:

@@ -3,10 +3,9 @@ kernel, an entry after it, and no answer (None) for what is not a cached kernel.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
+from tests.util.modules import load_module
 from weldpath.util.jit import kernels_cached
 
 
@@ -15,12 +14,7 @@ def _module(folder: Path, name: str) -> object:
     path.write_text(
         "from numba import njit\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
     )
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_module(path, name)
 
 
 def test_a_kernel_is_cached_once_it_has_run(tmp_path: Path) -> None:

@@ -6,28 +6,20 @@ manifest (what the wheel ships), plus a "leftover" compiled by a run of an earli
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
-import sys
 from pathlib import Path
-from typing import Any
 
 import numba
 import pytest
 
+from tests.util.modules import load_module
 from weldpath.util.jit import kernels_cached
 from weldpath.util.kernel_cache import MANIFEST, STAMP, prepare_kernel_cache
 
 KERNEL = "from numba import njit\n\n@njit(cache=True)\ndef plus(x):\n    return x + 1\n"
 
 
-def _import(path: Path, name: str) -> Any:
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+_import = load_module
 
 
 def _installed(folder: Path, key: str) -> tuple[Path, list[str]]:
