@@ -319,7 +319,8 @@ def announce_grid(workpiece: Workpiece, joints: list, params: PlanParams) -> Non
 
 def announce_compile() -> None:
     """On a terminal: say that this run compiles the kernels first (a cold Numba cache: the
-    first run after an install), so a silent minute is not taken for a hang."""
+    first run of a source tree or of a wheel built without them), so a silent minute is not
+    taken for a hang."""
     from weldpath.environment.labelling import label_cells
     from weldpath.local.grid_kernel import search_kernel
     from weldpath.util.jit import kernels_cached

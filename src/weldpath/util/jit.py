@@ -2,8 +2,8 @@
 
 A run compiles the kernels it uses the first time (about a minute on 2 cores, BENCHMARKS.md
 "First run"); later runs load them from the cache in a fraction of that. The CLI says so on a
-terminal, so a silent minute is not taken for a hang. ``pip install .`` ships the demo's
-kernels compiled (:mod:`weldpath.util.kernel_cache`).
+terminal, so a silent minute is not taken for a hang. ``pip install .`` ships the kernels of
+the demo and of a car-body plan compiled (:mod:`weldpath.util.kernel_cache`).
 """
 
 from __future__ import annotations
