@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from weldpath.environment.geometry import point_triangle_dist2, segment_triangle_dist2
+from weldpath.util.jit import hot
 
 
 class BucketedMesh(NamedTuple):
@@ -184,10 +185,11 @@ def segment_closer(p: np.ndarray, q: np.ndarray, thr2: float, mesh: BucketedMesh
     return _walk(p, q, thr2, min(thr2, mesh.cap2), mesh)
 
 
-@njit(cache=True)
-def point_min_dist2(p: np.ndarray, mesh: BucketedMesh) -> float:
-    """Smallest squared distance from point ``p`` to the triangles of ``mesh``, capped at
-    ``mesh.cap2``."""
+@hot
+def bucket_min_dist2(p: np.ndarray, mesh: BucketedMesh) -> float:
+    """:func:`point_min_dist2` compiled without reference counts, for the inner loops of
+    kernels (the escape flood of :mod:`weldpath.environment.relaxed`: with them its floods on
+    biw-closed 300 took 3.97 s instead of 2.75 s)."""
     best = mesh.cap2
     dims = mesh.dims
     b = 0
@@ -201,6 +203,13 @@ def point_min_dist2(p: np.ndarray, mesh: BucketedMesh) -> float:
         t = tris[items[s]]
         best = min(best, point_triangle_dist2(p, t[0], t[1], t[2]))
     return best
+
+
+@njit(cache=True)
+def point_min_dist2(p: np.ndarray, mesh: BucketedMesh) -> float:
+    """Smallest squared distance from point ``p`` to the triangles of ``mesh``, capped at
+    ``mesh.cap2``."""
+    return bucket_min_dist2(p, mesh)
 
 
 @njit(cache=True)

@@ -35,8 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from weldpath.environment.clearance import BucketedMesh, ClearanceChecker
-from weldpath.environment.geometry import point_triangle_dist2
+from weldpath.environment.clearance import BucketedMesh, ClearanceChecker, bucket_min_dist2
 from weldpath.environment.grid import VoxelGrid
 from weldpath.environment.labelling import OBSTACLE
 from weldpath.util.jit import hot
@@ -79,23 +78,10 @@ _hot = hot
 
 @_hot
 def _dist2(x: float, y: float, z: float, q: np.ndarray, mesh: BucketedMesh) -> float:
-    """:func:`~weldpath.environment.clearance.point_min_dist2` of (x, y, z), through the
-    scratch point ``q``. Its own loop, not a call: calling that function (compiled with
-    reference counts) made the escape floods on biw-closed 300 take 3.97 s instead of 2.75 s."""
+    """The capped squared distance of (x, y, z) to the mesh, through the scratch point ``q``
+    (:func:`~weldpath.environment.clearance.bucket_min_dist2`, without reference counts)."""
     q[0], q[1], q[2] = x, y, z
-    best = mesh.cap2
-    dims = mesh.dims
-    b = 0
-    for ax in range(3):
-        c = int(np.floor((q[ax] - mesh.bmin[ax]) / mesh.bsize))
-        if c < 0 or c >= dims[ax]:
-            return best
-        b = b * dims[ax] + c
-    tris, items = mesh.tris, mesh.items
-    for s in range(mesh.start[b], mesh.start[b + 1]):
-        t = items[s]
-        best = min(best, point_triangle_dist2(q, tris[t, 0], tris[t, 1], tris[t, 2]))
-    return best
+    return bucket_min_dist2(q, mesh)
 
 
 @_hot
