@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from tests.pipeline.scenes import ClampScene, quick_legs, write_clamp_scene
 
+from weldpath.environment.relaxed import RelaxedSpace
 from weldpath.errors import ParameterError
-from weldpath.legs import plan_legs
+from weldpath.legs import LegMatrix, plan_legs
 from weldpath.legs.lazy import relaxed_space, zone_stops
 from weldpath.legs.planning import LegJob
 from weldpath.pipeline import run_stages
@@ -92,16 +93,25 @@ def test_estimates_guide_but_the_bound_uses_lower_bounds(
     assert st.plan.lower_bound <= true_optimum(scene, p) + 1e-9
 
 
-def test_relaxed_bounds_stay_below_the_planned_legs(scene: ClampScene) -> None:
-    """The relaxed bound of every pair (approach zones included) stays at or below the leg the
-    planner finds for it, a real collision-free leg, so at least the shortest one."""
+@pytest.fixture(scope="module")
+def all_legs(tmp_path_factory: pytest.TempPathFactory) -> tuple[LegMatrix, RelaxedSpace, list]:
+    """Every leg of the clamp scene planned, its relaxed space and the joints' zone stops:
+    what the bounds below are compared with (planned once for both tests)."""
+    scene = write_clamp_scene(tmp_path_factory.mktemp("bounds") / "scene", XY)
     p = dataclasses.replace(PlanParams(sequencer="ils"), legs=quick_legs(mode="all"))
     st = run_stages(scene.workpiece, scene.joints, p)
-    legs = st.legs
     job = LegJob(st.environment, p.local, p.local_params, 0, p.legs, None, False)
     space = relaxed_space(job)
     assert space is not None
-    stops = zone_stops(job, legs)
+    return st.legs, space, zone_stops(job, st.legs)
+
+
+def test_relaxed_bounds_stay_below_the_planned_legs(
+    all_legs: tuple[LegMatrix, RelaxedSpace, list],
+) -> None:
+    """The relaxed bound of every pair (approach zones included) stays at or below the leg the
+    planner finds for it, a real collision-free leg, so at least the shortest one."""
+    legs, space, stops = all_legs
     for i in range(legs.n):
         for j in range(i + 1, legs.n):
             res = space.query(legs.points[i], legs.points[j], 1e4, stops[i], stops[j])
@@ -109,17 +119,13 @@ def test_relaxed_bounds_stay_below_the_planned_legs(scene: ClampScene) -> None:
             assert res.bound <= legs.dist[i, j] + 1e-9
 
 
-def test_escape_bounds_stay_below_the_planned_legs(scene: ClampScene) -> None:
+def test_escape_bounds_stay_below_the_planned_legs(
+    all_legs: tuple[LegMatrix, RelaxedSpace, list],
+) -> None:
     """One escape flood from each joint bounds every other joint's leg (approach zones
     included): never above the leg the planner finds (how far above the straight line it gets
     round a sheet is tests/environment/test_relaxed.py's)."""
-    p = dataclasses.replace(PlanParams(sequencer="ils"), legs=quick_legs(mode="all"))
-    st = run_stages(scene.workpiece, scene.joints, p)
-    legs = st.legs
-    job = LegJob(st.environment, p.local, p.local_params, 0, p.legs, None, False)
-    space = relaxed_space(job)
-    assert space is not None
-    stops = zone_stops(job, legs)
+    legs, space, stops = all_legs
     for i in range(legs.n):
         others = [j for j in range(legs.n) if j != i]
         res = space.escape(

@@ -52,21 +52,13 @@ def cli_plan(scene: Path, tmp_path_factory: pytest.TempPathFactory) -> CliResult
     the other tests tamper with is the one this run wrote (a plan in this process with the
     same parameters is the same plan, and cost another 2-3 s)."""
     out = tmp_path_factory.mktemp("gunplan") / "out"
-    return run_cli(
-        "plan",
-        "--mesh",
-        scene / "flange.stl",
-        "--joints",
-        scene / "joints.csv",
-        "--gun",
-        "c-gun",
-        "--skip-unreachable",
-        "--no-cache",
-        "--no-figures",
-        "--out",
-        out,
-        "--json",
-    )
+    return run_cli(*_plan_args(scene, "c-gun", out), "--skip-unreachable", "--no-figures", "--json")
+
+
+def _plan_args(scene: Path, gun: str, out: Path) -> tuple[str | Path, ...]:
+    """``weldpath plan`` of the flange scene with ``gun`` into ``out``, without the leg cache."""
+    meshes = ("--mesh", scene / "flange.stl", "--joints", scene / "joints.csv")
+    return ("plan", *meshes, "--gun", gun, "--no-cache", "--out", out)
 
 
 @pytest.fixture(scope="module")
@@ -242,30 +234,9 @@ def test_plan_cli_with_a_gun(scene: Path, tmp_path: Path, cli_plan: CliResult) -
         "avoided_pairs": 0,
     }
     assert run_cli("check", plan_file).returncode == 0
-    r = run_cli(
-        "plan",
-        "--mesh",
-        scene / "flange.stl",
-        "--joints",
-        scene / "joints.csv",
-        "--gun",
-        "c-gun",
-        "--no-cache",
-        "--out",
-        tmp_path / "strict",
-    )
+    r = run_cli(*_plan_args(scene, "c-gun", tmp_path / "strict"))
     assert r.returncode == 2 and "joint wall: the gun collides at every orientation" in r.stderr
-    r = run_cli(
-        "plan",
-        "--mesh",
-        scene / "flange.stl",
-        "--joints",
-        scene / "joints.csv",
-        "--gun",
-        "no-such-gun.toml",
-        "--out",
-        tmp_path / "x",
-    )
+    r = run_cli(*_plan_args(scene, "no-such-gun.toml", tmp_path / "x"))
     assert r.returncode == 2 and "no-such-gun.toml" in r.stderr, r.stderr
 
 
