@@ -779,6 +779,83 @@ def _push(head: np.ndarray, nxt: np.ndarray, key: np.ndarray, at: int, node: int
 
 
 @_hot
+def _reach_block(
+    lb: int,
+    kmin: int,
+    head: np.ndarray,
+    nxt: np.ndarray,
+    bkey: np.ndarray,
+    blo: np.ndarray,
+    bdims: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    a: np.ndarray,
+    width: float,
+    buckets: int,
+) -> int:
+    """Reach clear block ``lb``: unless it has a key, key it by its distance from ``a`` (at
+    least ``kmin``) and push it; 1 when pushed, 0 when keyed before or past the last bucket."""
+    if bkey[lb] >= 0:
+        return 0
+    kq = max(kmin, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
+    if kq >= buckets:
+        return 0
+    _push(head, nxt, bkey, lb, lb, kq)
+    return 1
+
+
+@_hot
+def _reach_cell(
+    f: int,
+    gi: int,
+    gj: int,
+    gk: int,
+    kmin: int,
+    head: np.ndarray,
+    nxt: np.ndarray,
+    fkey: np.ndarray,
+    nb: int,
+    origin: np.ndarray,
+    cell: float,
+    a: np.ndarray,
+    width: float,
+    buckets: int,
+) -> int:
+    """Reach fine cell ``f`` (cell (gi, gj, gk)), not keyed yet: key it by its distance from
+    ``a`` (at least ``kmin``) and push it; 1 when pushed, 0 when past the last bucket."""
+    kq = max(kmin, int(_cell_r(gi, gj, gk, origin, cell, a) / width))
+    if kq >= buckets:
+        return 0
+    _push(head, nxt, fkey, f, nb + f, kq)
+    return 1
+
+
+@_hot
+def _cell_in_s(
+    f: int,
+    gi: int,
+    gj: int,
+    gk: int,
+    fins: np.ndarray,
+    flags: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    thr2: float,
+    mesh: BucketedMesh,
+    q: np.ndarray,
+    gslot: np.ndarray,
+    gused: np.ndarray,
+    gins: np.ndarray,
+) -> bool:
+    """Is fine cell ``f`` (cell (gi, gj, gk)) in S? Asked once per flood (``fins``), and
+    through the space's memo across floods."""
+    if fins[f] < 0:
+        ok = _memo_in_s(gi, gj, gk, flags, origin, cell, thr2, mesh, q, gslot, gused, gins)
+        fins[f] = 1 if ok else 0
+    return fins[f] == 1
+
+
+@_hot
 def _slot(lb: int, bslot: np.ndarray, slot_block: np.ndarray, used: np.ndarray) -> int:
     """The slot of local block ``lb``'s cells, taken from the pool on first use (``used``:
     slots taken, pool size); -1 when the pool is full."""
@@ -941,11 +1018,9 @@ def escape_flood(
                 if lb < 0:
                     continue
                 if _is_clear(lb, blo, bdims, clear):
-                    if bkey[lb] < 0:
-                        kq = int(_block_r(lb, blo, bdims, origin, cell, a) / width)
-                        if kq < buckets:
-                            _push(head, nxt, bkey, lb, lb, kq)
-                            reached += 1
+                    reached += _reach_block(
+                        lb, 0, head, nxt, bkey, blo, bdims, origin, cell, a, width, buckets
+                    )
                     continue
                 sl = _slot(lb, bslot, slot_block, used)
                 if sl < 0:
@@ -954,18 +1029,12 @@ def escape_flood(
                 f = _fine(gi, gj, gk, sl)
                 if fkey[f] >= 0:
                     continue
-                if fins[f] < 0:
-                    ok = _memo_in_s(
-                        gi, gj, gk, flags, origin, cell, thr2, mesh, q, gslot, gused, gins
+                if _cell_in_s(
+                    f, gi, gj, gk, fins, flags, origin, cell, thr2, mesh, q, gslot, gused, gins
+                ):
+                    reached += _reach_cell(
+                        f, gi, gj, gk, 0, head, nxt, fkey, nb, origin, cell, a, width, buckets
                     )
-                    fins[f] = 1 if ok else 0
-                if fins[f] == 0:
-                    continue
-                kq = int(_cell_r(gi, gj, gk, origin, cell, a) / width)
-                if kq >= buckets:
-                    continue
-                _push(head, nxt, fkey, f, nb + f, kq)
-                reached += 1
 
     nt = targets.shape[0]
     settled = 0  # targets before this one have their final radius (it stays final)
@@ -1010,11 +1079,9 @@ def escape_flood(
                             continue
                         lb = (ni * nby + nj) * nbz + nk
                         if _is_clear(lb, blo, bdims, clear):
-                            if bkey[lb] < 0:
-                                kq = max(k, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
-                                if kq < buckets:
-                                    _push(head, nxt, bkey, lb, lb, kq)
-                                    reached += 1
+                            reached += _reach_block(
+                                lb, k, head, nxt, bkey, blo, bdims, origin, cell, a, width, buckets
+                            )
                             continue
                         # the block's cells on the shared face: they lie in the clear block's
                         # surrounding layer, so they and their faces with it are free
@@ -1037,12 +1104,24 @@ def escape_flood(
                                 f = _fine(gi, gj, gk, sl)
                                 if fkey[f] >= 0:
                                     continue
-                                kq = max(k, int(_cell_r(gi, gj, gk, origin, cell, a) / width))
-                                if kq >= buckets:
-                                    continue
-                                fins[f] = 1
-                                _push(head, nxt, fkey, f, nb + f, kq)
-                                reached += 1
+                                if _reach_cell(
+                                    f,
+                                    gi,
+                                    gj,
+                                    gk,
+                                    k,
+                                    head,
+                                    nxt,
+                                    fkey,
+                                    nb,
+                                    origin,
+                                    cell,
+                                    a,
+                                    width,
+                                    buckets,
+                                ):
+                                    fins[f] = 1
+                                    reached += 1
                 continue
             f = u - nb
             sl = f >> (3 * _SHIFT)
@@ -1070,10 +1149,9 @@ def escape_flood(
                             continue
                         if not _face_open(li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q):
                             continue
-                        kq = max(k, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
-                        if kq < buckets:
-                            _push(head, nxt, bkey, lb, lb, kq)
-                            reached += 1
+                        reached += _reach_block(
+                            lb, k, head, nxt, bkey, blo, bdims, origin, cell, a, width, buckets
+                        )
                         continue
                     sl = _slot(lb, bslot, slot_block, used)
                     if sl < 0:
@@ -1082,12 +1160,9 @@ def escape_flood(
                     fn = _fine(ni, nj, nk, sl)
                     if fkey[fn] >= 0:
                         continue
-                    if fins[fn] < 0:
-                        ok = _memo_in_s(
-                            ni, nj, nk, flags, origin, cell, thr2, mesh, q, gslot, gused, gins
-                        )
-                        fins[fn] = 1 if ok else 0
-                    if fins[fn] == 0:
+                    if not _cell_in_s(
+                        fn, ni, nj, nk, fins, flags, origin, cell, thr2, mesh, q, gslot, gused, gins
+                    ):
                         continue
                     lower = _fine(li, lj, lk, bslot[_lblock(li, lj, lk, blo, bdims)])
                     fo = ffo[ax, lower]
@@ -1099,11 +1174,9 @@ def escape_flood(
                         ffo[ax, lower] = fo
                     if fo == 0:
                         continue
-                    kq = max(k, int(_cell_r(ni, nj, nk, origin, cell, a) / width))
-                    if kq >= buckets:
-                        continue
-                    _push(head, nxt, fkey, fn, nb + fn, kq)
-                    reached += 1
+                    reached += _reach_cell(
+                        fn, ni, nj, nk, k, head, nxt, fkey, nb, origin, cell, a, width, buckets
+                    )
     out = np.empty(nt)
     for t in range(nt):
         best = _target_best(
