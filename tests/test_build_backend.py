@@ -18,7 +18,6 @@ from types import ModuleType
 
 import numba
 import pytest
-from numba.core.caching import _CacheLocator
 
 from tests.util.modules import load_module
 from weldpath.util.jit import kernels_cached
@@ -31,13 +30,6 @@ def _backend() -> ModuleType:
 
 
 _load = load_module
-
-
-def test_the_cache_subfolder_is_numbas_own(tmp_path: Path) -> None:
-    wb = _backend()
-    pkg = tmp_path / "pkg"
-    pkg.mkdir()
-    assert wb._cache_subdir(pkg) == _CacheLocator.get_suitable_cache_subpath(str(pkg / "mod.py"))
 
 
 def test_kernels_compiled_under_numba_cache_dir_load_from_the_packages_pycache(

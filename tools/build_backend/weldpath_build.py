@@ -105,10 +105,11 @@ def _source_key() -> str:
 
 
 def _cache_subdir(package_dir: Path) -> str:
-    """The folder Numba's ``NUMBA_CACHE_DIR`` locator gives the functions of ``package_dir``:
-    its name and a SHA-1 of its absolute path (``_CacheLocator.get_suitable_cache_subpath``)."""
-    path = os.path.abspath(package_dir)
-    return "_".join([os.path.basename(path), hashlib.sha1(path.encode()).hexdigest()])
+    """The folder Numba's ``NUMBA_CACHE_DIR`` locator gives the functions of ``package_dir``
+    (Numba's own rule: the folder's name and a hash of its path)."""
+    from numba.core.caching import _CacheLocator  # only in the build environment
+
+    return str(_CacheLocator.get_suitable_cache_subpath(str(package_dir / "__init__.py")))
 
 
 def _compile(cache_dir: Path) -> bool:
