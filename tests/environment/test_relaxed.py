@@ -138,3 +138,44 @@ def test_escape_separates_the_two_sides_of_the_plate(space: tuple[RelaxedSpace, 
     capped = rs.escape(p, None, q[None], [None], cap=30.0)
     assert capped.radius[0] == pytest.approx(30.0)
     assert capped.bound[0] == pytest.approx(2 * 30.0 - 12.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(coord, st.floats(-30, 30), side, coord, st.floats(-30, 30), side)
+def test_ellipse_bound_never_exceeds_the_shortest_free_path(
+    space: tuple[RelaxedSpace, float],
+    xp: float,
+    yp: float,
+    hp: float,
+    xq: float,
+    yq: float,
+    hq: float,
+) -> None:
+    """The bottleneck of ``|a x| + |x b|`` over the relaxed chains is never above the true
+    way round the plate's edge, and never below the straight line."""
+    rs, z = space
+    p = np.array([xp, yp, z + hp])
+    q = np.array([xq, yq, z - hq])
+    true = around_edge(p - [0, 0, z], q - [0, 0, z])
+    res = rs.ellipse(p, None, q, None, cap=2.0 * true + 20.0)
+    straight = float(np.linalg.norm(p - q))
+    assert straight - 1e-9 <= res.bound <= true + 1e-9
+    assert res.settled
+
+
+def test_ellipse_separates_the_two_sides_of_the_plate(space: tuple[RelaxedSpace, float]) -> None:
+    """12 mm apart through the plate, 136 mm round its edge: the ellipse bound is close to the
+    way round (closer than the escape bound's 113 mm); a capped flood proves exactly its cap
+    (in half cells, rounded down)."""
+    rs, z = space
+    p = np.array([-30.0, 0.0, z + 6.0])
+    q = np.array([-30.0, 0.0, z - 6.0])
+    true = around_edge(p - [0, 0, z], q - [0, 0, z])
+    res = rs.ellipse(p, None, q, None, cap=300.0)
+    assert res.settled
+    escape = rs.escape(p, None, q[None], [None], cap=200.0).bound[0]
+    assert escape <= res.bound <= true
+    assert res.bound > 0.9 * true
+    capped = rs.ellipse(p, None, q, None, cap=61.0)
+    assert not capped.settled
+    assert capped.bound == pytest.approx(60.0)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,8 @@ from tests.pipeline.scenes import ClampScene, quick_legs, write_clamp_scene
 from weldpath.environment.relaxed import RelaxedSpace
 from weldpath.errors import ParameterError
 from weldpath.legs import LegMatrix, plan_legs
-from weldpath.legs.lazy import relaxed_space, zone_stops
+from weldpath.legs.lazy import ellipse_bound, relaxed_space, zone_stops
+from weldpath.legs.matrix import straight_matrix
 from weldpath.legs.planning import LegJob
 from weldpath.pipeline import run_stages
 from weldpath.pipeline.config import PlanParams
@@ -94,24 +96,26 @@ def test_estimates_guide_but_the_bound_uses_lower_bounds(
 
 
 @pytest.fixture(scope="module")
-def all_legs(tmp_path_factory: pytest.TempPathFactory) -> tuple[LegMatrix, RelaxedSpace, list]:
-    """Every leg of the clamp scene planned, its relaxed space and the joints' zone stops:
-    what the bounds below are compared with (planned once for both tests)."""
+def all_legs(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> tuple[LegMatrix, RelaxedSpace, list, LegJob]:
+    """Every leg of the clamp scene planned, its relaxed space, the joints' zone stops and the
+    job: what the bounds below are compared with (planned once for all of them)."""
     scene = write_clamp_scene(tmp_path_factory.mktemp("bounds") / "scene", XY)
     p = dataclasses.replace(PlanParams(sequencer="ils"), legs=quick_legs(mode="all"))
     st = run_stages(scene.workpiece, scene.joints, p)
     job = LegJob(st.environment, p.local, p.local_params, 0, p.legs, None, False)
     space = relaxed_space(job)
     assert space is not None
-    return st.legs, space, zone_stops(job, st.legs)
+    return st.legs, space, zone_stops(job, st.legs), job
 
 
 def test_relaxed_bounds_stay_below_the_planned_legs(
-    all_legs: tuple[LegMatrix, RelaxedSpace, list],
+    all_legs: tuple[LegMatrix, RelaxedSpace, list, LegJob],
 ) -> None:
     """The relaxed bound of every pair (approach zones included) stays at or below the leg the
     planner finds for it, a real collision-free leg, so at least the shortest one."""
-    legs, space, stops = all_legs
+    legs, space, stops, _ = all_legs
     for i in range(legs.n):
         for j in range(i + 1, legs.n):
             res = space.query(legs.points[i], legs.points[j], 1e4, stops[i], stops[j])
@@ -120,12 +124,12 @@ def test_relaxed_bounds_stay_below_the_planned_legs(
 
 
 def test_escape_bounds_stay_below_the_planned_legs(
-    all_legs: tuple[LegMatrix, RelaxedSpace, list],
+    all_legs: tuple[LegMatrix, RelaxedSpace, list, LegJob],
 ) -> None:
     """One escape flood from each joint bounds every other joint's leg (approach zones
     included): never above the leg the planner finds (how far above the straight line it gets
     round a sheet is tests/environment/test_relaxed.py's)."""
-    legs, space, stops = all_legs
+    legs, space, stops, _ = all_legs
     for i in range(legs.n):
         others = [j for j in range(legs.n) if j != i]
         res = space.escape(
@@ -134,6 +138,42 @@ def test_escape_bounds_stay_below_the_planned_legs(
         straight = np.linalg.norm(legs.points[others] - legs.points[i], axis=1)
         assert (res.bound >= straight - 1e-9).all()
         assert (res.bound <= legs.dist[i, others] + 1e-9).all()
+
+
+def test_ellipse_bounds_stay_below_the_planned_legs(
+    all_legs: tuple[LegMatrix, RelaxedSpace, list, LegJob],
+) -> None:
+    """The ellipse flood of every pair (approach zones included) settles at or below the leg
+    the planner finds for it, and some pairs get more than their straight line."""
+    legs, space, stops, _ = all_legs
+    above = 0
+    for i in range(legs.n):
+        for j in range(i + 1, legs.n):
+            cap = legs.dist[i, j] + 50.0
+            res = space.ellipse(legs.points[i], stops[i], legs.points[j], stops[j], cap)
+            straight = float(np.linalg.norm(legs.points[i] - legs.points[j]))
+            assert straight - 1e-9 <= res.bound <= legs.dist[i, j] + 1e-9
+            above += res.bound > straight + 1.0
+    assert above > 0
+
+
+def test_ellipse_rounds_raise_pairs_to_proven_bounds(
+    all_legs: tuple[LegMatrix, RelaxedSpace, list, LegJob],
+) -> None:
+    """The ellipse stage on a matrix with nothing planned (estimates: the planned lengths)
+    raises pairs the needs name, never above the leg the planner finds, and floods no pair
+    again once its flood settled (here all settle in the first round)."""
+    planned, _, _, job = all_legs
+    legs = straight_matrix(planned.points, planned.ids)
+    legs.estimate = planned.dist.copy()
+    pairs = [(i, j) for i in range(legs.n) for j in range(i + 1, legs.n)][:12]
+    job = dataclasses.replace(job, params=dataclasses.replace(job.params, bound_ellipse=2))
+    out = ellipse_bound(job, legs, lambda m: dict.fromkeys(pairs, math.nan))
+    assert (out.dist <= planned.dist + 1e-9).all()
+    assert out.stats.ellipse_rounds == 1
+    assert out.stats.ellipse_floods and 0 < out.stats.ellipse_floods <= len(pairs)
+    assert out.stats.ellipse_raised and out.stats.ellipse_raised > 0
+    assert not np.triu(out.exact, 1).any()  # (no leg planned)
 
 
 def test_escape_pairs_cover_every_detour_candidate() -> None:
@@ -195,6 +235,8 @@ def test_bound_relaxed_must_not_be_negative() -> None:
         quick_legs(bound_relaxed=-1)
     with pytest.raises(ParameterError, match="escape_radius"):
         quick_legs(escape_radius=0.0)
+    with pytest.raises(ParameterError, match="bound_ellipse"):
+        quick_legs(bound_ellipse=-1)
 
 
 def test_the_bound_legs_can_only_shorten_the_route(scene: ClampScene) -> None:

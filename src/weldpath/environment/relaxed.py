@@ -54,6 +54,8 @@ _SHIFT = 3  #: log2(BLOCK): block indices by shifts (cell indices may be negativ
 _MASK = BLOCK - 1
 _B3 = BLOCK**3
 ESCAPE_CAP = 2000.0
+#: Ellipse floods: the largest leg length one proves, mm (its local box is about this wide).
+ELLIPSE_CAP = 4000.0
 #: Blocks whose cell and face tests the escape floods remember (2 KB each: 20,000 blocks are
 #: 40 MB; past that the tests are just run).
 MEMO_BLOCKS = 20_000
@@ -441,6 +443,17 @@ class EscapeResult:
     reached: int  #: cells the flood reached
 
 
+@dataclass(frozen=True)
+class EllipseResult:
+    """One ellipse flood (:meth:`RelaxedSpace.ellipse`): ``bound`` <= the length of every leg
+    between the two ends; ``settled`` when the flood reached the target below its cap (the
+    bound is then the relaxation's own, a larger cap would not raise it)."""
+
+    bound: float
+    settled: bool
+    reached: int  #: nodes the flood reached
+
+
 class RelaxedSpace:
     """Lower bounds on leg lengths from the relaxed grid (module docstring, docs/lower-bound.md).
 
@@ -607,7 +620,7 @@ class RelaxedSpace:
                 self.fthr2,
                 self.checker.mesh,
                 clear,
-                a,
+                a.reshape(1, 3),
                 ca,
                 ra + half,
                 width,
@@ -629,6 +642,73 @@ class RelaxedSpace:
         radii = np.where(apart, radii, 0.0)
         bound = np.maximum(straight, 2.0 * radii - straight)
         return EscapeResult(bound, radii, int(reached))
+
+    def ellipse(
+        self,
+        a: np.ndarray,
+        za: np.ndarray | None,
+        b: np.ndarray,
+        zb: np.ndarray | None,
+        cap: float,
+    ) -> EllipseResult:
+        """A lower bound on every leg from ``a`` to ``b``, proven up to ``cap``
+        (docs/lower-bound.md, "ellipse").
+
+        Every point ``x`` of such a leg gives ``L >= |a x| + |x b|``, and the leg's free part
+        passes a chain of S-cells from ``a``'s start ball to ``b``'s: ``L`` is at least the
+        least, over such chains, of the largest ``|a x| + |x b|`` bound of a cell on the chain
+        (the bottleneck a flood keyed by the two distances finds). ``za``, ``zb``: the stops
+        whose approach zones relax the clearance near the ends (see :meth:`ends`)."""
+        a = np.asarray(a, dtype=np.float64)
+        b = np.asarray(b, dtype=np.float64)
+        straight = float(np.linalg.norm(a - b))
+        grid = self.grid
+        cap = min(cap, ELLIPSE_CAP)
+        width = 0.5 * grid.cell
+        buckets = int(cap / width)
+        ca, ra = self._seed(a, za)
+        cb, rb = self._seed(b, zb)
+        if buckets <= 0 or cap <= straight or float(np.linalg.norm(ca - cb)) <= ra + rb:
+            return EllipseResult(straight, straight >= cap, 0)
+        clear = self.prepare()
+        half = grid.cell * math.sqrt(3.0) / 2.0
+        # a cell keyed below cap has its centre within cap / 2 + a cell of the midpoint
+        centre = np.rint((0.5 * (a + b) - grid.origin) / grid.cell).astype(np.int64)
+        reach = math.ceil(0.5 * cap / grid.cell) + 2
+        blo = np.floor_divide(centre - reach, BLOCK)
+        bdims = np.floor_divide(centre + reach, BLOCK) - blo + 1
+        foci = np.stack([a, b])
+        pool = self._pool
+        while True:
+            keys, reached, ok = escape_flood(
+                grid.flags,
+                grid.origin,
+                grid.cell,
+                self.thr2,
+                self.fthr2,
+                self.checker.mesh,
+                clear,
+                foci,
+                ca,
+                ra + half,
+                width,
+                buckets,
+                blo,
+                bdims,
+                pool,
+                cb.reshape(1, 3),
+                np.array([rb + half]),
+                self._gslot,
+                self._gused,
+                self._gins,
+                self._gfo,
+            )
+            if ok:
+                break
+            pool *= 2
+            self._pool = pool
+        key = float(keys[0])
+        return EllipseResult(max(straight, key), key < buckets * width, int(reached))
 
     def _box(
         self, ia: np.ndarray, ib: np.ndarray, cap: float, radius: float, sc: float
@@ -789,15 +869,19 @@ def _reach_block(
     bdims: np.ndarray,
     origin: np.ndarray,
     cell: float,
-    a: np.ndarray,
+    foci: np.ndarray,
     width: float,
     buckets: int,
 ) -> int:
-    """Reach clear block ``lb``: unless it has a key, key it by its distance from ``a`` (at
-    least ``kmin``) and push it; 1 when pushed, 0 when keyed before or past the last bucket."""
+    """Reach clear block ``lb``: unless it has a key, key it by its summed distance from the
+    ``foci`` (at least ``kmin``) and push it; 1 when pushed, 0 when keyed before or past the
+    last bucket."""
     if bkey[lb] >= 0:
         return 0
-    kq = max(kmin, int(_block_r(lb, blo, bdims, origin, cell, a) / width))
+    r = 0.0
+    for m in range(foci.shape[0]):
+        r += _block_r(lb, blo, bdims, origin, cell, foci[m])
+    kq = max(kmin, int(r / width))
     if kq >= buckets:
         return 0
     _push(head, nxt, bkey, lb, lb, kq)
@@ -817,13 +901,17 @@ def _reach_cell(
     nb: int,
     origin: np.ndarray,
     cell: float,
-    a: np.ndarray,
+    foci: np.ndarray,
     width: float,
     buckets: int,
 ) -> int:
-    """Reach fine cell ``f`` (cell (gi, gj, gk)), not keyed yet: key it by its distance from
-    ``a`` (at least ``kmin``) and push it; 1 when pushed, 0 when past the last bucket."""
-    kq = max(kmin, int(_cell_r(gi, gj, gk, origin, cell, a) / width))
+    """Reach fine cell ``f`` (cell (gi, gj, gk)), not keyed yet: key it by its summed distance
+    from the ``foci`` (at least ``kmin``) and push it; 1 when pushed, 0 when past the last
+    bucket."""
+    r = 0.0
+    for m in range(foci.shape[0]):
+        r += _cell_r(gi, gj, gk, origin, cell, foci[m])
+    kq = max(kmin, int(r / width))
     if kq >= buckets:
         return 0
     _push(head, nxt, fkey, f, nb + f, kq)
@@ -950,7 +1038,7 @@ def escape_flood(
     fthr2: float,
     mesh: BucketedMesh,
     clear: np.ndarray,
-    a: np.ndarray,
+    foci: np.ndarray,
     seed: np.ndarray,
     seed_r: float,
     width: float,
@@ -965,17 +1053,19 @@ def escape_flood(
     gins: np.ndarray,
     gfo: np.ndarray,
 ) -> tuple[np.ndarray, int, bool]:  # pragma: no cover
-    """Escape radii from ``a`` (docs/lower-bound.md, "escape radius").
+    """Bottleneck keys from a seed ball (docs/lower-bound.md, "escape radius" and "ellipse").
 
-    For each target ball (centre ``targets[t]``, radius ``target_r[t]``): the least ``R``, in
-    steps of ``width`` rounded down, such that a chain of S-cells joined by open faces leads
-    from a cell within ``seed_r`` of ``seed`` to a cell within the target ball while every
-    cell of the chain is closer than ``R`` to ``a`` (distance from ``a`` to the cell's box);
-    ``buckets * width`` when no chain stays below that. Breadth-first by bucket: a node's key
-    is final when first reached, since buckets are taken in increasing order.
+    A node's key is the summed distance from the ``foci`` (m, 3) to its box: one focus ``a``
+    (the escape radius) or the leg's two ends (the ellipse). For each target ball (centre
+    ``targets[t]``, radius ``target_r[t]``): the least ``R``, in steps of ``width`` rounded
+    down, such that a chain of S-cells joined by open faces leads from a cell within
+    ``seed_r`` of ``seed`` to a cell within the target ball while every cell of the chain has
+    a key below ``R``; ``buckets * width`` when no chain stays below that. Breadth-first by
+    bucket: a node's key is final when first reached, since buckets are taken in increasing
+    order.
 
     Two kinds of nodes: a **clear block** (``clear``, no obstacle in or next to it) is one node
-    with the distance from ``a`` to the block's box, at most that of any of its cells; every
+    keyed by the distances to the block's box, at most those of any of its cells; every
     other block's cells are nodes of their own (``pool`` blocks of them at most). A chain of
     cells maps onto a chain of nodes whose keys are no larger, so the radii stay lower bounds.
     Work follows the cells near the mesh, not the volume of the ball.
@@ -1019,7 +1109,7 @@ def escape_flood(
                     continue
                 if _is_clear(lb, blo, bdims, clear):
                     reached += _reach_block(
-                        lb, 0, head, nxt, bkey, blo, bdims, origin, cell, a, width, buckets
+                        lb, 0, head, nxt, bkey, blo, bdims, origin, cell, foci, width, buckets
                     )
                     continue
                 sl = _slot(lb, bslot, slot_block, used)
@@ -1033,7 +1123,7 @@ def escape_flood(
                     f, gi, gj, gk, fins, flags, origin, cell, thr2, mesh, q, gslot, gused, gins
                 ):
                     reached += _reach_cell(
-                        f, gi, gj, gk, 0, head, nxt, fkey, nb, origin, cell, a, width, buckets
+                        f, gi, gj, gk, 0, head, nxt, fkey, nb, origin, cell, foci, width, buckets
                     )
 
     nt = targets.shape[0]
@@ -1080,7 +1170,18 @@ def escape_flood(
                         lb = (ni * nby + nj) * nbz + nk
                         if _is_clear(lb, blo, bdims, clear):
                             reached += _reach_block(
-                                lb, k, head, nxt, bkey, blo, bdims, origin, cell, a, width, buckets
+                                lb,
+                                k,
+                                head,
+                                nxt,
+                                bkey,
+                                blo,
+                                bdims,
+                                origin,
+                                cell,
+                                foci,
+                                width,
+                                buckets,
                             )
                             continue
                         # the block's cells on the shared face: they lie in the clear block's
@@ -1116,7 +1217,7 @@ def escape_flood(
                                     nb,
                                     origin,
                                     cell,
-                                    a,
+                                    foci,
                                     width,
                                     buckets,
                                 ):
@@ -1150,7 +1251,7 @@ def escape_flood(
                         if not _face_open(li, lj, lk, ax, flags, origin, cell, fthr2, mesh, q):
                             continue
                         reached += _reach_block(
-                            lb, k, head, nxt, bkey, blo, bdims, origin, cell, a, width, buckets
+                            lb, k, head, nxt, bkey, blo, bdims, origin, cell, foci, width, buckets
                         )
                         continue
                     sl = _slot(lb, bslot, slot_block, used)
@@ -1175,7 +1276,7 @@ def escape_flood(
                     if fo == 0:
                         continue
                     reached += _reach_cell(
-                        fn, ni, nj, nk, k, head, nxt, fkey, nb, origin, cell, a, width, buckets
+                        fn, ni, nj, nk, k, head, nxt, fkey, nb, origin, cell, foci, width, buckets
                     )
     out = np.empty(nt)
     for t in range(nt):

@@ -295,15 +295,124 @@ def escape_bound(job: LegJob, legs: LegMatrix) -> LegMatrix:
     return legs
 
 
+#: Ellipse rounds: besides the 1-tree's unplanned pairs, each of their ends' next cheapest
+#: unplanned pairs (by current bound) this many, so that the tree that replaces a raised pair
+#: finds its replacement raised too (biw-closed at 300 welds, 15 rounds: 0 ahead 11.6 %,
+#: 3 ahead 10.0 %).
+ELLIPSE_AHEAD = 3
+#: A pair is worth an ellipse flood when its estimate exceeds its bound by this much, mm.
+ELLIPSE_WORTH = 10.0
+#: The first cap of a pair without a leave value, as a multiple of the straight line, and the
+#: largest cap, as a multiple of the estimate (what a leg there is likely to be).
+ELLIPSE_FIRST = 2.0
+ELLIPSE_EST = 1.2
+
+
+def ellipse_bound(
+    job: LegJob, legs: LegMatrix, bound_needs: Callable[[LegMatrix], dict[Pair, float]]
+) -> LegMatrix:
+    """Raise the unplanned pairs the 1-tree rests on to their ellipse bounds, for
+    ``job.params.bound_ellipse`` rounds (no leg is planned).
+
+    One flood per pair proves that every leg between its ends is at least the bottleneck of
+    ``|a x| + |x b|`` over the relaxed grid's chains between them
+    (:meth:`~weldpath.environment.relaxed.RelaxedSpace.ellipse`, docs/lower-bound.md). Each
+    pair is flooded to a little beyond its leave value (:data:`NEED_MARGIN`), :data:`GROWTH`
+    times farther while the next 1-tree still rests on it, never beyond :data:`ELLIPSE_EST`
+    times its estimate; with it, :data:`ELLIPSE_AHEAD` next cheapest unplanned pairs of each
+    end. A choice of work only: every value written is a proven bound."""
+    space = relaxed_space(job)
+    rounds = job.params.bound_ellipse
+    if space is None or rounds == 0 or legs.estimate is None:
+        return legs
+    t0 = time.perf_counter()
+    stops = zone_stops(job, legs)
+    est, pts, cell = legs.estimate, legs.points, space.cell
+    target: dict[Pair, float] = {}
+    final: set[Pair] = set()
+    workers = job.params.workers or os.cpu_count() or 1
+    floods = raised = cells = done = 0
+
+    def goal(pair: Pair, need: float) -> float | None:
+        i, j = pair
+        s = float(np.linalg.norm(pts[i] - pts[j]))
+        top = ELLIPSE_EST * float(est[i, j]) + 2.0 * cell
+        if pair in final or not est[i, j] > legs.dist[i, j] + ELLIPSE_WORTH or legs.exact[i, j]:
+            return None
+        first = NEED_MARGIN * need + cell if math.isfinite(need) else ELLIPSE_FIRST * s
+        g = min(max(first, GROWTH * target.get(pair, 0.0)), top)
+        if g <= target.get(pair, 0.0):  # (searched that far already)
+            return None
+        return g
+
+    def flood(item: tuple[Pair, float]) -> tuple[float, bool, int]:
+        (i, j), cap = item
+        r = space.ellipse(pts[i], stops[i], pts[j], stops[j], cap)
+        return r.bound, r.settled, r.reached
+
+    space.prepare()  # (before the workers fork: they share the clear blocks)
+    for _ in range(rounds):
+        needs = bound_needs(legs)
+        items: list[tuple[Pair, float]] = []
+        for pair, need in needs.items():
+            g = goal(pair, need)
+            if g is not None:
+                items.append((pair, g))
+        have = {p for p, _ in items}
+        open_ = ~legs.exact & np.isfinite(est) & (est > legs.dist + ELLIPSE_WORTH)
+        for e in sorted({e for p in have for e in p}):
+            cand = np.flatnonzero(open_[e])
+            added = 0
+            for c in cand[np.argsort(legs.dist[e, cand], kind="stable")]:
+                pair = (min(e, int(c)), max(e, int(c)))
+                g = None if pair in have else goal(pair, math.nan)
+                if g is None:
+                    continue
+                items.append((pair, g))
+                have.add(pair)
+                added += 1
+                if added == ELLIPSE_AHEAD:
+                    break
+        if not items:
+            break
+        done += 1
+        for (pair, cap), (b, settled, reached) in zip(
+            items, forked_map(flood, items, workers), strict=True
+        ):
+            i, j = pair
+            target[pair] = cap
+            cells += reached
+            if settled or cap >= ELLIPSE_EST * float(est[i, j]):
+                final.add(pair)
+            if b > legs.dist[i, j]:
+                legs.dist[i, j] = legs.dist[j, i] = b
+                raised += 1
+        floods += len(items)
+    legs.stats.ellipse_rounds = (legs.stats.ellipse_rounds or 0) + done
+    legs.stats.ellipse_floods = (legs.stats.ellipse_floods or 0) + floods
+    legs.stats.ellipse_raised = (legs.stats.ellipse_raised or 0) + raised
+    legs.stats.ellipse_cells = (legs.stats.ellipse_cells or 0) + cells
+    legs.stats.ellipse_time_s = (legs.stats.ellipse_time_s or 0.0) + time.perf_counter() - t0
+    log.info(
+        "ellipse bounds: %d rounds, %d floods raised %d pairs (%.1f s)",
+        done,
+        floods,
+        raised,
+        time.perf_counter() - t0,
+    )
+    return legs
+
+
 def tighten_bound(
     job: LegJob,
     legs: LegMatrix,
     bound_pairs: Callable[[LegMatrix], list[Pair]],
     bound_needs: Callable[[LegMatrix], dict[Pair, float]] | None = None,
 ) -> LegMatrix:
-    """Raise the unplanned pairs the 1-tree bound rests on to their relaxed lower bounds
-    (:func:`relax_bound`), then plan those it still rests on, ``job.params.bound_rounds``
-    times.
+    """Raise the unplanned pairs the 1-tree bound rests on to proven lower bounds (the escape
+    floods, :func:`escape_bound`; the ellipse floods, :func:`ellipse_bound`; the relaxed
+    searches, :func:`relax_bound`), then plan those it still rests on,
+    ``job.params.bound_rounds`` times.
 
     An unplanned pair counts at its straight-line length; on a car body the cheapest such
     pairs are welds on the two sides of a sheet, metres apart for the torch, and the 1-tree
@@ -311,6 +420,8 @@ def tighten_bound(
     a bound, since a planned length is never below a lower bound.
     """
     legs = escape_bound(job, legs)
+    if bound_needs is not None:
+        legs = ellipse_bound(job, legs, bound_needs)
     legs = relax_bound(job, legs, bound_pairs, bound_needs)
     for k in range(job.params.bound_rounds):
         pairs = bound_pairs(legs)

@@ -57,6 +57,12 @@ class LegParams:
         unplanned pairs whose coarse estimate shows a detour round a sheet to their escape
         bounds (:func:`weldpath.legs.lazy.escape_bound`, docs/lower-bound.md), one flood of
         the relaxed grid per source joint, no leg planned (default on).
+    bound_ellipse
+        Lazy mode, when the order is not proven optimal: after the escape floods and before
+        the bound rounds, rounds of raising the unplanned pairs the 1-tree rests on (and the
+        next cheapest unplanned pairs of their ends) to their ellipse bounds, one flood of the
+        relaxed grid per pair keyed by ``|a x| + |x b|`` (:func:`weldpath.legs.lazy.ellipse_bound`,
+        docs/lower-bound.md), no leg planned (default 4; 0 = off).
     escape_radius
         The largest escape radius a flood proves, mm; its bounds reach about twice it. The
         work grows with its cube: on biw-closed at 300 welds 400 mm (default) gave a gap of
@@ -87,6 +93,7 @@ class LegParams:
     bound_rounds: int = 2
     bound_relaxed: int = 0
     bound_escape: bool = True
+    bound_ellipse: int = 4
     escape_radius: float = 400.0
     estimates: bool = True
     cache: bool = True
@@ -108,11 +115,13 @@ class LegParams:
             or self.explore_rounds < 1
             or self.bound_rounds < 0
             or self.bound_relaxed < 0
+            or self.bound_ellipse < 0
             or not self.escape_radius > 0
         ):
             raise ParameterError(
                 "legs: neighbours >= 1, all_pairs_below >= 2, max_rounds >= 1, "
-                "explore_rounds >= 1, bound_rounds >= 0, bound_relaxed >= 0, escape_radius > 0"
+                "explore_rounds >= 1, bound_rounds >= 0, bound_relaxed >= 0, bound_ellipse >= 0, "
+                "escape_radius > 0"
             )
         if self.workers is not None and self.workers < 1:
             raise ParameterError(f"workers must be >= 1, got {self.workers}")

@@ -50,6 +50,13 @@ class LegStats:
     escape_raised: int | None = None
     escape_cells: int | None = None
     escape_time_s: float | None = None
+    #: ellipse floods (``LegParams.bound_ellipse``): rounds, floods run, pairs raised above
+    #: their previous bound, nodes reached, seconds (docs/lower-bound.md, "ellipse")
+    ellipse_rounds: int | None = None
+    ellipse_floods: int | None = None
+    ellipse_raised: int | None = None
+    ellipse_cells: int | None = None
+    ellipse_time_s: float | None = None
 
     def to_dict(self) -> dict[str, float]:
         """As the plan file writes it (the lazy-mode fields only when set)."""

@@ -24,8 +24,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from weldpath.scenes.biw_layout import CROSS_X, X_DASH, X_KICK, Y_SKIN, Z_FLOOR, Z_ROOF, build_parts
-from weldpath.scenes.biw_parts import Part, WeldLine, hat_channel
+from weldpath.scenes.biw_layout import (
+    CROSS_X,
+    SILL_X,
+    SILL_Z,
+    X_DASH,
+    X_KICK,
+    Y_SKIN,
+    Y_TUBE,
+    Z_FLOOR,
+    Z_ROOF,
+    build_parts,
+)
+from weldpath.scenes.biw_parts import Part, WeldLine, axis_values, hat_channel, sheet
 
 X, Y, Z = np.eye(3)
 ROOF_BOWS = (2150.0, 2600.0, 3050.0)  #: x of the roof bows (centre lines)
@@ -46,9 +57,24 @@ def _floor_segments() -> tuple[tuple[float, float], ...]:
     return tuple((a - x0, b - x0) for a, b in zip(edges[::2], edges[1::2]))
 
 
+#: (name, x0, x1, z) of the seams where the body side outer panel meets the frame: the roof
+#: rail's top and the sill's top, closed over the 10 mm between the frame and the panel
+SEAMS = (("roof_seam", 1650.0, 3550.0, Z_ROOF), ("sill_seam", SILL_X[0], SILL_X[1], SILL_Z[1]))
+SEAM_PITCH = 50.0
+
+
+def seam(name: str, x0: float, x1: float, z: float) -> Part:
+    """A strip at height ``z`` from the frame's outer face to the body side outer panel."""
+    xs = axis_values(x0, x1, SEAM_PITCH)
+    ys = np.array([Y_TUBE[1], Y_SKIN])
+    pts = np.stack(np.broadcast_arrays(xs[:, None], ys[None, :], np.full((len(xs), 2), z)), -1)
+    return sheet(name, pts)
+
+
 def closed_panels() -> tuple[list[Part], list[Part]]:
     """(right-hand side stiffeners, centre stiffeners) of the closed sheets, with their lines."""
-    side = [
+    side = [seam(f"{name}_r", x0, x1, z) for name, x0, x1, z in SEAMS]
+    side += [
         hat_channel(
             "floor_stiffener_r",
             np.array([X_DASH + 20.0, FLOOR_STIFFENER_Y, Z_FLOOR]),
