@@ -334,6 +334,10 @@ def ellipse_bound(
     floods = raised = cells = done = 0
 
     def goal(pair: Pair, need: float) -> float | None:
+        """The cap of ``pair``'s flood (None: not worth one): a little past its need, or
+        :data:`ELLIPSE_FIRST` times the straight line for a pair without one (a look-ahead
+        pair), farther each time it is flooded again, at most :data:`ELLIPSE_EST` times its
+        estimate."""
         i, j = pair
         s = float(np.linalg.norm(pts[i] - pts[j]))
         top = ELLIPSE_EST * float(est[i, j]) + 2.0 * cell
@@ -360,7 +364,7 @@ def ellipse_bound(
                 items.append((pair, g))
         have = {p for p, _ in items}
         open_ = ~legs.exact & np.isfinite(est) & (est > legs.dist + ELLIPSE_WORTH)
-        for e in sorted({e for p in have for e in p}):
+        for e in sorted({e for p in have for e in p}) if ELLIPSE_AHEAD > 0 else ():
             cand = np.flatnonzero(open_[e])
             added = 0
             for c in cand[np.argsort(legs.dist[e, cand], kind="stable")]:
@@ -371,7 +375,7 @@ def ellipse_bound(
                 items.append((pair, g))
                 have.add(pair)
                 added += 1
-                if added == ELLIPSE_AHEAD:
+                if added >= ELLIPSE_AHEAD:
                     break
         if not items:
             break
