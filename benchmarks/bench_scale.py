@@ -169,6 +169,7 @@ def bench_size(
         "coarse": (st.get("coarse") or {}).get("time_s", 0.0),
         "relaxed": {k: v for k, v in st.get("legs", {}).items() if k.startswith("relaxed")},
         "escape": {k: v for k, v in st.get("legs", {}).items() if k.startswith("escape")},
+        "ellipse": {k: v for k, v in st.get("legs", {}).items() if k.startswith("ellipse")},
         "detours": detours(plan),
     }
 
@@ -337,6 +338,7 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
         (rr, rl, rs), (br, bl, bs) = _split_rounds(r["rounds"])
         dt = r["detours"]
         esc = r["escape"]
+        ell = r["ellipse"]
         rows.append(
             [
                 r["n"],
@@ -348,6 +350,13 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
                     f"{esc.get('escape_time_s', 0):.1f} ({int(esc.get('escape_floods', 0))} "
                     f"floods, {int(esc.get('escape_raised', 0))} pairs)"
                     if esc
+                    else "-"
+                ),
+                (
+                    f"{ell.get('ellipse_time_s', 0):.1f} ({int(ell.get('ellipse_rounds', 0))} "
+                    f"rounds, {int(ell.get('ellipse_floods', 0))} floods, "
+                    f"{int(ell.get('ellipse_raised', 0))} raised)"
+                    if ell
                     else "-"
                 ),
                 f"{bs:.1f} ({br} rounds, {bl} legs" + (f", {bs / bl:.2f} s each)" if bl else ")"),
@@ -367,6 +376,7 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
             "grid + coarse (coarse) s",
             "legs for the route s",
             "escape bounds s",
+            "ellipse bounds s",
             "legs for the bound s",
             "sequence s",
             "bound s",
@@ -389,7 +399,8 @@ def closed_main(args: argparse.Namespace, sizes: list[int]) -> None:
         "and noisy. *Legs for the route*: the lazy rounds the sequencer's orders need; *legs "
         "for the bound*: the `bound_rounds` rounds that plan the unplanned pairs the 1-tree "
         "rests on; *escape bounds*: the floods that raise unplanned detour pairs to their proven "
-        "escape bounds first (docs/lower-bound.md). *Across a sheet*: route legs planned at "
+        "escape bounds first; *ellipse bounds*: then the rounds of one flood per pair the "
+        "1-tree rests on (docs/lower-bound.md). *Across a sheet*: route legs planned at "
         "least 10 x their straight line.\n\n" + table + "\n"
     )
     print(body)

@@ -12,6 +12,7 @@ import trimesh
 
 from weldpath.environment import ClearanceChecker, Environment, EnvironmentParams, build_environment
 from weldpath.environment.grid import GridParams, VoxelGrid, build_grid
+from weldpath.environment.relaxed import RelaxedSpace
 from weldpath.environment.virtual import snap_joint
 from weldpath.errors import JointError, ParameterError
 from weldpath.inputs.joints import Joint
@@ -140,6 +141,22 @@ def test_every_weld_snaps_but_the_sealed_ones(model: biw.BiwModel, grid: VoxelGr
                 snap_joint(grid, Joint(line.name, p, sign * n))
                 count += 1
     assert count > 800
+
+
+def test_the_frame_to_panel_channel_is_closed(whole: trimesh.Trimesh, grid: VoxelGrid) -> None:
+    """biw leaves 10 mm between the roof rail and sill tubes and the body side outer panel,
+    open at the roof and under the kick-up: a point exactly at the clearance passes it.
+    biw-closed's seam strips close it at the rail's top and the sill's top, so the proven
+    bound between the cabin under the roof rail and the roof above it is the way round."""
+    plain = concatenate(list(biw.build_biw().meshes().values()))
+    tops = np.array([[2600.0, 885.0, 1390.0], [2000.0, -885.0, 170.0]]) + biw.OFFSET
+    closed = ClearanceChecker.build(whole.triangles, radius=50.0).point_distance(tops)
+    open_ = ClearanceChecker.build(plain.triangles, radius=50.0).point_distance(tops)
+    assert closed.max() < 1e-6 and open_.min() > 4.0
+    space = RelaxedSpace(grid, whole.triangles)
+    cabin, roof = np.array([2475.0, 770.0, 1335.0]), np.array([2645.0, 700.0, 1400.0])
+    res = space.ellipse(cabin, None, roof, None, cap=800.0)
+    assert np.linalg.norm(cabin - roof) < 200.0 and res.bound >= 795.0  # (195 with the channel)
 
 
 def test_a_pair_across_the_roof_is_close_but_far_for_the_torch(env: Environment) -> None:

@@ -297,8 +297,8 @@ def escape_bound(job: LegJob, legs: LegMatrix) -> LegMatrix:
 
 #: Ellipse rounds: besides the 1-tree's unplanned pairs, each of their ends' next cheapest
 #: unplanned pairs (by current bound) this many, so that the tree that replaces a raised pair
-#: finds its replacement raised too (biw-closed at 300 welds, 15 rounds: 0 ahead 11.6 %,
-#: 3 ahead 10.0 %).
+#: finds its replacement raised too (biw-closed at 300 welds from the escape bounds alone:
+#: 12 rounds without look-ahead 11.6 % for 99 floods, 15 rounds with 3 10.0 % for 552).
 ELLIPSE_AHEAD = 3
 #: A pair is worth an ellipse flood when its estimate exceeds its bound by this much, mm.
 ELLIPSE_WORTH = 10.0
