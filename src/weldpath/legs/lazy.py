@@ -24,7 +24,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from weldpath.environment.relaxed import EscapeResult, RelaxedSpace
+from weldpath.environment.relaxed import ELLIPSE_CAP, EscapeResult, RelaxedSpace
 from weldpath.environment.rules import TOL
 from weldpath.errors import JointError, ParameterError
 from weldpath.legs.estimate import coarse_estimates
@@ -340,7 +340,7 @@ def ellipse_bound(
         estimate."""
         i, j = pair
         s = float(np.linalg.norm(pts[i] - pts[j]))
-        top = ELLIPSE_EST * float(est[i, j]) + 2.0 * cell
+        top = min(ELLIPSE_EST * float(est[i, j]) + 2.0 * cell, ELLIPSE_CAP)
         if pair in final or not est[i, j] > legs.dist[i, j] + ELLIPSE_WORTH or legs.exact[i, j]:
             return None
         first = NEED_MARGIN * need + cell if math.isfinite(need) else ELLIPSE_FIRST * s
@@ -386,7 +386,8 @@ def ellipse_bound(
             i, j = pair
             target[pair] = cap
             cells += reached
-            if settled or cap >= ELLIPSE_EST * float(est[i, j]):
+            # (no flood at all: the ends' zones meet, the pair keeps its straight line)
+            if settled or reached == 0 or cap >= min(ELLIPSE_EST * float(est[i, j]), ELLIPSE_CAP):
                 final.add(pair)
             if b > legs.dist[i, j]:
                 legs.dist[i, j] = legs.dist[j, i] = b
