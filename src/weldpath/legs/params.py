@@ -45,6 +45,10 @@ class LegParams:
         Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
         the 1-tree lower bound rests on before it is reported (default 2; 0 = report the bound
         on straight lines as it is). See :func:`weldpath.legs.lazy.tighten_bound`.
+    bound_tour
+        The bound rounds also plan the unplanned legs of the best order found on the matrix
+        of lower bounds, not only those of the 1-tree (default True;
+        :meth:`weldpath.pipeline.solver.Solver.bound_pairs`).
     bound_relaxed
         Lazy mode, when the order is not proven optimal: rounds of raising the unplanned pairs
         the 1-tree rests on to their proven lower bounds from the relaxed grid
@@ -91,6 +95,7 @@ class LegParams:
     max_rounds: int = 100
     explore_rounds: int = 6
     bound_rounds: int = 2
+    bound_tour: bool = True
     bound_relaxed: int = 0
     bound_escape: bool = True
     bound_ellipse: int = 4

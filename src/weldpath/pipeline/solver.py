@@ -120,13 +120,31 @@ class Solver:
 
     def bound_pairs(self, legs: LegMatrix, iterations: int = 100) -> list[Pair]:
         """The unplanned pairs (``i < j``) that the 1-tree bound on ``legs`` rests on: their
-        straight-line lengths are what keeps the bound low (``LegParams.bound_rounds``)."""
+        straight-line lengths are what keeps the bound low (``LegParams.bound_rounds``).
+
+        With ``LegParams.bound_tour`` also those of the best order found on the matrix of
+        lower bounds: the crossings an order must make, which the 1-tree (one edge into a
+        cluster where an order needs two) undercounts. On biw-closed at 300 welds, 2 rounds
+        with them gave a gap of 9.5 % against 10.4 % without (4 rounds without: 9.9 %, for
+        about the same time)."""
         from weldpath.sequencing.bound import lower_bound
+        from weldpath.sequencing.registry import solve_sequence
 
         if legs.n <= 12:  # the bound is the exact DP there: no tree to tighten
             return []
-        lb = lower_bound(self.problem(legs, bounds=True), method="1-tree", iterations=iterations)
-        return legs.unplanned((int(a), int(b)) for a, b in lb.edges)
+        problem = self.problem(legs, bounds=True)
+        lb = lower_bound(problem, method="1-tree", iterations=iterations)
+        pairs = legs.unplanned((int(a), int(b)) for a, b in lb.edges)
+        if not self.p.legs.bound_tour:
+            return pairs
+        if self.last is not None and self.last[0].n == problem.n:
+            problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
+        rng = np.random.default_rng(self.seed)
+        result = solve_sequence(
+            problem, self.p.sequencer, self.p.sequencer_params, rng, allow_missing=True
+        )
+        nodes = list(result.order) + ([result.order[0]] if problem.closed else [])
+        return sorted(set(pairs) | set(legs.unplanned(itertools.pairwise(nodes))))
 
     def bound_needs(self, legs: LegMatrix, iterations: int = 100) -> dict[Pair, float]:
         """:meth:`bound_pairs` with, for each, the length the pair must be proven to exceed for
