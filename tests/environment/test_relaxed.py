@@ -61,10 +61,12 @@ coord = st.floats(-40.0, 28.0)
 side = st.floats(C + 0.01, 40.0)
 
 
+@pytest.mark.parametrize("search", ["query", "ellipse"])
 @settings(max_examples=25, deadline=None)
 @given(coord, st.floats(-30, 30), side, coord, st.floats(-30, 30), side)
 def test_bound_never_exceeds_the_shortest_free_path(
     space: tuple[RelaxedSpace, float],
+    search: str,
     xp: float,
     yp: float,
     hp: float,
@@ -72,13 +74,22 @@ def test_bound_never_exceeds_the_shortest_free_path(
     yq: float,
     hq: float,
 ) -> None:
+    """The relaxed search and the ellipse flood (the bottleneck of ``|a x| + |x b|`` over the
+    relaxed chains) are never above the true way round the plate's edge, never below the
+    straight line, and both reach their goal below the cap."""
     rs, z = space
     p = np.array([xp, yp, z + hp])
     q = np.array([xq, yq, z - hq])
     true = around_edge(p - [0, 0, z], q - [0, 0, z])
     straight = float(np.linalg.norm(p - q))
-    res = rs.query(p, q, target=10 * true)
-    assert straight - 1e-9 <= res.bound <= true + 1e-9
+    if search == "query":
+        res = rs.query(p, q, target=10 * true)
+        bound, done = res.bound, res.reached or res.expansions == 0
+    else:
+        ell = rs.ellipse(p, None, q, None, cap=2.0 * true + 20.0)
+        bound, done = ell.bound, ell.settled
+    assert straight - 1e-9 <= bound <= true + 1e-9
+    assert done
 
 
 def test_bound_separates_the_two_sides_of_the_plate(space: tuple[RelaxedSpace, float]) -> None:
@@ -138,29 +149,6 @@ def test_escape_separates_the_two_sides_of_the_plate(space: tuple[RelaxedSpace, 
     capped = rs.escape(p, None, q[None], [None], cap=30.0)
     assert capped.radius[0] == pytest.approx(30.0)
     assert capped.bound[0] == pytest.approx(2 * 30.0 - 12.0)
-
-
-@settings(max_examples=25, deadline=None)
-@given(coord, st.floats(-30, 30), side, coord, st.floats(-30, 30), side)
-def test_ellipse_bound_never_exceeds_the_shortest_free_path(
-    space: tuple[RelaxedSpace, float],
-    xp: float,
-    yp: float,
-    hp: float,
-    xq: float,
-    yq: float,
-    hq: float,
-) -> None:
-    """The bottleneck of ``|a x| + |x b|`` over the relaxed chains is never above the true
-    way round the plate's edge, and never below the straight line."""
-    rs, z = space
-    p = np.array([xp, yp, z + hp])
-    q = np.array([xq, yq, z - hq])
-    true = around_edge(p - [0, 0, z], q - [0, 0, z])
-    res = rs.ellipse(p, None, q, None, cap=2.0 * true + 20.0)
-    straight = float(np.linalg.norm(p - q))
-    assert straight - 1e-9 <= res.bound <= true + 1e-9
-    assert res.settled
 
 
 def test_ellipse_separates_the_two_sides_of_the_plate(space: tuple[RelaxedSpace, float]) -> None:

@@ -602,43 +602,11 @@ class RelaxedSpace:
         apart = np.array([float(np.linalg.norm(c - ca)) > ra + r for c, r in seeds], dtype=bool)
         if buckets <= 0 or not apart.any():
             return EscapeResult(straight, np.zeros(len(pts)), 0)
-        clear = self.prepare()
         half = grid.cell * math.sqrt(3.0) / 2.0
-        centre = np.rint((a - grid.origin) / grid.cell).astype(np.int64)
-        reach = math.ceil(cap / grid.cell) + 1  # cells closer than cap to a lie within
-        blo = np.floor_divide(centre - reach, BLOCK)
-        bdims = np.floor_divide(centre + reach, BLOCK) - blo + 1
         tc = np.array([c for c, _ in seeds], dtype=np.float64).reshape(-1, 3)
         tr = np.array([r + half for _, r in seeds], dtype=np.float64)
-        pool = self._pool
-        while True:
-            radii, reached, ok = escape_flood(
-                grid.flags,
-                grid.origin,
-                grid.cell,
-                self.thr2,
-                self.fthr2,
-                self.checker.mesh,
-                clear,
-                a.reshape(1, 3),
-                ca,
-                ra + half,
-                width,
-                buckets,
-                blo,
-                bdims,
-                pool,
-                tc,
-                tr,
-                self._gslot,
-                self._gused,
-                self._gins,
-                self._gfo,
-            )
-            if ok:  # (a flood that ran out of room may have missed a chain: run it again)
-                break
-            pool *= 2
-            self._pool = pool
+        # (cells closer than cap to a lie within cap of a's cell)
+        radii, reached = self._flood(a.reshape(1, 3), ca, ra + half, buckets, a, cap, tc, tr)
         radii = np.where(apart, radii, 0.0)
         bound = np.maximum(straight, 2.0 * radii - straight)
         return EscapeResult(bound, radii, int(reached))
@@ -670,15 +638,42 @@ class RelaxedSpace:
         cb, rb = self._seed(b, zb)
         if buckets <= 0 or cap <= straight or float(np.linalg.norm(ca - cb)) <= ra + rb:
             return EllipseResult(straight, straight >= cap, 0)
-        clear = self.prepare()
         half = grid.cell * math.sqrt(3.0) / 2.0
         # a cell keyed below cap has its centre within cap / 2 + a cell of the midpoint
-        centre = np.rint((0.5 * (a + b) - grid.origin) / grid.cell).astype(np.int64)
-        reach = math.ceil(0.5 * cap / grid.cell) + 2
-        blo = np.floor_divide(centre - reach, BLOCK)
-        bdims = np.floor_divide(centre + reach, BLOCK) - blo + 1
-        foci = np.stack([a, b])
-        pool = self._pool
+        keys, reached = self._flood(
+            np.stack([a, b]),
+            ca,
+            ra + half,
+            buckets,
+            0.5 * (a + b),
+            0.5 * cap + grid.cell,
+            cb.reshape(1, 3),
+            np.array([rb + half]),
+        )
+        key = float(keys[0])
+        return EllipseResult(max(straight, key), key < buckets * width, int(reached))
+
+    def _flood(
+        self,
+        foci: np.ndarray,
+        seed: np.ndarray,
+        seed_r: float,
+        buckets: int,
+        centre: np.ndarray,
+        reach: float,
+        targets: np.ndarray,
+        target_r: np.ndarray,
+    ) -> tuple[np.ndarray, int]:
+        """One :func:`escape_flood` (keys in half cells) in the local box of the blocks within
+        ``reach`` mm (plus a cell) of ``centre``; run again with a larger pool of fine blocks
+        until it had room (a flood that ran out of room may have missed a chain). Returns
+        (the targets' keys, nodes reached)."""
+        grid = self.grid
+        clear = self.prepare()
+        c = np.rint((centre - grid.origin) / grid.cell).astype(np.int64)
+        r = math.ceil(reach / grid.cell) + 1
+        blo = np.floor_divide(c - r, BLOCK)
+        bdims = np.floor_divide(c + r, BLOCK) - blo + 1
         while True:
             keys, reached, ok = escape_flood(
                 grid.flags,
@@ -689,26 +684,23 @@ class RelaxedSpace:
                 self.checker.mesh,
                 clear,
                 foci,
-                ca,
-                ra + half,
-                width,
+                seed,
+                seed_r,
+                0.5 * grid.cell,
                 buckets,
                 blo,
                 bdims,
-                pool,
-                cb.reshape(1, 3),
-                np.array([rb + half]),
+                self._pool,
+                targets,
+                target_r,
                 self._gslot,
                 self._gused,
                 self._gins,
                 self._gfo,
             )
             if ok:
-                break
-            pool *= 2
-            self._pool = pool
-        key = float(keys[0])
-        return EllipseResult(max(straight, key), key < buckets * width, int(reached))
+                return keys, int(reached)
+            self._pool *= 2
 
     def _box(
         self, ia: np.ndarray, ib: np.ndarray, cap: float, radius: float, sc: float
