@@ -468,6 +468,8 @@ class RelaxedSpace:
         self.zone = float(zone)
         c = grid.clearance
         self.cell = grid.cell
+        #: the floods' bucket width, mm: half a cell (their radii and keys are rounded down to it)
+        self.width = 0.5 * grid.cell
         thr = c - grid.cell * math.sqrt(3.0) / 4.0 - MARGIN
         self.thr2 = thr * thr if thr > 0 else -1.0
         fthr = c - grid.cell / (2.0 * math.sqrt(2.0)) - MARGIN
@@ -595,7 +597,7 @@ class RelaxedSpace:
         straight = np.linalg.norm(pts - a, axis=1)
         grid = self.grid
         cap = min(cap, ESCAPE_CAP)
-        width = 0.5 * grid.cell
+        width = self.width
         buckets = int(cap / width)
         ca, ra = self._seed(a, za)
         seeds = [self._seed(p, z) for p, z in zip(pts, zones, strict=True)]
@@ -632,7 +634,7 @@ class RelaxedSpace:
         straight = float(np.linalg.norm(a - b))
         grid = self.grid
         cap = min(cap, ELLIPSE_CAP)
-        width = 0.5 * grid.cell
+        width = self.width
         buckets = int(cap / width)
         ca, ra = self._seed(a, za)
         cb, rb = self._seed(b, zb)
@@ -686,7 +688,7 @@ class RelaxedSpace:
                 foci,
                 seed,
                 seed_r,
-                0.5 * grid.cell,
+                self.width,
                 buckets,
                 blo,
                 bdims,

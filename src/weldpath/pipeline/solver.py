@@ -65,10 +65,20 @@ class Solver:
         d = v.dist if bounds else v.sequencing_matrix(self.lower_bounds, settle)
         return route_problem(self.route, d, self.p.closed)
 
-    def __call__(self, legs: LegMatrix) -> tuple[SequenceProblem, SequenceResult]:
-        """Sequence on ``legs``; from the second call on, starting from the last order."""
+    def _solve(self, problem: SequenceProblem) -> tuple[SequenceProblem, SequenceResult]:
+        """Run the chosen sequencer on ``problem``, from the last order when there is one of
+        its size (returns the problem with that start)."""
         from weldpath.sequencing.registry import solve_sequence
 
+        if self.last is not None and self.last[0].n == problem.n:
+            problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
+        rng = np.random.default_rng(self.seed)
+        return problem, solve_sequence(
+            problem, self.p.sequencer, self.p.sequencer_params, rng, allow_missing=True
+        )
+
+    def __call__(self, legs: LegMatrix) -> tuple[SequenceProblem, SequenceResult]:
+        """Sequence on ``legs``; from the second call on, starting from the last order."""
         v = self.view(legs)
         settle = not self.lower_bounds and self.rounds >= self.p.legs.explore_rounds
         t0 = time.perf_counter()
@@ -76,15 +86,7 @@ class Solver:
         for planned_only in (True, False) if settle else (False,):
             d = v.sequencing_matrix(self.lower_bounds, planned_only)
             problem = route_problem(self.route, d, self.p.closed, offset)
-            if self.last is not None and self.last[0].n == problem.n:
-                problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
-            result = solve_sequence(
-                problem,
-                self.p.sequencer,
-                self.p.sequencer_params,
-                np.random.default_rng(self.seed),
-                allow_missing=True,
-            )
+            problem, result = self._solve(problem)
             if not result.stats.get("missing_legs"):  # (settling failed: explore once more)
                 break
         self.time_s += time.perf_counter() - t0
@@ -97,11 +99,7 @@ class Solver:
 
     def used_pairs(self, legs: LegMatrix) -> list[Pair]:
         """Lazy mode: the point pairs of the order found on ``legs``."""
-        problem, result = self(legs)
-        nodes = list(result.order)
-        if problem.closed:
-            nodes.append(nodes[0])
-        return list(itertools.pairwise(nodes))
+        return order_pairs(*self(legs))
 
     def bound(self, legs: LegMatrix, result: SequenceResult) -> tuple[float, bool]:
         """(lower bound, proven optimal) of the route over ``legs``: the optimum when the
@@ -128,7 +126,6 @@ class Solver:
         with them gave a gap of 9.5 % against 10.4 % without (4 rounds without: 9.9 %, for
         about the same time)."""
         from weldpath.sequencing.bound import lower_bound
-        from weldpath.sequencing.registry import solve_sequence
 
         if legs.n <= 12:  # the bound is the exact DP there: no tree to tighten
             return []
@@ -137,14 +134,7 @@ class Solver:
         pairs = legs.unplanned((int(a), int(b)) for a, b in lb.edges)
         if not self.p.legs.bound_tour:
             return pairs
-        if self.last is not None and self.last[0].n == problem.n:
-            problem = dataclasses.replace(problem, initial=tuple(self.last[1].order))
-        rng = np.random.default_rng(self.seed)
-        result = solve_sequence(
-            problem, self.p.sequencer, self.p.sequencer_params, rng, allow_missing=True
-        )
-        nodes = list(result.order) + ([result.order[0]] if problem.closed else [])
-        return sorted(set(pairs) | set(legs.unplanned(itertools.pairwise(nodes))))
+        return sorted(set(pairs) | set(legs.unplanned(order_pairs(*self._solve(problem)))))
 
     def bound_needs(self, legs: LegMatrix, iterations: int = 100) -> dict[Pair, float]:
         """:meth:`bound_pairs` with, for each, the length the pair must be proven to exceed for
@@ -160,6 +150,14 @@ class Solver:
             return {}
         need = leave_values(lb, np.array(pairs, dtype=np.int64))
         return {p: float(v) for p, v in zip(pairs, need, strict=True)}
+
+
+def order_pairs(problem: SequenceProblem, result: SequenceResult) -> list[Pair]:
+    """The node pairs ``result``'s order runs through (back to the start when closed)."""
+    nodes = list(result.order)
+    if problem.closed and nodes:
+        nodes.append(nodes[0])
+    return list(itertools.pairwise(nodes))
 
 
 def check_reachable(problem: SequenceProblem, result: SequenceResult, legs: LegMatrix) -> None:

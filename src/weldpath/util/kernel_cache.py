@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import logging
 import os
-import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -135,10 +134,7 @@ def prepare_kernel_cache(root: Path | None = None) -> int:
             for name in sorted(keep):
                 dest = target / name
                 if not dest.exists() and (pycache / name).exists():
-                    fd, tmp = tempfile.mkstemp(dir=target, prefix=".tmp-")
-                    os.close(fd)
-                    shutil.copyfile(pycache / name, tmp)
-                    os.replace(tmp, dest)
+                    _write(dest, (pycache / name).read_bytes())
                     copied += 1
         if purged or copied:
             log.info(
