@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from tests.local.scenes import UP, pillar_env
@@ -268,3 +269,37 @@ def test_lazy_theta_takes_a_clear_straight_line_at_once() -> None:
     off = plan_path(env, a, b, "lazy-theta", AnyAngleParams(straight_first=False))
     assert off.found and off.stats["expansions"] > 0
     assert off.length == pytest.approx(res.length, abs=1e-6)  # the search finds it too
+
+
+def test_a_guided_detour_through_a_far_window_is_short_and_cheap() -> None:
+    """A wall across the whole grid with one window 450 mm from two welds on its two sides:
+    the unguided search floods the welds' side first; the guided one follows the coarse
+    level's next hops once its probe ends, with a path within 1 % of the unguided one (whose
+    heuristic is admissible up to the weight) and every segment clear."""
+    from weldpath.environment import EnvironmentParams, GridParams, build_environment
+    from weldpath.environment.motion import segment_acceptable_in
+    from weldpath.local.grid_search import PROBE_EXPANSIONS, AnyAngleParams, plan_lazy_theta
+
+    move = trimesh.transformations.translation_matrix
+    parts = [
+        trimesh.creation.box(extents=(4, 520, 700), transform=move((0, -90, 0))),
+        trimesh.creation.box(extents=(4, 180, 300), transform=move((0, 260, 200))),
+        trimesh.creation.box(extents=(4, 180, 300), transform=move((0, 260, -200))),
+    ]
+    work = Workpiece.from_triangles(np.concatenate([p.triangles for p in parts]), name="wall")
+    joints = [
+        Joint("a", np.array([-2.0, -200.0, 0.0]), np.array([-1.0, 0, 0])),
+        Joint("b", np.array([2.0, -200.0, 0.0]), np.array([1.0, 0, 0])),
+    ]
+    bounds = (-150, -310, -310, 150, 310, 310)
+    env = build_environment(work, joints, EnvironmentParams(grid=GridParams(bounds=bounds)))
+    a, b = env.virtual_positions()
+    plain = plan_lazy_theta(env, a, b, AnyAngleParams(guided=False), np.random.default_rng(0))
+    guided = plan_lazy_theta(env, a, b, AnyAngleParams(), np.random.default_rng(0))
+    assert plain.found and guided.found
+    assert plain.length > 700.0  # (through the window, not round an edge)
+    assert plain.iterations > 10 * PROBE_EXPANSIONS
+    assert guided.iterations < PROBE_EXPANSIONS + 2_000
+    assert guided.length <= 1.01 * plain.length
+    w = guided.waypoints
+    assert all(segment_acceptable_in(env, w[i], w[i + 1]) for i in range(len(w) - 1))

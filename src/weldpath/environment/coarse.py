@@ -527,6 +527,26 @@ class CoarseGraph:
         last = _dijkstra(self.indptr, self.indices, self.weights, src, sd, tg, float(slack), out)
         return out, float(last)
 
+    def next_hops(self, dist: np.ndarray) -> np.ndarray:
+        """Each region's neighbour on a shortest coarse path to the sources of ``dist`` (as
+        :meth:`distances` returns it): the first one whose edge weight plus distance is the
+        region's own distance; -1 where the region is unsettled or a source."""
+        n = self.n_regions
+        hop = np.full(n, -1, dtype=np.int64)
+        deg = np.diff(self.indptr)
+        rows = np.flatnonzero(deg > 0)
+        if len(rows) == 0:
+            return hop
+        via = self.weights + dist[self.indices]
+        best = np.full(n, np.inf)
+        best[rows] = np.minimum.reduceat(via, self.indptr[rows])
+        row_of = np.repeat(np.arange(n), deg)
+        edges = np.flatnonzero(via <= best[row_of])
+        first_rows, first = np.unique(row_of[edges], return_index=True)
+        hop[first_rows] = self.indices[edges[first]]
+        hop[~(best <= dist * (1.0 + 1e-12))] = -1
+        return hop
+
     def nearest(
         self, regions: np.ndarray, k: int, slack: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -114,6 +114,9 @@ class CoarseGuide(NamedTuple):
     block: int  #: block edge, cells
     dist: np.ndarray  #: coarse distance of each region to the goal, mm
     floor: float  #: the distance of regions the bounded coarse search did not settle
+    hop: np.ndarray  #: each region's next region towards the goal (-1: none, or the goal's)
+    cell: float  #: cell size, mm
+    centroids: np.ndarray  #: (R, 3) region centroids, in cells (grid index space)
 
 
 class Query(NamedTuple):
@@ -439,16 +442,23 @@ def _heuristic(mode: int, di: int, dj: int, dk: int, cell: float) -> float:
 
 @_hot
 def _guided(h: float, i: int, j: int, k: int, guide: CoarseGuide) -> float:
-    """The heuristic ``h`` raised to the coarse-level distance of cell ``(i, j, k)``'s region
-    to the goal (:mod:`weldpath.environment.coarse`); ``floor`` for regions the bounded coarse
-    search did not settle."""
+    """The heuristic ``h`` raised to the coarse-level distance to the goal from cell
+    ``(i, j, k)`` through its region's next hop ``P`` (:mod:`weldpath.environment.coarse`):
+    ``|x - c(P)| + d(P)``, the region's own distance at its centroid, falling along the
+    corridor (the region's distance alone is flat over the block, a plateau the search would
+    fill); ``floor`` for regions the bounded coarse search did not settle."""
     r = region_at(guide.labels, guide.offsets, guide.block, i, j, k)
     if r < 0:
         return h
     d = guide.dist[r]
     if not d < np.inf:
-        d = guide.floor
-    return max(h, d)
+        return max(h, guide.floor)
+    p = guide.hop[r]
+    if p < 0:
+        return max(h, d)
+    c = guide.centroids
+    x, y, z = i - c[p, 0], j - c[p, 1], k - c[p, 2]
+    return max(h, guide.cell * math.sqrt(x * x + y * y + z * z) + guide.dist[p])
 
 
 @_hot

@@ -166,7 +166,14 @@ PROBE_EXPANSIONS = 20_000
 
 #: The ``guide`` argument of the kernel when the search is not guided (never read).
 _NO_GUIDE = CoarseGuide(
-    np.zeros((1, 1, 1), dtype=np.uint8), np.zeros(1, dtype=np.int64), 1, np.zeros(1), 0.0
+    np.zeros((1, 1, 1), dtype=np.uint8),
+    np.zeros(1, dtype=np.int64),
+    1,
+    np.zeros(1),
+    0.0,
+    np.full(1, -1, dtype=np.int64),
+    1.0,
+    np.zeros((1, 3)),
 )
 
 
@@ -223,7 +230,16 @@ def search_grid(
         gdist, floor = coarse.distances(
             np.array([rt]), targets=np.array([rs]), slack=2.0 * coarse.block * cell
         )
-        guide = CoarseGuide(coarse.labels, coarse.offsets, coarse.block, gdist, floor)
+        guide = CoarseGuide(
+            coarse.labels,
+            coarse.offsets,
+            coarse.block,
+            gdist,
+            floor,
+            coarse.next_hops(gdist),
+            float(cell),
+            (coarse.centroids - coarse.origin) / coarse.cell,
+        )
     by, bz, slots = slot_dims(flags.shape)
     ws = workspace(slots)
     motion = GridMotion(
