@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
 from tests.outputs.test_report import big_plan
 from tests.pipeline.scenes import ClampScene, detour_planner, quick_legs, write_clamp_scene
 
@@ -173,8 +174,14 @@ def test_plan_figure_route_legend_and_title(
         "start",
     ]
     assert "home" in legend and {"plate", "clamp"} <= set(legend)
-    for ax in (va, vb):  # one line per leg, every joint labelled with its place in the order
-        assert len(ax.get_lines()) == len(clamp_plan.legs)
+    for ax in (va, vb):  # one polyline per leg, every joint labelled with its place in the order
+        (route,) = [c for c in ax.collections if isinstance(c, Line3DCollection)]
+        lines = route._segments3d  # (the 3D polylines the collection was given)
+        assert len(lines) == len(clamp_plan.legs)
+        for line, leg in zip(lines, clamp_plan.legs):
+            assert np.allclose(line, leg.waypoints)
+        colours = route.get_colors()
+        assert len(colours) == len(clamp_plan.legs) and not np.allclose(colours[0], colours[-1])
         labels = {t.get_text().strip() for t in ax.texts}
         assert labels == {f"{jid} #{k + 1}" for k, jid in enumerate(clamp_plan.sequence)}
 
@@ -208,3 +215,24 @@ def test_local_paths_figure_crops_the_mesh_near_the_query(
     assert _legend(va) == ["ACO"]
     assert {t.get_text().strip() for t in va.texts} == {"3", "7"}
     assert len(va.collections) >= 2  # the part and the clamp (two meshes), plus the joints
+
+
+def test_a_figure_is_drawn_once_to_save_it(
+    monkeypatch: pytest.MonkeyPatch, clamp_plan: Plan, scene: ClampScene, tmp_path: Path
+) -> None:
+    """``style.save`` lays the figure out and draws it once: with tight_layout's engine left
+    on the figure, savefig drew it a second time first (every mesh triangle projected and
+    made a path again: 3.6 of 6.9 s on a 300-weld car body)."""
+    import matplotlib.figure
+
+    draws = []
+    real = matplotlib.figure.Figure.draw
+
+    def counting(self: matplotlib.figure.Figure, renderer: Any) -> None:
+        draws.append(self)
+        real(self, renderer)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "draw", counting)
+    plan_plot.save_plan_figure(clamp_plan, scene.workpiece, tmp_path / "plan.png")
+    _png(tmp_path / "plan.png")
+    assert len(draws) == 1

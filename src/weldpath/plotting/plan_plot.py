@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.lines import Line2D
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
 from weldpath.inputs import Workpiece
 from weldpath.model.plan import Plan
@@ -143,9 +144,11 @@ def draw_route(ax: Any, plan: Plan, labels: bool = True) -> None:
     """Legs coloured by their place in the route, joints with ``id #order`` labels."""
     cmap = colormaps[PATH_CMAP]
     n = max(len(plan.legs), 1)
-    for k, leg in enumerate(plan.legs):
-        wp = np.asarray(leg.waypoints).reshape(-1, 3)
-        ax.plot(wp[:, 0], wp[:, 1], wp[:, 2], color=cmap(0.85 * k / n), lw=1.9, zorder=5)
+    # one collection of polylines, not a line per leg (a 3D line autoscales the axes as it is
+    # added: 290 legs took 1.2 s); the axes' limits are set by frame_axes
+    lines = [np.asarray(leg.waypoints, dtype=np.float64).reshape(-1, 3) for leg in plan.legs]
+    colors = [cmap(0.85 * k / n) for k in range(len(lines))]
+    ax.add_collection3d(Line3DCollection(lines, colors=colors, linewidths=1.9, zorder=5))
     order = {jid: k + 1 for k, jid in enumerate(plan.sequence)}
     skipped = {u.id for u in plan.unreachable}
     welded = [j for j in plan.joints if j.id not in skipped and j.virtual is not None]

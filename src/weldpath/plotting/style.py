@@ -93,5 +93,8 @@ def frame_axes(ax: Any, points: np.ndarray, elev: float, azim: float, title: str
 def save(fig: Any, path: str | os.PathLike[str]) -> None:
     """Save atomically (the figure is not registered with pyplot: nothing to close)."""
     fig.tight_layout()
+    # the layout is done: with its engine left set, savefig would draw the whole figure once
+    # more before drawing it (every mesh triangle projected and made a path again)
+    fig.set_layout_engine(None)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=str(path).rsplit(".", 1)[-1].lower() or "png")
