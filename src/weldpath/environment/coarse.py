@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from weldpath.environment.labelling import BLOCKED as _BLOCKED
 from weldpath.environment.motion import cell_traversable
 
 log = logging.getLogger(__name__)
@@ -70,6 +71,22 @@ def _label_blocks(flags: np.ndarray, block: int, labels: np.ndarray) -> np.ndarr
             for bk in range(bz):
                 i0, j0, k0 = bi * block, bj * block, bk * block
                 i1, j1, k1 = min(i0 + block, nx), min(j0 + block, ny), min(k0 + block, nz)
+                # most blocks are all free space: one region, without a flood
+                whole = True
+                for i in range(i0, i1):
+                    for j in range(j0, j1):
+                        for k in range(k0, k1):
+                            if (flags[i, j, k] & _BLOCKED) != 0:
+                                whole = False
+                                break
+                        if not whole:
+                            break
+                    if not whole:
+                        break
+                if whole:
+                    labels[i0:i1, j0:j1, k0:k1] = 1
+                    counts[(bi * by + bj) * bz + bk] = 1
+                    continue
                 n = 0
                 for i in range(i0, i1):
                     for j in range(j0, j1):
@@ -125,20 +142,25 @@ def _centroids(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(R, 3) centroid of each region and (R,) its number of cells."""
     nx, ny, nz = labels.shape
-    by, bz = -(-ny // block), -(-nz // block)
+    bx, by, bz = -(-nx // block), -(-ny // block), -(-nz // block)
     acc = np.zeros((n_regions, 3))
     size = np.zeros(n_regions, dtype=np.int64)
-    for i in range(nx):
-        for j in range(ny):
-            for k in range(nz):
-                lab = labels[i, j, k]
-                if lab == 0:
-                    continue
-                r = offsets[((i // block) * by + j // block) * bz + k // block] + lab - 1
-                acc[r, 0] += origin[0] + i * cell
-                acc[r, 1] += origin[1] + j * cell
-                acc[r, 2] += origin[2] + k * cell
-                size[r] += 1
+    for bi in range(bx):  # block by block: no index divisions per cell
+        for bj in range(by):
+            for bk in range(bz):
+                base = offsets[(bi * by + bj) * bz + bk] - 1
+                i0, j0, k0 = bi * block, bj * block, bk * block
+                for i in range(i0, min(i0 + block, nx)):
+                    for j in range(j0, min(j0 + block, ny)):
+                        for k in range(k0, min(k0 + block, nz)):
+                            lab = labels[i, j, k]
+                            if lab == 0:
+                                continue
+                            r = base + lab
+                            acc[r, 0] += origin[0] + i * cell
+                            acc[r, 1] += origin[1] + j * cell
+                            acc[r, 2] += origin[2] + k * cell
+                            size[r] += 1
     for r in range(n_regions):
         if size[r] > 0:
             for c in range(3):  # (element-wise: a row operation compiles numba's shape checks)
