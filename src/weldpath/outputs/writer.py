@@ -84,15 +84,26 @@ def write_outputs(
     from weldpath.outputs.plan_file import write_plan
 
     result = record_inputs(plan, joints_path, units)
-    verify_plan(result, workpiece)
+    if no_figures:
+        verify_plan(result, workpiece)
+    else:
+        from weldpath.plotting.plan_plot import save_plan_figure
+        from weldpath.util.pool import forked_task
+
+        # the figure (seconds on a car body) is drawn in a forked process while the plan is
+        # verified; into the staging folder only, so a plan that fails is still not written
+        def figure() -> None:
+            save_plan_figure(result, workpiece, out / "plan.png", mesh_names=mesh_names)
+
+        with forked_task(figure) as drawn:
+            verify_plan(result, workpiece)
+            drawn()
     if final is not None:  # (verified where the files are now; recorded where they go)
         result = _at_final(result, out, final)
     files = {"plan": write_plan(result, out / "plan.json", base_dir=final or out)}
     if not no_figures:
         from weldpath.outputs.html import write_plan_html
-        from weldpath.plotting.plan_plot import save_plan_figure
 
-        save_plan_figure(result, workpiece, out / "plan.png", mesh_names=mesh_names)
         files["png"] = out / "plan.png"
         files["html"] = write_plan_html(result, workpiece, out / "plan.html")
         seq = result.statistics.sequencer

@@ -7,6 +7,7 @@ share the parent's memory (collision scenes, grids) instead of receiving copies.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import signal
 import sys
@@ -78,6 +79,29 @@ def forked_map(fn: Callable[[Any], T], items: Sequence[Any], workers: int) -> It
             yield fut.result()
     except BaseException:
         stop_pool(pool)  # (no cancel(): the pool would then fail on the cancelled futures)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        _STATE.pop(key, None)
+
+
+@contextlib.contextmanager
+def forked_task(fn: Callable[[], T]) -> Iterator[Callable[[], T]]:
+    """Run ``fn()`` in a forked process while the block goes on; the block gets a function
+    that waits for it and returns its result (or raises its exception). Where processes
+    cannot fork, that function runs ``fn()`` here. If the block raises, the process is
+    stopped at once before the exception goes on."""
+    if not can_fork():
+        yield fn
+        return
+    key = f"task{id(fn)}"
+    _STATE[key] = lambda _: fn()
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=pool_context(), initializer=_ignore_sigint)
+    try:
+        fut = pool.submit(_call, key, None)
+        yield fut.result
+    except BaseException:
+        stop_pool(pool)
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
