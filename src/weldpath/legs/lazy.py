@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import time
 from collections.abc import Callable, Sequence
 
@@ -30,7 +29,6 @@ from weldpath.errors import JointError, ParameterError
 from weldpath.legs.estimate import coarse_estimates
 from weldpath.legs.matrix import LegMatrix, Pair, straight_matrix
 from weldpath.legs.planning import LegJob
-from weldpath.util.pool import forked_map
 
 log = logging.getLogger(__name__)
 
@@ -132,6 +130,7 @@ def relax_bound(
     legs: LegMatrix,
     bound_pairs: Callable[[LegMatrix], list[Pair]],
     bound_needs: Callable[[LegMatrix], dict[Pair, float]] | None = None,
+    space: RelaxedSpace | None = None,
 ) -> LegMatrix:
     """Raise the unplanned pairs the 1-tree rests on to their relaxed lower bounds, for
     ``job.params.bound_relaxed`` rounds (no leg is planned).
@@ -147,9 +146,9 @@ def relax_bound(
     it, :meth:`~weldpath.pipeline.solver.Solver.bound_needs`) a pair is searched only that far
     (:data:`NEED_MARGIN` beyond it), and again :data:`GROWTH` times farther while the next
     1-tree still rests on it: the search's work follows what the bound can gain, not the
-    detour (docs/lower-bound.md).
+    detour (docs/lower-bound.md). ``space``: the job's relaxed space if built already.
     """
-    space = relaxed_space(job)
+    space = space or relaxed_space(job)
     if space is None or job.params.bound_relaxed == 0:
         return legs
     t0 = time.perf_counter()
@@ -242,7 +241,7 @@ def escape_pairs(legs: LegMatrix) -> dict[int, list[int]]:
     return out
 
 
-def escape_bound(job: LegJob, legs: LegMatrix) -> LegMatrix:
+def escape_bound(job: LegJob, legs: LegMatrix, space: RelaxedSpace | None = None) -> LegMatrix:
     """Raise unplanned detour pairs to their escape bounds (no leg planned).
 
     One flood from a source joint proves, for every partner, that each leg to it is at least
@@ -250,8 +249,14 @@ def escape_bound(job: LegJob, legs: LegMatrix) -> LegMatrix:
     the sheets (:meth:`~weldpath.environment.relaxed.RelaxedSpace.escape`,
     docs/lower-bound.md). ``legs.dist`` of those pairs becomes the larger of that and its
     previous lower bound, so everything that reads unplanned entries as lower bounds stays
-    valid; the sequencer's estimates are never below it either."""
-    space = relaxed_space(job)
+    valid; the sequencer's estimates are never below it either. ``space``: the job's relaxed
+    space if built already.
+
+    The floods run here, one after the other: each remembers the cell and face tests it ran
+    in the space's memo for the next (and for the ellipse floods after it), which pays more
+    than two forked workers whose memos are lost (biw-closed at 300 welds, escape and
+    ellipse floods together: 7.0 s in this process, 8.1-8.7 s on 2 workers)."""
+    space = space or relaxed_space(job)
     if space is None or not job.params.bound_escape:
         return legs
     t0 = time.perf_counter()
@@ -264,18 +269,14 @@ def escape_bound(job: LegJob, legs: LegMatrix) -> LegMatrix:
     pts, dist = legs.points, legs.dist
     radius = job.params.escape_radius
 
-    def flood(item: tuple[int, list[int]]) -> EscapeResult:
-        src, todo = item
+    def flood(src: int, todo: list[int]) -> EscapeResult:
         s = dist[src, todo]
         cap = min(float(np.max(0.5 * (est_m[src, todo] + s))) + space.cell, radius)
         return space.escape(pts[src], stops[src], pts[todo], [stops[j] for j in todo], cap)
 
-    items = list(plan.items())
-    if len(items) > 1:  # build the clear blocks once, before the workers fork
-        space.prepare()
-    workers = job.params.workers or os.cpu_count() or 1
     raised = cells = 0
-    for (src, todo), res in zip(items, forked_map(flood, items, workers), strict=True):
+    for src, todo in plan.items():
+        res = flood(src, todo)
         cells += res.reached
         for j, b in zip(todo, res.bound, strict=True):
             if b > legs.dist[src, j] and not legs.exact[src, j]:
@@ -309,7 +310,10 @@ ELLIPSE_EST = 1.2
 
 
 def ellipse_bound(
-    job: LegJob, legs: LegMatrix, bound_needs: Callable[[LegMatrix], dict[Pair, float]]
+    job: LegJob,
+    legs: LegMatrix,
+    bound_needs: Callable[[LegMatrix], dict[Pair, float]],
+    space: RelaxedSpace | None = None,
 ) -> LegMatrix:
     """Raise the unplanned pairs the 1-tree rests on to their ellipse bounds, for
     ``job.params.bound_ellipse`` rounds (no leg is planned).
@@ -320,8 +324,9 @@ def ellipse_bound(
     pair is flooded to a little beyond its leave value (:data:`NEED_MARGIN`), :data:`GROWTH`
     times farther while the next 1-tree still rests on it, never beyond :data:`ELLIPSE_EST`
     times its estimate; with it, :data:`ELLIPSE_AHEAD` next cheapest unplanned pairs of each
-    end. A choice of work only: every value written is a proven bound."""
-    space = relaxed_space(job)
+    end. A choice of work only: every value written is a proven bound. ``space``: the job's
+    relaxed space if built already; its floods run here (see :func:`escape_bound`)."""
+    space = space or relaxed_space(job)
     rounds = job.params.bound_ellipse
     if space is None or rounds == 0 or legs.estimate is None:
         return legs
@@ -330,7 +335,6 @@ def ellipse_bound(
     est, pts, cell = legs.estimate, legs.points, space.cell
     target: dict[Pair, float] = {}
     final: set[Pair] = set()
-    workers = job.params.workers or os.cpu_count() or 1
     floods = raised = cells = done = 0
 
     def goal(pair: Pair, need: float) -> float | None:
@@ -349,12 +353,6 @@ def ellipse_bound(
             return None
         return g
 
-    def flood(item: tuple[Pair, float]) -> tuple[float, bool, int]:
-        (i, j), cap = item
-        r = space.ellipse(pts[i], stops[i], pts[j], stops[j], cap)
-        return r.bound, r.settled, r.reached
-
-    space.prepare()  # (before the workers fork: they share the clear blocks)
     for _ in range(rounds):
         needs = bound_needs(legs)
         items: list[tuple[Pair, float]] = []
@@ -380,10 +378,10 @@ def ellipse_bound(
         if not items:
             break
         done += 1
-        for (pair, cap), (b, settled, reached) in zip(
-            items, forked_map(flood, items, workers), strict=True
-        ):
+        for pair, cap in items:
             i, j = pair
+            r = space.ellipse(pts[i], stops[i], pts[j], stops[j], cap)
+            b, settled, reached = r.bound, r.settled, r.reached
             target[pair] = cap
             cells += reached
             # (no flood at all: the ends' zones meet, the pair keeps its straight line)
@@ -424,10 +422,11 @@ def tighten_bound(
     takes exactly those. Planning them raises the bound to what the legs really cost; it stays
     a bound, since a planned length is never below a lower bound.
     """
-    legs = escape_bound(job, legs)
+    space = relaxed_space(job)  # (one for all three: its clear blocks and memo are shared)
+    legs = escape_bound(job, legs, space)
     if bound_needs is not None:
-        legs = ellipse_bound(job, legs, bound_needs)
-    legs = relax_bound(job, legs, bound_pairs, bound_needs)
+        legs = ellipse_bound(job, legs, bound_needs, space)
+    legs = relax_bound(job, legs, bound_pairs, bound_needs, space)
     for k in range(job.params.bound_rounds):
         pairs = bound_pairs(legs)
         if not pairs:
