@@ -98,21 +98,25 @@ def test_next_hops_follow_shortest_paths_to_the_source() -> None:
     the region's own, and following hops reaches the source with the distance falling."""
     flags = random_flags((20, 18, 16), 0.3, 11)
     g = CoarseGraph.build(flags, np.zeros(3), 5.0, 4)
-    src = int(g.region_of(np.argwhere((flags & BLOCKED) == 0)[:1])[0])
-    dist, _ = g.distances(np.array([src]))
-    hop = g.next_hops(dist)
-    assert hop[src] == -1
-    assert (hop[~np.isfinite(dist)] == -1).all()
-    for r in np.flatnonzero(np.isfinite(dist)):
-        if r == src:
-            continue
-        p = int(hop[r])
-        row = slice(g.indptr[r], g.indptr[r + 1])
-        nbrs, w = g.indices[row], g.weights[row]
-        assert p in nbrs
-        assert w[nbrs == p][0] + dist[p] == pytest.approx(dist[r], abs=1e-9)
-        steps, v = 0, int(r)
-        while v != src:
-            assert dist[hop[v]] < dist[v]
-            v, steps = int(hop[v]), steps + 1
-            assert steps <= g.n_regions
+    free = g.region_of(np.argwhere((flags & BLOCKED) == 0))
+    src, far = int(free[0]), int(free[len(free) // 2])
+    full, _ = g.distances(np.array([src]))
+    bounded, _ = g.distances(np.array([src]), targets=np.array([far]), slack=5.0)
+    assert 0 < np.isfinite(bounded).sum() < np.isfinite(full).sum()  # (a bounded search)
+    for dist in (full, bounded):
+        hop = g.next_hops(dist)
+        assert hop[src] == -1
+        assert (hop[~np.isfinite(dist)] == -1).all()
+        for r in np.flatnonzero(np.isfinite(dist)):
+            if r == src:
+                continue
+            p = int(hop[r])
+            row = slice(g.indptr[r], g.indptr[r + 1])
+            nbrs, w = g.indices[row], g.weights[row]
+            assert p in nbrs
+            assert w[nbrs == p][0] + dist[p] == pytest.approx(dist[r], abs=1e-9)
+            steps, v = 0, int(r)
+            while v != src:
+                assert dist[hop[v]] < dist[v]
+                v, steps = int(hop[v]), steps + 1
+                assert steps <= g.n_regions

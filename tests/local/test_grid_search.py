@@ -273,9 +273,10 @@ def test_lazy_theta_takes_a_clear_straight_line_at_once() -> None:
 
 def test_a_guided_detour_through_a_far_window_is_short_and_cheap() -> None:
     """A wall across the whole grid with one window 450 mm from two welds on its two sides:
-    the unguided search floods the welds' side first; the guided one follows the coarse
-    level's next hops once its probe ends, with a path within 1 % of the unguided one (whose
-    heuristic is admissible up to the weight) and every segment clear."""
+    the unguided search floods the welds' side first; the guided one (at once: the coarse
+    level calls the leg a detour) follows the coarse level's next hops, with a path within
+    1 % of the unguided one (whose heuristic is admissible up to the weight) and every
+    segment clear."""
     from weldpath.environment import EnvironmentParams, GridParams, build_environment
     from weldpath.environment.motion import segment_acceptable_in
     from weldpath.local.grid_search import PROBE_EXPANSIONS, AnyAngleParams, plan_lazy_theta
@@ -299,7 +300,7 @@ def test_a_guided_detour_through_a_far_window_is_short_and_cheap() -> None:
     assert plain.found and guided.found
     assert plain.length > 700.0  # (through the window, not round an edge)
     assert plain.iterations > 10 * PROBE_EXPANSIONS
-    assert guided.iterations < PROBE_EXPANSIONS + 2_000
+    assert guided.iterations < 2_000
     assert guided.length <= 1.01 * plain.length
     w = guided.waypoints
     assert all(segment_acceptable_in(env, w[i], w[i + 1]) for i in range(len(w) - 1))

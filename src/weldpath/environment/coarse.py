@@ -552,21 +552,27 @@ class CoarseGraph:
     def next_hops(self, dist: np.ndarray) -> np.ndarray:
         """Each region's neighbour on a shortest coarse path to the sources of ``dist`` (as
         :meth:`distances` returns it): the first one whose edge weight plus distance is the
-        region's own distance; -1 where the region is unsettled or a source."""
-        n = self.n_regions
-        hop = np.full(n, -1, dtype=np.int64)
+        region's own distance; -1 where the region is unsettled or a source. The work follows
+        the settled regions (a bounded search settles a few thousand), not the graph."""
+        hop = np.full(self.n_regions, -1, dtype=np.int64)
         deg = np.diff(self.indptr)
-        rows = np.flatnonzero(deg > 0)
+        rows = np.flatnonzero(np.isfinite(dist) & (deg > 0))
         if len(rows) == 0:
             return hop
-        via = self.weights + dist[self.indices]
-        best = np.full(n, np.inf)
-        best[rows] = np.minimum.reduceat(via, self.indptr[rows])
-        row_of = np.repeat(np.arange(n), deg)
-        edges = np.flatnonzero(via <= best[row_of])
-        first_rows, first = np.unique(row_of[edges], return_index=True)
-        hop[first_rows] = self.indices[edges[first]]
-        hop[~(best <= dist * (1.0 + 1e-12))] = -1
+        counts = deg[rows]
+        first_of_row = np.zeros(len(rows), dtype=np.int64)
+        np.cumsum(counts[:-1], out=first_of_row[1:])
+        # the settled rows' edges, row after row
+        edge = np.repeat(self.indptr[rows] - first_of_row, counts) + np.arange(counts.sum())
+        via = self.weights[edge] + dist[self.indices[edge]]
+        best = np.minimum.reduceat(via, first_of_row)
+        row = np.repeat(np.arange(len(rows)), counts)
+        hits = np.flatnonzero(via <= best[row])
+        lead = np.ones(len(hits), dtype=bool)  # (the first hit of each row)
+        lead[1:] = row[hits[1:]] != row[hits[:-1]]
+        hits = hits[lead]
+        ok = best[row[hits]] <= dist[rows[row[hits]]] * (1.0 + 1e-12)
+        hop[rows[row[hits[ok]]]] = self.indices[edge[hits[ok]]]
         return hop
 
     def nearest(

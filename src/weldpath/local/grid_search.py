@@ -164,6 +164,12 @@ class AnyAngleParams:
 #: Expansions of the plain search tried before a guided one (:func:`plan_grid`, ``guided``).
 PROBE_EXPANSIONS = 20_000
 
+#: A leg whose coarse distance exceeds this multiple of the straight line (plus two blocks)
+#: is a detour round a sheet: it is searched guided at once, without the probe, which would
+#: spend its whole budget behind the sheet (biw-closed at 300 welds: planner time 9.9 s ->
+#: 7.0 s, the same route and bound).
+DETOUR_RATIO = 1.3
+
 #: The ``guide`` argument of the kernel when the search is not guided (never read).
 _NO_GUIDE = CoarseGuide(
     np.zeros((1, 1, 1), dtype=np.uint8),
@@ -188,6 +194,31 @@ class GridSearchResult:
     los_tests: int
 
 
+def coarse_guide(
+    coarse: CoarseGraph, s: np.ndarray, t: np.ndarray, cell: float
+) -> tuple[CoarseGuide, float]:
+    """The guide of a search from cell ``s`` to cell ``t`` (both traversable and joined):
+    a coarse Dijkstra from the goal's region that stops a little past the start's, and the
+    coarse distance of the start's region to the goal (mm; the farthest it reached if that
+    region was not settled)."""
+    rs, rt = (int(r) for r in coarse.region_of(np.stack([s, t])))
+    gdist, floor = coarse.distances(
+        np.array([rt]), targets=np.array([rs]), slack=2.0 * coarse.block * cell
+    )
+    guide = CoarseGuide(
+        coarse.labels,
+        coarse.offsets,
+        coarse.block,
+        gdist,
+        floor,
+        coarse.next_hops(gdist),
+        float(cell),
+        (coarse.centroids - coarse.origin) / coarse.cell,
+    )
+    d = float(gdist[rs])
+    return guide, d if math.isfinite(d) else floor
+
+
 def search_grid(
     flags: np.ndarray,
     origin: np.ndarray,
@@ -200,6 +231,7 @@ def search_grid(
     max_expansions: int = 0,
     weight: float = 1.0,
     coarse: CoarseGraph | None = None,
+    guide: CoarseGuide | None = None,
 ) -> GridSearchResult:
     """Search a bare labelled grid (``flags`` (nx, ny, nz) uint8 as in ``labelling``) between
     two cell indices. ``mode`` is ASTAR6, ASTAR26 or LAZY_THETA; ``weight`` > 1 inflates the
@@ -210,7 +242,8 @@ def search_grid(
     ends lie in unconnected regions is NO_PATH without a search, and the search is guided by
     the coarse distance to the goal (found by a coarse Dijkstra from the goal that stops a
     little past the start's region): the cost of a leg then follows the corridor it takes,
-    not the volume of free space nearer the goal as the crow flies.
+    not the volume of free space nearer the goal as the crow flies. ``guide``: that guide,
+    if :func:`coarse_guide` made it already for these ends.
     """
     if mode not in MODE_NAMES:
         raise ParameterError(f"unknown search mode {mode}")
@@ -222,24 +255,13 @@ def search_grid(
     for idx, bad in ((s, PathStatus.INVALID_START), (t, PathStatus.INVALID_GOAL)):
         if not cell_traversable(flags, int(idx[0]), int(idx[1]), int(idx[2])):
             return GridSearchResult(bad, np.empty((0, 3), dtype=np.int64), 0, 0)
-    guide = _NO_GUIDE
     if coarse is not None:
         if not coarse.joins(s, t):
             return GridSearchResult(PathStatus.NO_PATH, np.empty((0, 3), dtype=np.int64), 0, 0)
-        rs, rt = (int(r) for r in coarse.region_of(np.stack([s, t])))
-        gdist, floor = coarse.distances(
-            np.array([rt]), targets=np.array([rs]), slack=2.0 * coarse.block * cell
-        )
-        guide = CoarseGuide(
-            coarse.labels,
-            coarse.offsets,
-            coarse.block,
-            gdist,
-            floor,
-            coarse.next_hops(gdist),
-            float(cell),
-            (coarse.centroids - coarse.origin) / coarse.cell,
-        )
+        if guide is None:
+            guide, _ = coarse_guide(coarse, s, t, cell)
+    else:
+        guide = _NO_GUIDE
     by, bz, slots = slot_dims(flags.shape)
     ws = workspace(slots)
     motion = GridMotion(
@@ -350,9 +372,10 @@ def _search(
     guided: bool,
 ) -> GridSearchResult:
     """The grid search of :func:`plan_grid`. ``guided`` (with a coarse level): NO_PATH at once
-    between unconnected regions; else a plain search with a budget of
+    between unconnected regions; the search guided by the coarse level at once for a leg the
+    coarse level calls a detour (:data:`DETOUR_RATIO`); else a plain search with a budget of
     :data:`PROBE_EXPANSIONS`, which settles local legs exactly as an unguided search does, and
-    only if that runs out the search guided by the coarse level, for the long detours."""
+    only if that runs out the guided search."""
     grid, coarse = env.grid, env.coarse
     run = functools.partial(
         search_grid,
@@ -370,11 +393,17 @@ def _search(
         return run(max_expansions)
     if not coarse.joins(ia, ib):
         return GridSearchResult(PathStatus.NO_PATH, np.empty((0, 3), dtype=np.int64), 0, 0)
+    if not (traversable_index(grid, ia) and traversable_index(grid, ib)):
+        return run(max_expansions)  # (the search says which end is invalid)
+    guide, ahead = coarse_guide(coarse, ia, ib, grid.cell)
+    straight = float(np.linalg.norm(ia - ib)) * grid.cell
+    if ahead > DETOUR_RATIO * straight + 2.0 * coarse.block * grid.cell:
+        return run(max_expansions, coarse=coarse, guide=guide)  # a detour: no probe
     probe = PROBE_EXPANSIONS if max_expansions == 0 else min(PROBE_EXPANSIONS, max_expansions)
     res = run(probe)
     if res.status is not PathStatus.STOPPED or probe == max_expansions:
         return res
-    guided_res = run(max_expansions, coarse=coarse)
+    guided_res = run(max_expansions, coarse=coarse, guide=guide)
     return GridSearchResult(
         guided_res.status,
         guided_res.cells,
