@@ -187,7 +187,7 @@ def lower_bound(
     """A lower bound on the optimal length of ``problem``.
 
     ``method``: ``"auto"`` (exact DP up to 12 nodes, else 1-tree), ``"exact"`` or ``"1-tree"``.
-    ``iterations`` of subgradient ascent default to ``clamp(3e8 / n², 200, 1000)`` (each is a
+    ``iterations`` of subgradient ascent default to ``clamp(3e8 / n², 200, 3000)`` (each is a
     dense O(n²) Prim); ``t1_factor`` = 0.1 was the best of 0.01-3 on eil51, st70 and random
     n = 200-2000 (within 0.01 % of the converged bound). The value is lowered by a relative
     1e-10 so floating-point rounding cannot lift it above the optimum.
@@ -201,7 +201,7 @@ def lower_bound(
         return LowerBound(res.length, "held-karp-dp", True, 1)
     d, special, offset, penalty = closed_bound_matrix(problem)
     m = d.shape[0]
-    iters = iterations if iterations is not None else int(min(max(3e8 / m**2, 200), 1000))
+    iters = iterations if iterations is not None else int(min(max(3e8 / m**2, 200), 3000))
     edges = np.empty((m, 2), dtype=np.int64)
     pi = np.zeros(m)
     value, used, hit_tour = ascent(d, special, iters, t1_factor, edges, pi)
