@@ -43,10 +43,8 @@ class LegParams:
         order is then fully planned, so one more round always settles.
     bound_rounds
         Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
-        the 1-tree lower bound rests on before it is reported (default 3; 0 = report the bound
-        on straight lines as it is). See :func:`weldpath.legs.lazy.tighten_bound`. 3, not 2,
-        since detour legs got cheap (the guided search's next hops): on biw-closed at 300
-        welds 9.27 % -> 8.81 % for 2.3 s.
+        the 1-tree lower bound rests on before it is reported (default 2; 0 = report the bound
+        on straight lines as it is). See :func:`weldpath.legs.lazy.tighten_bound`.
     bound_tour
         The bound rounds also plan the unplanned legs of the best order found on the matrix
         of lower bounds, not only those of the 1-tree (default True;
@@ -96,7 +94,7 @@ class LegParams:
     all_pairs_below: int = 60
     max_rounds: int = 100
     explore_rounds: int = 6
-    bound_rounds: int = 3
+    bound_rounds: int = 2
     bound_tour: bool = True
     bound_relaxed: int = 0
     bound_escape: bool = True
