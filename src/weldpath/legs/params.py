@@ -44,7 +44,9 @@ class LegParams:
     bound_rounds
         Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
         the 1-tree lower bound rests on before it is reported (default 2; 0 = report the bound
-        on straight lines as it is). See :func:`weldpath.legs.lazy.tighten_bound`.
+        on straight lines as it is). See :func:`weldpath.legs.lazy.tighten_bound`. On
+        biw-closed at 300 welds 3 rounds give 8.8 % instead of 9.3 % for about 3 s more
+        (``weldpath plan`` 31.7-32.4 s against 28.8-29.7 s, back to back).
     bound_tour
         The bound rounds also plan the unplanned legs of the best order found on the matrix
         of lower bounds, not only those of the 1-tree (default True;
