@@ -116,7 +116,8 @@ class CoarseGuide(NamedTuple):
     floor: float  #: the distance of regions the bounded coarse search did not settle
     hop: np.ndarray  #: each region's next region towards the goal (-1: none, or the goal's)
     cell: float  #: cell size, mm
-    centroids: np.ndarray  #: (R, 3) region centroids, in cells (grid index space)
+    origin: np.ndarray  #: (3,) centre of cell (0, 0, 0), mm
+    centroids: np.ndarray  #: (R, 3) region centroids, mm
 
 
 class Query(NamedTuple):
@@ -456,9 +457,11 @@ def _guided(h: float, i: int, j: int, k: int, guide: CoarseGuide) -> float:
     p = guide.hop[r]
     if p < 0:
         return max(h, d)
-    c = guide.centroids
-    x, y, z = i - c[p, 0], j - c[p, 1], k - c[p, 2]
-    return max(h, guide.cell * math.sqrt(x * x + y * y + z * z) + guide.dist[p])
+    c, o, cell = guide.centroids, guide.origin, guide.cell
+    x = o[0] + i * cell - c[p, 0]
+    y = o[1] + j * cell - c[p, 1]
+    z = o[2] + k * cell - c[p, 2]
+    return max(h, math.sqrt(x * x + y * y + z * z) + guide.dist[p])
 
 
 @_hot

@@ -179,6 +179,7 @@ _NO_GUIDE = CoarseGuide(
     0.0,
     np.full(1, -1, dtype=np.int64),
     1.0,
+    np.zeros(3),
     np.zeros((1, 3)),
 )
 
@@ -213,7 +214,8 @@ def coarse_guide(
         floor,
         coarse.next_hops(gdist),
         float(cell),
-        (coarse.centroids - coarse.origin) / coarse.cell,
+        coarse.origin,
+        coarse.centroids,
     )
     d = float(gdist[rs])
     return guide, d if math.isfinite(d) else floor
