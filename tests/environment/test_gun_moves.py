@@ -137,3 +137,69 @@ def test_the_previous_welds_approach_is_preferred_among_the_clear_ones() -> None
         assert check_tcp_path(scene, path, np.zeros((1, 3)), params).ok
         chosen.append(near.direction)
     assert not np.allclose(chosen[0], chosen[1])
+
+
+def _exhaustive_choice(scene, pose, params, prefer=None):  # type: ignore[no-untyped-def]
+    """The approach choice with every candidate checked to the end (no candidate given up):
+    the direction, score and verdict :func:`approach_move` must reproduce."""
+    import math
+
+    from weldpath.environment.gun_moves import _row
+
+    weld, z = pose[:3, 3], pose[:3, 2]
+    cands = []
+    for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False):
+        v = params.approach * (pose[:3, :3] @ np.array([math.cos(a), math.sin(a), 0.0]))
+        cands.append((v - BACKOFF * z) / np.linalg.norm(v - BACKOFF * z))
+    cands.append(-z)
+    best = None
+    for k, d in enumerate(cands):
+        pre = pose.copy()
+        step = params.approach if k == len(cands) - 1 else math.hypot(params.approach, BACKOFF)
+        pre[:3, 3] = weld + step * d
+        res = check_tcp_path(scene, [_row(pose), _row(pre)], weld[None], params)
+        ok = res.ok and check_tcp_path(scene, [_row(pre), _row(pre)], np.empty((0, 3)), params).ok
+        score = res.min_slack
+        if prefer is not None and ok:
+            turn = math.degrees(math.acos(max(-1.0, min(1.0, float(d @ prefer)))))
+            score = min(res.min_slack, params.margin_cap) - params.turn_weight * turn
+        if best is None or (ok, score) > best[:2]:
+            best = (ok, score, d)
+    assert best is not None
+    return best
+
+
+@pytest.mark.parametrize("turn_weight", [0.02, 1.0])
+@pytest.mark.parametrize("depth", [60.0, 400.0])
+def test_approach_candidates_given_up_early_change_nothing(
+    turn_weight: float, depth: float
+) -> None:
+    """A candidate is given up at the first sample that rules it out: the choice is the one
+    made with every candidate checked to the end, with and without a preferred direction."""
+    scene = scene_of(flange_scene(30.0, 50.0, length=150.0, depth=depth))
+    params = GunAccessParams(approach=60.0, turn_weight=turn_weight)
+    acc = gun_access(scene, ["w"], np.zeros((1, 3)), np.array([[0, 0, 1.0]]), params)[0]
+    assert acc.pose is not None
+    for prefer in (None, np.array([0.0, 1.0, 0.0]), np.array([0.6, -0.8, 0.0])):
+        ok, score, d = _exhaustive_choice(scene, acc.pose, params, prefer)
+        move = approach_move(scene, acc.pose, params, prefer=prefer)
+        assert (move.direction is not None) == ok
+        if ok:
+            assert move.direction is not None and move.check is not None and move.check.ok
+            np.testing.assert_array_equal(move.direction, d)
+        if prefer is None:  # (with one, the score is not the slack)
+            assert move.slack == score
+
+
+def test_first_fault_gives_the_same_verdict_and_first_fault() -> None:
+    """``first_fault`` stops at the first fault: the same ``ok`` and the same first fault as
+    the whole check, on paths that are clear and paths that cross the sheet."""
+    params = GunAccessParams(approach=200.0)
+    weld = np.array([[100.0, 0.0, 0.0]])
+    for x0 in (20.0, 200.0):
+        for path in ([row(0.9), row(-0.9)], [row(5.0), row(-3.0), row(4.0)], [row(3.0)] * 2):
+            whole = check_tcp_path(sheet_scene(x0), path, weld, params)
+            quick = check_tcp_path(sheet_scene(x0), path, weld, params, first_fault=True)
+            assert quick.ok == whole.ok
+            assert quick.faults == whole.faults[:1]
+            assert quick.evaluations <= whole.evaluations

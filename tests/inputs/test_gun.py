@@ -218,3 +218,19 @@ def test_cli_gun_json_and_errors(tmp_path: Path) -> None:
     (tmp_path / "file").write_text("")
     r = run_cli("gun", "c-gun", "--out", tmp_path / "file")
     assert r.returncode == 2 and "existing file" in r.stderr
+
+
+def test_matrix_of_quaternion_is_scipys_bit_for_bit() -> None:
+    """The closed form gives scipy's rotation matrix to the last bit (the plans depend on it),
+    normalising any non-zero quaternion."""
+    from scipy.spatial.transform import Rotation
+
+    from weldpath.inputs.gun.model import matrix_of_quaternion
+
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        q = rng.normal(size=4) * rng.uniform(0.01, 100.0)
+        w, x, y, z = q
+        np.testing.assert_array_equal(
+            matrix_of_quaternion(q), Rotation.from_quat([x, y, z, w]).as_matrix()
+        )

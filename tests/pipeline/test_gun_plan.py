@@ -268,13 +268,15 @@ def test_a_leg_the_slerp_does_not_clear_is_repaired(
     real = moves.check_tcp_path
     refused: list[int] = []
 
-    def first_path_refused(scene_: object, path: object, welds: object, params: object) -> object:
+    def first_path_refused(
+        scene_: object, path: object, welds: object, params: object, **kw: bool
+    ) -> object:
         rows = np.asarray(path)
         if len(rows) == 4 and not refused:  # the first leg as planned: weld, pre, pre, weld
             refused.append(1)
-            res = real(scene_, rows, welds, params)  # type: ignore[arg-type]
+            res = real(scene_, rows, welds, params, **kw)  # type: ignore[arg-type]
             return dataclasses.replace(res, ok=False)
-        return real(scene_, rows, welds, params)  # type: ignore[arg-type]
+        return real(scene_, rows, welds, params, **kw)  # type: ignore[arg-type]
 
     monkeypatch.setattr(moves, "check_tcp_path", first_path_refused)
     params = PlanParams(legs=quick_legs(), gun=GunParams("c-gun"), skip_unreachable=True)
@@ -317,9 +319,11 @@ def test_a_leg_no_orientation_profile_clears_is_repaired_by_a_retreat(
     real = moves.check_tcp_path
     first: list[np.ndarray] = []
 
-    def planned_path_refused(scene_: object, path: object, welds: object, params: object) -> object:
+    def planned_path_refused(
+        scene_: object, path: object, welds: object, params: object, **kw: bool
+    ) -> object:
         rows = np.asarray(path)
-        res = real(scene_, rows, welds, params)  # type: ignore[arg-type]
+        res = real(scene_, rows, welds, params, **kw)  # type: ignore[arg-type]
         if len(rows) < 4:  # (approach moves: weld pose and pre-position)
             return res
         ends = np.stack([rows[1, :3], rows[-2, :3]])
@@ -360,9 +364,11 @@ def _plan_with_the_first_leg_refused(
     refused: list[int] = []
     first: list[np.ndarray] = []
 
-    def first_path_refused(scene_: object, path: object, welds: object, params: object) -> object:
+    def first_path_refused(
+        scene_: object, path: object, welds: object, params: object, **kw: bool
+    ) -> object:
         rows = np.asarray(path)
-        res = real(scene_, rows, welds, params)  # type: ignore[arg-type]
+        res = real(scene_, rows, welds, params, **kw)  # type: ignore[arg-type]
         if len(rows) >= 4 and not refused:  # the first leg as planned
             refused.append(1)
             first.append(rows[0, :3].copy())
@@ -469,9 +475,9 @@ def _plan_with_pairs_refused(
     def weld(point: np.ndarray) -> str:
         return next((j for j, q in at.items() if np.allclose(point, q)), "")
 
-    def refused(scene_: object, path: object, welds: object, params: object) -> object:
+    def refused(scene_: object, path: object, welds: object, params: object, **kw: bool) -> object:
         rows = np.asarray(path)
-        res = real(scene_, rows, welds, params)  # type: ignore[arg-type]
+        res = real(scene_, rows, welds, params, **kw)  # type: ignore[arg-type]
         a, b = weld(rows[0, :3]), weld(rows[-1, :3])
         if a and b and refuse(a, b):  # (a leg: weld pose to weld pose)
             return dataclasses.replace(res, ok=False)

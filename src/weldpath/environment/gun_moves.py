@@ -166,10 +166,30 @@ def check_tcp_path(
     path: np.ndarray | Sequence[Sequence[float]] | Sequence[np.ndarray],
     welds: np.ndarray,
     params: GunAccessParams,
+    first_fault: bool = False,
 ) -> PathCheck:
     """Prove the open gun clear along ``path`` (rows ``[x, y, z, qw, qx, qy, qz]``), under the
     rule of the module docstring; ``welds`` (k, 3) are the weld points whose neighbourhood
-    has the contact rule."""
+    has the contact rule. With ``first_fault`` the check stops at the first fault (for
+    callers that need only ``ok``: its ``min_slack`` then covers the samples seen)."""
+    check = _check_path(scene, path, welds, params, first_fault=first_fault)
+    assert check is not None
+    return check
+
+
+def _check_path(
+    scene: GunScene,
+    path: np.ndarray | Sequence[Sequence[float]] | Sequence[np.ndarray],
+    welds: np.ndarray,
+    params: GunAccessParams,
+    first_fault: bool = False,
+    abandon_at: float | None = None,
+    memo: dict[bytes, tuple[float, float, str, str]] | None = None,
+) -> PathCheck | None:
+    """:func:`check_tcp_path`; ``None`` as soon as a sample's slack is at most
+    ``abandon_at`` (a candidate that can no longer win, :func:`approach_move`). ``memo``
+    keeps the slacks of rows already evaluated under the same ``welds`` (the weld pose every
+    approach candidate starts from)."""
     rows = np.asarray(path, dtype=np.float64)
     ev = _Evaluator(scene, np.asarray(welds, dtype=np.float64).reshape(-1, 3), params)
     faults: list[PathFault] = []
@@ -181,16 +201,19 @@ def check_tcp_path(
         turn = turn_angle(a[3:7] / np.linalg.norm(a[3:7]), b[3:7] / np.linalg.norm(b[3:7]))
         n = max(1, math.ceil(length / MAX_STEP), math.ceil(math.degrees(turn) / MAX_TURN))
         ss = np.linspace(0.0, 1.0, n + 1)
-        values = [ev.slack(interpolate(a, b, s)) for s in ss]
-        fault = next(
-            (
-                PathFault(seg, float(s), v[0] + v[1], v[1], v[2], v[3])
-                for s, v in zip(ss, values)
-                if v[0] < 0
-            ),
-            None,
-        )
-        min_slack = min(min_slack, *(v[0] for v in values))
+        values = []
+        fault: PathFault | None = None
+        for s in ss:
+            row = interpolate(a, b, s)
+            v = ev.slack(row) if memo is None else _memo_slack(ev, memo, row)
+            values.append(v)
+            min_slack = min(min_slack, v[0])
+            if abandon_at is not None and v[0] <= abandon_at:
+                return None
+            if v[0] < 0 and fault is None:
+                fault = PathFault(seg, float(s), v[0] + v[1], v[1], v[2], v[3])
+                if first_fault:
+                    return PathCheck(False, (fault,), ev.count, min_slack)
         if fault is None:
             # conservative advancement between the samples (both keep their need: slack >= 0)
             disp = (length + r * turn) / n
@@ -200,7 +223,21 @@ def check_tcp_path(
                     break
         if fault is not None:
             faults.append(fault)
+            if first_fault:
+                break
     return PathCheck(not faults, tuple(faults), ev.count, min_slack)
+
+
+def _memo_slack(
+    ev: _Evaluator, memo: dict[bytes, tuple[float, float, str, str]], row: np.ndarray
+) -> tuple[float, float, str, str]:
+    key = row.tobytes()
+    v = memo.get(key)
+    if v is None:
+        v = memo[key] = ev.slack(row)
+    else:
+        ev.count += 1  # (an evaluation asked for, answered from the memo)
+    return v
 
 
 class SlackOf(Protocol):
@@ -314,11 +351,31 @@ def approach_move(
     best: ApproachChoice | None = None
     best_score = -math.inf
     start = _row(pose)
+    memo: dict[bytes, tuple[float, float, str, str]] = {}  # (every candidate starts at ``start``)
     for k, d in enumerate(cands):
         pre = pose.copy()
         step = params.approach if k == len(cands) - 1 else math.hypot(params.approach, backoff)
         pre[:3, 3] = weld + step * d
-        res = check_tcp_path(scene, [start, _row(pre)], weld[None], params)
+        turn = 0.0
+        if prefer is not None:
+            turn = math.degrees(math.acos(max(-1.0, min(1.0, float(d @ prefer)))))
+        # Once a clear candidate is kept, one can win only with a larger score, and a score is
+        # at most the smallest slack seen (capped, less the turn with ``prefer``): a candidate
+        # stops at the first sample that rules it out. The winner is the same as when every
+        # candidate is checked to the end, and its check is complete.
+        abandon_at: float | None = None
+        if best is not None and best.direction is not None:
+            if prefer is not None:
+                if params.margin_cap - params.turn_weight * turn <= best_score:
+                    continue
+                abandon_at = best_score + params.turn_weight * turn
+            else:
+                abandon_at = best_score
+        res = _check_path(
+            scene, [start, _row(pre)], weld[None], params, abandon_at=abandon_at, memo=memo
+        )
+        if res is None:
+            continue
         if res.ok:  # the legs start at the pre-position: nothing may touch there
             free = check_tcp_path(scene, [_row(pre), _row(pre)], np.empty((0, 3)), params)
             if not free.ok:
@@ -330,7 +387,6 @@ def approach_move(
         )
         score = res.min_slack
         if prefer is not None and res.ok:
-            turn = math.degrees(math.acos(max(-1.0, min(1.0, float(d @ prefer)))))
             score = min(res.min_slack, params.margin_cap) - params.turn_weight * turn
         if best is None or (res.ok, score) > (best.direction is not None, best_score):
             best, best_score = choice, score

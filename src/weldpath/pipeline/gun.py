@@ -323,7 +323,7 @@ def _retreat(
                 continue  # (the path as planned: it failed)
             wp = _with_profile(path, profile)
             rows = _leg_rows(stage, leg.from_id, leg.to_id, wp, profile)
-            if check_tcp_path(stage.scene, rows, welds, stage.params).ok:
+            if check_tcp_path(stage.scene, rows, welds, stage.params, first_fault=True).ok:
                 return wp, rows
     return None
 
@@ -368,7 +368,7 @@ def _pose_repair(
     if found.path is None:
         return None, found
     new = np.vstack([rows[:head], found.path, rows[tail:]])
-    if not check_tcp_path(stage.scene, new, welds, stage.params).ok:
+    if not check_tcp_path(stage.scene, new, welds, stage.params, first_fault=True).ok:
         log.warning("the pose-space repair's path is not proven by the check's test: refused")
         return None, found
     return (found.path[:, :3].copy(), new), found

@@ -15,6 +15,7 @@ The gun placed at a TCP pose ``T`` (part frame, 4x4) is ``T @ inverse(tcp)`` app
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,11 +33,21 @@ def quaternion_of_matrix(rotation: np.ndarray) -> np.ndarray:
 
 
 def matrix_of_quaternion(q: np.ndarray) -> np.ndarray:
-    """3x3 rotation of a quaternion (w, x, y, z), normalised first."""
-    from scipy.spatial.transform import Rotation
-
-    w, x, y, z = np.asarray(q, dtype=np.float64)
-    return np.asarray(Rotation.from_quat([x, y, z, w]).as_matrix())
+    """3x3 rotation of a quaternion (w, x, y, z), normalised first: scipy's closed form,
+    term for term (the same bits; a path check converts a pose per sample, and a
+    ``Rotation`` costs 60 us to make)."""
+    w, x, y, z = (float(v) for v in np.asarray(q, dtype=np.float64))
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array(
+        [
+            [x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+            [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+            [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2],
+        ]
+    )
 
 
 @dataclass(frozen=True)
