@@ -13,6 +13,7 @@ from tests.environment.test_gun_access import flange_scene, rect, scene_of, tria
 
 from weldpath.environment.gun_access import (
     GunAccessParams,
+    GunScene,
     gun_access,
     prepare_gun_scene,
 )
@@ -139,7 +140,9 @@ def test_the_previous_welds_approach_is_preferred_among_the_clear_ones() -> None
     assert not np.allclose(chosen[0], chosen[1])
 
 
-def _exhaustive_choice(scene, pose, params, prefer=None):  # type: ignore[no-untyped-def]
+def _exhaustive_choice(
+    scene: GunScene, pose: np.ndarray, params: GunAccessParams, prefer: np.ndarray | None = None
+) -> tuple[bool, float, np.ndarray]:
     """The approach choice with every candidate checked to the end (no candidate given up):
     the direction, score and verdict :func:`approach_move` must reproduce."""
     import math
@@ -152,7 +155,7 @@ def _exhaustive_choice(scene, pose, params, prefer=None):  # type: ignore[no-unt
         v = params.approach * (pose[:3, :3] @ np.array([math.cos(a), math.sin(a), 0.0]))
         cands.append((v - BACKOFF * z) / np.linalg.norm(v - BACKOFF * z))
     cands.append(-z)
-    best = None
+    best: tuple[bool, float, np.ndarray] | None = None
     for k, d in enumerate(cands):
         pre = pose.copy()
         step = params.approach if k == len(cands) - 1 else math.hypot(params.approach, BACKOFF)
