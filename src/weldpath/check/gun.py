@@ -193,7 +193,7 @@ def _legs(plan: Plan, scene: Any, params: Any, report: CheckReport) -> None:
         if fault is not None:
             report.fail("gun", fault, leg=k)
             continue
-        res = check_tcp_path(scene, rows, welds, params)
+        res = check_tcp_path(scene, rows, welds, params, first_fault=True)
         if not res.ok:
             f = res.faults[0]
             report.fail(

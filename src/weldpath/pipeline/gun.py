@@ -433,7 +433,7 @@ def _gun_leg(
     from weldpath.environment.gun_moves import check_tcp_path
 
     rows = _leg_rows(stage, leg.from_id, leg.to_id, leg.waypoints)
-    res = check_tcp_path(stage.scene, rows, welds, stage.params)
+    res = check_tcp_path(stage.scene, rows, welds, stage.params, first_fault=True)
     fixed = None if res.ok or env is None else _retreat(stage, env, leg, welds)
     how = "gun-repair"
     if not res.ok and fixed is None and env is not None:
