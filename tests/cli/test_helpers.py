@@ -54,3 +54,31 @@ def test_nothing_is_left_behind(tmp_path: Path, caplog: pytest.LogCaptureFixture
     assert root.handlers == handlers and root.level == level and os.getcwd() == cwd
     assert "WP_T" not in os.environ
     assert logging.getLogger("weldpath").handlers == []
+
+
+def test_the_parser_is_built_once_and_runs_leave_it_as_it_was(tmp_path: Path) -> None:
+    """``main`` builds its parser once per process; a run leaves every default as it was (a
+    list default handed to one run and grown there would leak into the next)."""
+    import argparse
+
+    from weldpath.cli import main as cli_main
+
+    parser = cli_main._parser()
+    assert cli_main._parser() is parser
+
+    def defaults(p: argparse.ArgumentParser) -> list[tuple[str, str]]:
+        out = []
+        for action in p._actions:
+            out.append((action.dest, repr(action.default)))
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    out += [(f"{name}.{d}", v) for d, v in defaults(sub)]
+        return out
+
+    before = defaults(parser)
+    out = tmp_path / "out"
+    assert run_cli("demo", "--out", out, "--no-figures", "--set", "seed=1").returncode == 0
+    assert run_cli("plan", "--joints", "missing.csv", "--out", tmp_path / "o2").returncode == 2
+    assert run_cli("check", out / "plan.json").returncode == 0
+    assert defaults(parser) == before
+    assert cli_main._parser() is parser

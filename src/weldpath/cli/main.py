@@ -22,6 +22,7 @@ if __name__ == "__main__":  # python -m weldpath.cli.main: covers the imports be
 
 import argparse
 import contextlib
+import functools
 import importlib
 import logging
 import os
@@ -76,13 +77,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@functools.cache
+def _parser() -> argparse.ArgumentParser:
+    """The parser, built once per process: building it (600 arguments, their help strings
+    looked up in gettext's catalogues) costs about 8 ms, more than a failing command's run,
+    and ``main`` is called many times in one process by tests and callers of the library.
+    Parsing leaves the parser as it was."""
+    return build_parser()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; returns the exit code. Ctrl-C at any moment: one line on stderr and
     exit 130 (:func:`_interruptible`)."""
     with _interruptible() as interrupted:
         try:
             with _exit_on_sigint():  # some libraries swallow KeyboardInterrupt on import
-                parser = build_parser()
+                parser = _parser()
             try:
                 args = parser.parse_args(argv)
             except SystemExit as exc:  # --help, --version, or a usage error (exit 2)
