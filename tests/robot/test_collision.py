@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -333,3 +334,29 @@ def test_pair_gaps_bound_the_pair_distances(post_scene: ArmScene) -> None:
     near = exact.self_distance < 30.0
     np.testing.assert_allclose(d.self_distance[near], exact.self_distance[near], atol=1e-9)
     assert (d.self_distance[~near] == 30.0).all()
+
+
+def test_link_geometry_is_kept_until_a_file_changes(tmp_path: Path) -> None:
+    """A scene built again from the same URDF reuses the links' geometry (read and cut into
+    convex pieces once); a collision mesh rewritten on disk gives the new geometry."""
+    import os
+
+    from weldpath.inputs.robot import load_urdf, write_robot
+
+    files = write_robot("kr210", tmp_path / "kr210")
+    urdf = next(f for f in files if f.suffix == ".urdf")
+    box = np.zeros((0, 3, 3))
+    first = ArmScene.build(load_urdf(urdf), np.eye(4), box)
+    again = ArmScene.build(load_urdf(urdf), np.eye(4), box)
+    assert all(a is b for a, b in zip(first.geometry, again.geometry))
+    mesh = next(f for f in files if f.name == "link_2.stl")
+    m = trimesh.load_mesh(mesh)
+    m.apply_scale(1.5)
+    m.export(mesh)
+    os.utime(mesh, ns=(mesh.stat().st_atime_ns, mesh.stat().st_mtime_ns + 10**9))
+    changed = ArmScene.build(load_urdf(urdf), np.eye(4), box)
+    k = changed.bodies.index("link_2")
+    assert changed.geometry[k] is not first.geometry[k]
+    assert np.ptp(changed.vertices[k], axis=0).max() == pytest.approx(
+        1.5 * np.ptp(first.vertices[k], axis=0).max()
+    )

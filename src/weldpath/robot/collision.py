@@ -365,6 +365,51 @@ def _convex(coal: Any, vertices: np.ndarray) -> Any:
     return coal.Convex.convexHull(pts, False, "")
 
 
+def _link_geometry(
+    coal: Any, model: RobotModel, meshes: dict[str, Any]
+) -> tuple[list[tuple[Any, ...]], list[np.ndarray], list[str]]:
+    """Per body of the chain (base link, six links): its coal convex pieces, their vertices,
+    and the links without collision geometry."""
+    geometry: list[tuple[Any, ...]] = []
+    verts: list[np.ndarray] = []
+    missing = []
+    for name in (model.base_link, *model.links):
+        m = meshes.get(name)
+        pieces = convex_pieces(m) if m is not None else []
+        if not pieces:
+            missing.append(name)
+        geometry.append(tuple(_convex(coal, v) for v in pieces))
+        verts.append(np.concatenate(pieces) if pieces else np.zeros((0, 3)))
+    return geometry, verts, missing
+
+
+#: The links' geometry read from URDFs, by :func:`weldpath.inputs.robot.collision_key` (the
+#: files and their stamps): a placement search builds a scene per base it tries, and the check
+#: builds its own, each from the same files. A few robots at a time.
+_LINKS: dict[tuple[Any, ...], tuple[list[tuple[Any, ...]], list[np.ndarray], list[str]]] = {}
+_LINKS_KEPT = 4
+
+
+def _urdf_link_geometry(
+    model: RobotModel,
+) -> tuple[list[tuple[Any, ...]], list[np.ndarray], list[str]]:
+    """:func:`_link_geometry` of the URDF's collision meshes, kept while its files are
+    unchanged (the coal shapes are only read by queries; the vertex arrays are read-only)."""
+    from weldpath.inputs.robot import collision_key, collision_meshes
+
+    key = collision_key(model)
+    kept = _LINKS.get(key)
+    if kept is None:
+        kept = _link_geometry(require_coal(), model, collision_meshes(model))
+        for v in kept[1]:
+            v.setflags(write=False)
+        if len(_LINKS) >= _LINKS_KEPT:
+            _LINKS.pop(next(iter(_LINKS)))
+        _LINKS[key] = kept
+    geometry, verts, missing = kept
+    return list(geometry), list(verts), list(missing)
+
+
 @dataclass(eq=False)
 class ArmScene:
     """The arm's bodies against one workpiece (module docstring); build with :meth:`build`.
@@ -428,22 +473,12 @@ class ArmScene:
         p = params or ArmCollisionParams()
         collider = _as_collider(workpiece)
         if meshes is None:
-            from weldpath.inputs.robot import collision_meshes
-
-            meshes = collision_meshes(model)
+            geometry, verts, missing = _urdf_link_geometry(model)
+        else:
+            geometry, verts, missing = _link_geometry(coal, model, meshes)
         names = [model.base_link, *model.links]
         chain = [-1, *range(N_AXES)]
         mounts = [np.eye(4) for _ in names]
-        geometry: list[tuple[Any, ...]] = []
-        verts: list[np.ndarray] = []
-        missing = []
-        for name in names:
-            m = meshes.get(name)
-            pieces = convex_pieces(m) if m is not None else []
-            if not pieces:
-                missing.append(name)
-            geometry.append(tuple(_convex(coal, v) for v in pieces))
-            verts.append(np.concatenate(pieces) if pieces else np.zeros((0, 3)))
         if missing:
             log.warning(
                 "robot %s: no collision geometry for %s: not checked for collisions",

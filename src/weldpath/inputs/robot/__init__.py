@@ -12,7 +12,13 @@ from pathlib import Path
 
 from weldpath.errors import InputError, ParameterError
 from weldpath.inputs.robot.model import N_AXES, RobotModel
-from weldpath.inputs.robot.urdf import DEFAULT_FLANGE, LIMITS_FILE, collision_meshes, load_urdf
+from weldpath.inputs.robot.urdf import (
+    DEFAULT_FLANGE,
+    LIMITS_FILE,
+    collision_key,
+    collision_meshes,
+    load_urdf,
+)
 
 __all__ = [
     "BUILTIN_ROBOTS",
@@ -21,6 +27,7 @@ __all__ = [
     "N_AXES",
     "RobotModel",
     "builtin_urdf",
+    "collision_key",
     "collision_meshes",
     "load_robot",
     "load_urdf",

@@ -284,6 +284,33 @@ def collision_meshes(model: RobotModel) -> dict[str, Any]:
     return out
 
 
+def collision_key(model: RobotModel) -> tuple[Any, ...]:
+    """What :func:`collision_meshes` reads, as a key: the URDF and every collision mesh file it
+    names, each with its size and modification time, and the chain's links. Equal keys give
+    the same meshes, so the geometry made of them may be kept (parsing the URDF for its file
+    names takes about 2 ms; reading the meshes and cutting them into convex pieces, 60 ms on
+    the built-in robots)."""
+    urdf = _yourdfpy().URDF.load(
+        str(model.path), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
+    )
+
+    def stamp(path: Path) -> tuple[str, int, int]:
+        try:
+            st = path.stat()
+        except OSError:
+            return (str(path), -1, -1)  # (collision_meshes says what is wrong with it)
+        return (str(path.resolve()), st.st_size, st.st_mtime_ns)
+
+    files = [stamp(Path(model.path))]
+    names = {model.base_link, *model.links}
+    for link in urdf.robot.links:
+        if link.name in names:
+            for col in link.collisions:
+                if col.geometry.mesh is not None:
+                    files.append(stamp(_mesh_file(col.geometry.mesh.filename, model.path)))
+    return (tuple(files), model.base_link, tuple(model.links))
+
+
 def _mesh_file(name: str, urdf: Path) -> Path:
     """The file of a URDF mesh reference: relative to the URDF, ``file://``, or ROS's
     ``package://PKG/...`` resolved against the folder named PKG above the URDF (the usual
