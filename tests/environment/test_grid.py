@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from weldpath.environment import ClearanceChecker, GridParams, build_grid
 from weldpath.environment.grid import VoxelGrid
@@ -97,3 +99,68 @@ def test_grid_edges_between_far_cells_keep_clearance(plate: Workpiece) -> None:
             assert checker.segment_distance(a, b) >= g.clearance - 1e-9
             checked += 1
     assert checked > 1000
+
+
+def _sealed_by_labelling(flags: np.ndarray) -> np.ndarray:
+    """The reference: scipy's 6-connected labelling of the free cells, the components that
+    touch the grid's boundary outside."""
+    from scipy import ndimage
+
+    free = (flags & OBSTACLE) == 0
+    labels, n = ndimage.label(free)
+    outside = np.zeros(n + 1, dtype=bool)
+    for face in (labels[0], labels[-1], labels[:, 0], labels[:, -1], labels[:, :, 0]):
+        outside[np.unique(face)] = True
+    outside[np.unique(labels[:, :, -1])] = True
+    outside[0] = False
+    return free & ~outside[labels]
+
+
+@settings(max_examples=60)
+@given(
+    shape=st.tuples(st.integers(1, 9), st.integers(1, 9), st.integers(1, 9)),
+    density=st.floats(0.0, 0.9),
+    seed=st.integers(0, 2**31),
+)
+def test_sealing_matches_a_component_labelling(
+    shape: tuple[int, int, int], density: float, seed: int
+) -> None:
+    """mark_sealed (runs along z in a union-find) seals exactly the free cells that scipy's
+    6-connected labelling finds in components away from the boundary, on random grids, and
+    leaves the other bits as they were."""
+    from weldpath.environment.labelling import mark_sealed
+
+    rng = np.random.default_rng(seed)
+    flags = np.where(rng.random(shape) < density, OBSTACLE, 0).astype(np.uint8)
+    flags[(flags == 0) & (rng.random(shape) < 0.3)] |= NEAR
+    want = _sealed_by_labelling(flags)
+    got = flags.copy()
+    assert mark_sealed(got) == int(want.sum())
+    np.testing.assert_array_equal((got & SEALED) != 0, want)
+    np.testing.assert_array_equal(got & ~SEALED, flags)
+
+
+def test_sealing_a_closed_box_with_a_maze_inside() -> None:
+    """A box's walls enclose a winding free corridor (a spiral of obstacle walls): all of it
+    is sealed; a hole in the wall opens all of it."""
+    from weldpath.environment.labelling import mark_sealed
+
+    n = 21
+    flags = np.zeros((n, n, n), dtype=np.uint8)
+    flags[2:-2, 2:-2, 2:-2] = OBSTACLE
+    inner = np.zeros((n - 6, n - 6, n - 6), dtype=np.uint8)
+    for k in range(0, inner.shape[2], 2):  # layers of free cells joined at alternating ends
+        inner[:, :, k] = 0
+        if k + 1 < inner.shape[2]:
+            inner[:, :, k + 1] = OBSTACLE
+            inner[0 if k % 4 == 0 else -1, 0, k + 1] = 0
+    flags[3:-3, 3:-3, 3:-3] = inner
+    want = _sealed_by_labelling(flags)
+    assert want.sum() > 0
+    got = flags.copy()
+    assert mark_sealed(got) == int(want.sum())
+    np.testing.assert_array_equal((got & SEALED) != 0, want)
+    opened = flags.copy()
+    opened[3, 3, 2] = 0  # (below the corridor's first layer)
+    opened[3, 3, 1] = 0
+    assert mark_sealed(opened) == int(_sealed_by_labelling(opened).sum()) == 0

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy import ndimage
 
 from weldpath.environment.labelling import BLOCKED, NEAR, OBSTACLE, SEALED, label_cells, mark_sealed
 from weldpath.errors import GridTooLargeError, ParameterError
@@ -198,9 +197,10 @@ def grid_frame(
 
 
 def estimate_memory(shape: tuple[int, int, int]) -> int:
-    """Peak bytes to build a grid of ``shape``: 1 byte of flags per cell plus the int32
-    component labels of the flood fill and its bool mask (6 bytes per cell at the peak)."""
-    return 6 * shape[0] * shape[1] * shape[2]
+    """Peak bytes of a grid of ``shape`` and its coarse level: 1 byte of flags and 1 of
+    coarse labels per cell (the flood that seals closed sections keeps only its wavefront,
+    :func:`~weldpath.environment.labelling.mark_sealed`)."""
+    return 2 * shape[0] * shape[1] * shape[2]
 
 
 def build_grid(triangles: np.ndarray, content_bounds: np.ndarray, params: GridParams) -> VoxelGrid:
@@ -232,27 +232,11 @@ def build_grid(triangles: np.ndarray, content_bounds: np.ndarray, params: GridPa
         params.rule == "paper",
     )
     t_label = time.perf_counter() - t0
-    free = (flags & OBSTACLE) == 0
-    labels, n_comp = ndimage.label(free)  # 6-connectivity by default
-    del free
-    outside = np.zeros(n_comp + 1, dtype=np.bool_)
-    for face in (
-        labels[0],
-        labels[-1],
-        labels[:, 0],
-        labels[:, -1],
-        labels[:, :, 0],
-        labels[:, :, -1],
-    ):
-        outside[np.unique(face)] = True
-    outside[0] = False
-    sealed = mark_sealed(flags, labels, outside)
-    del labels
+    sealed = mark_sealed(flags)
     elapsed = time.perf_counter() - t0
     log.info("grid %s built in %.3f s (%d sealed cells)", shape, elapsed, sealed)
     stats = {
         "label_time_s": t_label,
-        "components": float(n_comp),
         "sealed_cells": float(sealed),
         "near_cells": float(np.count_nonzero(flags & NEAR)),
     }

@@ -72,19 +72,104 @@ def label_cells(
                         flags[i, j, k] = f | NEAR
 
 
-@njit(cache=True)
-def mark_sealed(flags: np.ndarray, labels: np.ndarray, outside: np.ndarray) -> int:
-    """Set SEALED on free cells whose component label is not in ``outside`` (bool per label).
+@njit(cache=True, inline="always")
+def _find(parent: np.ndarray, x: int) -> int:
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]  # (path halving)
+        x = parent[x]
+    return x
 
-    Returns the number of sealed cells.
-    """
+
+@njit(cache=True)
+def _runs(flags: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The runs of free cells along z: per row ``(i, j)`` (flat ``i * ny + j``) the slice
+    ``ptr[row]:ptr[row + 1]`` of ``k0``, ``k1`` (first and last cell of each run)."""
+    nx, ny, nz = flags.shape
+    ptr = np.zeros(nx * ny + 1, dtype=np.int64)
+    for i in range(nx):  # (counted first: the arrays are made once)
+        for j in range(ny):
+            n = 0
+            prev = False
+            for k in range(nz):
+                free = (flags[i, j, k] & OBSTACLE) == 0
+                if free and not prev:
+                    n += 1
+                prev = free
+            ptr[i * ny + j + 1] = n
+    for r in range(nx * ny):
+        ptr[r + 1] += ptr[r]
+    k0 = np.empty(ptr[-1], dtype=np.int32)
+    k1 = np.empty(ptr[-1], dtype=np.int32)
+    for i in range(nx):
+        for j in range(ny):
+            m = ptr[i * ny + j]
+            k = 0
+            while k < nz:
+                if flags[i, j, k] & OBSTACLE:
+                    k += 1
+                    continue
+                k0[m] = k
+                while k < nz and (flags[i, j, k] & OBSTACLE) == 0:
+                    k += 1
+                k1[m] = k - 1
+                m += 1
+    return ptr, k0, k1
+
+
+@njit(cache=True)
+def _join_rows(
+    parent: np.ndarray, k0: np.ndarray, k1: np.ndarray, a0: int, a1: int, b0: int, b1: int
+) -> None:
+    """Union the runs ``[a0, a1)`` of one row with the runs ``[b0, b1)`` of a neighbouring row
+    that share a z (face neighbours): a merge of the two sorted lists."""
+    a, b = a0, b0
+    while a < a1 and b < b1:
+        if k1[a] >= k0[b] and k1[b] >= k0[a]:
+            ra, rb = _find(parent, a), _find(parent, b)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+        if k1[a] < k1[b]:
+            a += 1
+        else:
+            b += 1
+
+
+@njit(cache=True)
+def mark_sealed(flags: np.ndarray) -> int:
+    """Set SEALED on the free cells of ``flags`` (nx, ny, nz) that no 6-connected path of free
+    cells joins to the grid's boundary; returns their number.
+
+    The free cells' runs along z (contiguous in memory) are the nodes of a union-find; runs
+    of face-neighbouring rows that share a z are joined, row by row in memory order. Runs in
+    a set with one on the boundary are outside; the cells of the others are sealed. The
+    result is the 6-connected component labelling's, with a few words per run instead of an
+    int32 label per cell (scipy's labelling: 2.0 s and 5 bytes per cell on biw's 91.5 M
+    cells, in about 0.9 M runs)."""
+    nx, ny, nz = flags.shape
+    ptr, k0, k1 = _runs(flags)
+    parent = np.arange(len(k0))
+    for i in range(nx):
+        for j in range(ny):
+            r = i * ny + j
+            if i > 0:
+                _join_rows(parent, k0, k1, ptr[r], ptr[r + 1], ptr[r - ny], ptr[r - ny + 1])
+            if j > 0:
+                _join_rows(parent, k0, k1, ptr[r], ptr[r + 1], ptr[r - 1], ptr[r])
+    outside = np.zeros(len(k0), dtype=np.bool_)
+    for i in range(nx):
+        for j in range(ny):
+            r = i * ny + j
+            edge = i == 0 or i == nx - 1 or j == 0 or j == ny - 1
+            for m in range(ptr[r], ptr[r + 1]):
+                if edge or k0[m] == 0 or k1[m] == nz - 1:
+                    outside[_find(parent, m)] = True
     n = 0
-    fl = flags.reshape(flags.size)
-    lb = labels.reshape(labels.size)
-    for idx in range(fl.size):
-        if fl[idx] & OBSTACLE:
-            continue
-        if not outside[lb[idx]]:
-            fl[idx] |= SEALED
-            n += 1
+    for i in range(nx):
+        for j in range(ny):
+            r = i * ny + j
+            for m in range(ptr[r], ptr[r + 1]):
+                if not outside[_find(parent, m)]:
+                    for k in range(k0[m], k1[m] + 1):
+                        flags[i, j, k] |= SEALED
+                    n += k1[m] - k0[m] + 1
     return n
