@@ -81,30 +81,44 @@ def write_outputs(
     """Record the inputs in ``plan``, verify it, and write plan.json and, unless
     ``no_figures``, plan.png, plan.html and convergence.png into ``out``; shared by ``plan``,
     ``demo`` and ``batch``. Returns the plan as written and the files by kind."""
-    from weldpath.outputs.plan_file import write_plan
-
     result = record_inputs(plan, joints_path, units)
     if no_figures:
         verify_plan(result, workpiece)
+        result, files = _write_files(result, workpiece, out, final, no_figures)
     else:
         from weldpath.plotting.plan_plot import save_plan_figure
         from weldpath.util.pool import forked_task
 
         # the figure (seconds on a car body) is drawn in a forked process while the plan is
-        # verified; into the staging folder only, so a plan that fails is still not written
+        # verified and the other files are written; into the staging folder only, so a plan
+        # that fails is still not written
         def figure() -> None:
             save_plan_figure(result, workpiece, out / "plan.png", mesh_names=mesh_names)
 
         with forked_task(figure) as drawn:
             verify_plan(result, workpiece)
+            written, files = _write_files(result, workpiece, out, final, no_figures)
             drawn()
+        result = written
+    if final is not None:
+        files = {k: final / Path(v).name for k, v in files.items()}
+    return result, files
+
+
+def _write_files(
+    result: Plan, workpiece: Workpiece | None, out: Path, final: Path | None, no_figures: bool
+) -> tuple[Plan, dict[str, Path]]:
+    """The verified plan's plan.json and, unless ``no_figures``, plan.html and
+    convergence.png into ``out``; the plan as written."""
+    from weldpath.outputs.plan_file import write_plan
+
     if final is not None:  # (verified where the files are now; recorded where they go)
         result = _at_final(result, out, final)
     files = {"plan": write_plan(result, out / "plan.json", base_dir=final or out)}
     if not no_figures:
         from weldpath.outputs.html import write_plan_html
 
-        files["png"] = out / "plan.png"
+        files["png"] = out / "plan.png"  # (drawn beside: :func:`write_outputs`)
         files["html"] = write_plan_html(result, workpiece, out / "plan.html")
         seq = result.statistics.sequencer
         history = [h for h in seq.history if h is not None] if seq is not None else []
@@ -120,8 +134,6 @@ def write_outputs(
                 ylabel=_history_label(result),
             )
             files["convergence"] = out / "convergence.png"
-    if final is not None:
-        files = {k: final / Path(v).name for k, v in files.items()}
     return result, files
 
 
