@@ -201,6 +201,36 @@ def test_plan_figure_without_mesh_with_unreachable_and_a_long_order(
     assert all("#" not in t.get_text() for t in fig.axes[0].texts)
 
 
+def test_a_plan_of_many_welds_labels_its_ends_and_a_fine_mesh_has_no_edges(
+    saved: list[tuple[Any, Path]], tmp_path: Path
+) -> None:
+    """Above LABEL_MAX joints only the route's first and last joint are labelled (the legend
+    says where the ids are), and a mesh of more than EDGES_MAX visible triangles is drawn
+    without edges; a coarse one keeps them."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from weldpath.inputs import Workpiece
+
+    p = big_plan(n=plan_plot.LABEL_MAX + 30, per_leg=3)
+    rng = np.random.default_rng(1)
+    corner = rng.uniform(500, 3500, (plan_plot.EDGES_MAX + 10, 1, 3))
+    fine = Workpiece.from_triangles(corner + rng.uniform(0, 5, (len(corner), 3, 3)), name="fine")
+    coarse = Workpiece.from_triangles(fine.triangles[:100], name="coarse")
+    for work in (fine, coarse):
+        plan_plot.save_plan_figure(p, work, tmp_path / "many.png")
+    (fig, _), (fig2, _) = saved
+    ends = {p.sequence[0], p.sequence[-1]}
+    for ax in fig.axes[:2]:
+        assert {t.get_text().strip() for t in ax.texts} == ends
+    assert "weld joint (first and last labelled; every id in plan.html)" in _legend(fig)
+
+    def edged(f: Any) -> bool:
+        (mesh,) = [c for c in f.axes[0].collections if isinstance(c, Poly3DCollection)]
+        return bool(np.any(np.asarray(mesh.get_edgecolor())[:, 3] > 0))
+
+    assert not edged(fig) and edged(fig2)
+
+
 def test_local_paths_figure_crops_the_mesh_near_the_query(
     saved: list[tuple[Any, Path]], scene: ClampScene, tmp_path: Path
 ) -> None:

@@ -32,6 +32,15 @@ VIEWS = ((26.0, -62.0), (88.0, -90.0))
 #: triangles wholly outside the frame (a fixture's base plate, far clamps) are not drawn.
 MARGIN = 0.12
 PATH_CMAP = "plasma"
+#: Above this many joints their labels drop the order number; above :data:`LABEL_MAX` only the
+#: first and last joint of the route are labelled (and the markers shrink): 300 labels pile
+#: into smudges over the route, and each costs the drawing time of hundreds of triangles.
+#: plan.html shows every id on hover.
+LABEL_ORDER_MAX = 60
+LABEL_MAX = 120
+#: Above this many visible triangles the mesh is drawn without edges: a car body's edges
+#: grey it out into hatching and double the drawing time.
+EDGES_MAX = 20_000
 UNREACHABLE_COLOR = "#ff7f0e"  #: joints skipped as unreachable (as in the HTML view)
 
 
@@ -51,7 +60,7 @@ def save_plan_figure(
     for k, (ax, (elev, azim)) in enumerate(zip(axes, views)):
         ax.computed_zorder = False  # route and joints always drawn over the (translucent) part
         if tri is not None:
-            draw_mesh(ax, tri, index, alpha=0.32, edges=True)
+            draw_mesh(ax, tri, index, alpha=0.32, edges=len(tri) <= EDGES_MAX)
         draw_route(ax, plan)
         title = "View A" if k == 0 else "View B (from above)"
         frame_axes(ax, frame_pts, elev, azim, title)
@@ -81,7 +90,7 @@ def save_plan_figure(
             lw=2,
             label="torch path (dark: first leg, light: last)",
         ),
-        Line2D([], [], color=JOINT_COLOR, marker="o", lw=0, label="weld joint: id #order"),
+        Line2D([], [], color=JOINT_COLOR, marker="o", lw=0, label=_joint_legend(len(plan.joints))),
         Line2D([], [], color="#2ca02c", marker="*", ms=11, lw=0, label="start"),
     ]
     if plan.home is not None:
@@ -120,6 +129,14 @@ def save_plan_figure(
     save(fig, path)
 
 
+def _joint_legend(n: int) -> str:
+    if n <= LABEL_ORDER_MAX:
+        return "weld joint: id #order"
+    if n <= LABEL_MAX:
+        return "weld joint: id"
+    return "weld joint (first and last labelled; every id in plan.html)"
+
+
 def _frame(points: np.ndarray) -> np.ndarray:
     """(2, 3) corners of the box around ``points`` grown by the margin."""
     lo, hi = points.min(axis=0), points.max(axis=0)
@@ -153,7 +170,16 @@ def draw_route(ax: Any, plan: Plan, labels: bool = True) -> None:
     skipped = {u.id for u in plan.unreachable}
     welded = [j for j in plan.joints if j.id not in skipped and j.virtual is not None]
     pos = np.array([j.position for j in welded]).reshape(-1, 3)
-    ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], s=22, c=JOINT_COLOR, depthshade=False, zorder=10)
+    many = len(plan.joints) > LABEL_MAX
+    ax.scatter(
+        pos[:, 0],
+        pos[:, 1],
+        pos[:, 2],
+        s=9 if many else 22,
+        c=JOINT_COLOR,
+        depthshade=False,
+        zorder=10,
+    )
     lost = np.array([j.position for j in plan.joints if j.id in skipped]).reshape(-1, 3)
     if len(lost):  # joints skipped as unreachable: not welded
         ax.scatter(
@@ -167,7 +193,10 @@ def draw_route(ax: Any, plan: Plan, labels: bool = True) -> None:
             zorder=10,
         )
     if labels:
-        big = len(plan.joints) > 60
+        big = len(plan.joints) > LABEL_ORDER_MAX
+        if many:  # only the route's ends
+            ends = {plan.sequence[0], plan.sequence[-1]} if plan.sequence else set()
+            welded = [j for j in welded if j.id in ends]
         for j in welded:
             text = f" {j.id}" if big else f" {j.id} #{order.get(j.id, '?')}"
             at = j.virtual + 0.6 * (j.virtual - j.position)  # off the metal, torch side
