@@ -256,3 +256,42 @@ def test_the_bound_legs_can_only_shorten_the_route(scene: ClampScene) -> None:
         legs.exact[ids.index(a), ids.index(b)] for a, b in itertools.pairwise(with_.sequence)
     )
     assert with_.lower_bound is not None and with_.lower_bound <= with_.total_length + 1e-9
+
+
+def test_the_floods_give_the_same_bounds_on_one_thread_and_on_two(
+    all_legs: tuple[LegMatrix, RelaxedSpace, list, LegJob],
+) -> None:
+    """The escape and ellipse stages flood on the job's workers as threads, each with its own
+    memo; the bounds they write are the same as on one thread (from a fresh space each)."""
+    import threading
+
+    from weldpath.legs.lazy import escape_bound, flood_threads
+
+    planned, _, _, job = all_legs
+    pairs = [(a, b) for a in range(planned.n) for b in range(a + 1, planned.n)][:16]
+    out = []
+    for workers in (1, 2):
+        j = dataclasses.replace(job, params=dataclasses.replace(job.params, workers=workers))
+        legs = straight_matrix(planned.points, planned.ids)
+        legs.estimate = planned.dist.copy()
+        space = relaxed_space(j)
+        assert space is not None
+        seen: set[str] = set()
+        real = space.ellipse
+
+        def ellipse(*a: object, real: object = real, seen: set[str] = seen) -> object:
+            seen.add(threading.current_thread().name)
+            return real(*a)  # type: ignore[operator]
+
+        space.ellipse = ellipse  # type: ignore[method-assign, assignment]
+        legs = escape_bound(j, legs, space)
+        legs = ellipse_bound(j, legs, lambda m: dict.fromkeys(pairs, math.nan), space)
+        space.close()
+        assert legs.stats.escape_floods and legs.stats.ellipse_floods
+        assert legs.stats.ellipse_floods > 1
+        out.append((legs.dist.copy(), legs.stats.escape_raised, legs.stats.ellipse_raised))
+        if flood_threads(j) > 1:
+            assert len(seen) == 2 and all(s.startswith("weldpath-flood") for s in seen)
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    assert out[0][1:] == out[1][1:]
+    assert (out[0][0] <= planned.dist + 1e-9).all()

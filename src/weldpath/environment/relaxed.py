@@ -30,7 +30,11 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numba import njit
@@ -41,6 +45,9 @@ from weldpath.environment.labelling import OBSTACLE
 from weldpath.util.jit import hot
 
 log = logging.getLogger(__name__)
+
+_T = TypeVar("_T")
+_R = TypeVar("_R")
 
 #: Ratio of the relaxed graph length to the length of the free path it covers (proof above).
 K = math.sqrt(3.0)
@@ -478,12 +485,46 @@ class RelaxedSpace:
             triangles, max(c, 1e-3), bucket_size=max(2 * c, 4 * grid.cell)
         )
         self._clear: np.ndarray | None = None  #: clear blocks, built on the first escape
-        #: the memo of cell and face tests (:meth:`prepare`)
-        self._gslot: np.ndarray = np.empty((0, 0, 0), dtype=np.int32)
-        self._gused: np.ndarray = np.zeros(2, dtype=np.int64)
-        self._gins: np.ndarray = np.empty(0, dtype=np.int8)
-        self._gfo: np.ndarray = np.empty((3, 0), dtype=np.int8)
+        #: each flooding thread's memo of cell and face tests (:meth:`_memo`)
+        self._memos = threading.local()
+        self._threads: ThreadPoolExecutor | None = None
         self._pool = 1024  #: non-clear blocks one flood may hold (doubled when short)
+
+    def map(self, fn: Callable[[_T], _R], items: Iterable[_T], threads: int) -> Iterator[_R]:
+        """``fn(item)`` for every item, in order, on up to ``threads`` threads (the floods
+        release the GIL). Each thread keeps its own memo of cell and face tests for all the
+        floods it runs, here and in later calls: memo slots are taken as floods go, which one
+        memo shared between threads could not do safely. The results do not depend on the
+        threads (a memo only remembers what a test returns)."""
+        todo = list(items)
+        if threads <= 1 or len(todo) < 2:
+            yield from map(fn, todo)
+            return
+        self.prepare()  # (the clear blocks once, before the threads share them)
+        if self._threads is None:
+            self._threads = ThreadPoolExecutor(threads, thread_name_prefix="weldpath-flood")
+        yield from self._threads.map(fn, todo)
+
+    def close(self) -> None:
+        """Stop the flooding threads (the space stays usable; they start again on demand)."""
+        if self._threads is not None:
+            self._threads.shutdown(wait=True, cancel_futures=True)
+            self._threads = None
+
+    def _memo(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The calling thread's memo: block slots, (slots taken, capacity), cell tests and
+        face tests (:data:`MEMO_BLOCKS` blocks, filled as its floods go)."""
+        m = getattr(self._memos, "arrays", None)
+        if m is None:
+            clear = self.prepare()
+            m = (
+                np.full(clear.shape, -1, dtype=np.int32),
+                np.array([0, MEMO_BLOCKS], dtype=np.int64),
+                np.full(MEMO_BLOCKS * _B3, -1, dtype=np.int8),
+                np.full((3, MEMO_BLOCKS * _B3), -1, dtype=np.int8),
+            )
+            self._memos.arrays = m
+        return m
 
     def ends(
         self, a: np.ndarray, b: np.ndarray, za: np.ndarray | None, zb: np.ndarray | None
@@ -559,14 +600,10 @@ class RelaxedSpace:
 
     def prepare(self) -> np.ndarray:
         """The clear blocks of the escape floods (built once, about a second on a car body's
-        90 M cells; call it before forking workers so that they share it) and the memo of
-        cell and face tests (:data:`MEMO_BLOCKS` blocks, filled as floods go)."""
+        90 M cells; call it before forking workers or starting threads so that they share
+        it)."""
         if self._clear is None:
             self._clear = clear_blocks(self.grid.flags, BLOCK)
-            self._gslot = np.full(self._clear.shape, -1, dtype=np.int32)
-            self._gused = np.array([0, MEMO_BLOCKS], dtype=np.int64)
-            self._gins = np.full(MEMO_BLOCKS * _B3, -1, dtype=np.int8)
-            self._gfo = np.full((3, MEMO_BLOCKS * _B3), -1, dtype=np.int8)
         return self._clear
 
     def _seed(self, v: np.ndarray, z: np.ndarray | None) -> tuple[np.ndarray, float]:
@@ -672,6 +709,7 @@ class RelaxedSpace:
         (the targets' keys, nodes reached)."""
         grid = self.grid
         clear = self.prepare()
+        gslot, gused, gins, gfo = self._memo()
         c = np.rint((centre - grid.origin) / grid.cell).astype(np.int64)
         r = math.ceil(reach / grid.cell) + 1
         blo = np.floor_divide(c - r, BLOCK)
@@ -695,10 +733,10 @@ class RelaxedSpace:
                 self._pool,
                 targets,
                 target_r,
-                self._gslot,
-                self._gused,
-                self._gins,
-                self._gfo,
+                gslot,
+                gused,
+                gins,
+                gfo,
             )
             if ok:
                 return keys, int(reached)
@@ -1023,7 +1061,7 @@ def _memo_face(
     return ok
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def escape_flood(
     flags: np.ndarray,
     origin: np.ndarray,

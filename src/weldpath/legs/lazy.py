@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from weldpath.environment.relaxed import ELLIPSE_CAP, EscapeResult, RelaxedSpace
+from weldpath.environment.relaxed import ELLIPSE_CAP, EllipseResult, EscapeResult, RelaxedSpace
 from weldpath.environment.rules import TOL
 from weldpath.errors import JointError, ParameterError
 from weldpath.legs.estimate import coarse_estimates
@@ -103,6 +104,13 @@ def relaxed_space(job: LegJob) -> RelaxedSpace | None:
         return None
     zone = env.params.max_snap * env.grid.cell  # the leg rule's approach zone
     return RelaxedSpace(env.grid, env.checker.triangles, zone)
+
+
+def flood_threads(job: LegJob) -> int:
+    """Threads for the bound's floods: the job's workers, at most this machine's cores (the
+    floods run in this process whatever executes the legs)."""
+    cores = os.cpu_count() or 1
+    return max(1, min(job.params.workers or cores, cores))
 
 
 def zone_stops(job: LegJob, legs: LegMatrix) -> list[np.ndarray | None]:
@@ -252,10 +260,12 @@ def escape_bound(job: LegJob, legs: LegMatrix, space: RelaxedSpace | None = None
     valid; the sequencer's estimates are never below it either. ``space``: the job's relaxed
     space if built already.
 
-    The floods run here, one after the other: each remembers the cell and face tests it ran
-    in the space's memo for the next (and for the ellipse floods after it), which pays more
-    than two forked workers whose memos are lost (biw-closed at 300 welds, escape and
-    ellipse floods together: 7.0 s in this process, 8.1-8.7 s on 2 workers)."""
+    The floods run in this process on :func:`flood_threads` threads (they release the GIL):
+    each thread remembers the cell and face tests its floods ran for its next ones (and for
+    the ellipse floods after them), which pays more than forked workers whose memos are lost
+    (biw-closed at 300 welds, escape and ellipse floods together: 7.0 s in one thread,
+    8.1-8.7 s on 2 forked workers). The bounds are the same on any number of threads: the
+    floods' pairs are disjoint, and their results are applied in order."""
     space = space or relaxed_space(job)
     if space is None or not job.params.bound_escape:
         return legs
@@ -275,8 +285,8 @@ def escape_bound(job: LegJob, legs: LegMatrix, space: RelaxedSpace | None = None
         return space.escape(pts[src], stops[src], pts[todo], [stops[j] for j in todo], cap)
 
     raised = cells = 0
-    for src, todo in plan.items():
-        res = flood(src, todo)
+    floods = space.map(lambda item: flood(*item), plan.items(), flood_threads(job))
+    for (src, todo), res in zip(plan.items(), floods, strict=True):
         cells += res.reached
         for j, b in zip(todo, res.bound, strict=True):
             if b > legs.dist[src, j] and not legs.exact[src, j]:
@@ -378,9 +388,14 @@ def ellipse_bound(
         if not items:
             break
         done += 1
-        for pair, cap in items:
+
+        def flood(item: tuple[Pair, float]) -> EllipseResult:
+            (i, j), cap = item
+            return space.ellipse(pts[i], stops[i], pts[j], stops[j], cap)
+
+        # (the caps are fixed before the round's floods, which read nothing they write)
+        for (pair, cap), r in zip(items, space.map(flood, items, flood_threads(job)), strict=True):
             i, j = pair
-            r = space.ellipse(pts[i], stops[i], pts[j], stops[j], cap)
             b, settled, reached = r.bound, r.settled, r.reached
             target[pair] = cap
             cells += reached
@@ -422,11 +437,15 @@ def tighten_bound(
     takes exactly those. Planning them raises the bound to what the legs really cost; it stays
     a bound, since a planned length is never below a lower bound.
     """
-    space = relaxed_space(job)  # (one for all three: its clear blocks and memo are shared)
-    legs = escape_bound(job, legs, space)
-    if bound_needs is not None:
-        legs = ellipse_bound(job, legs, bound_needs, space)
-    legs = relax_bound(job, legs, bound_pairs, bound_needs, space)
+    space = relaxed_space(job)  # (one for all three: its clear blocks and memos are shared)
+    try:
+        legs = escape_bound(job, legs, space)
+        if bound_needs is not None:
+            legs = ellipse_bound(job, legs, bound_needs, space)
+        legs = relax_bound(job, legs, bound_pairs, bound_needs, space)
+    finally:
+        if space is not None:
+            space.close()  # (its flooding threads)
     for k in range(job.params.bound_rounds):
         pairs = bound_pairs(legs)
         if not pairs:
