@@ -86,18 +86,25 @@ def write_outputs(
         verify_plan(result, workpiece)
         result, files = _write_files(result, workpiece, out, final, no_figures)
     else:
-        from weldpath.plotting.plan_plot import save_plan_figure
         from weldpath.util.pool import forked_task
 
-        # the figure (seconds on a car body) is drawn in a forked process while the plan is
-        # verified and the other files are written; into the staging folder only, so a plan
-        # that fails is still not written
-        def figure() -> None:
-            save_plan_figure(result, workpiece, out / "plan.png", mesh_names=mesh_names)
+        history = _history(result)
 
-        with forked_task(figure) as drawn:
+        # the figures (seconds on a car body, and matplotlib's import) are drawn in a forked
+        # process while the plan is verified and the other files are written; into the
+        # staging folder only, so a plan that fails is still not written
+        def figures() -> None:
+            from weldpath.plotting.plan_plot import save_plan_figure
+
+            save_plan_figure(result, workpiece, out / "plan.png", mesh_names=mesh_names)
+            if history:
+                _convergence(result, history, out / "convergence.png")
+
+        with forked_task(figures) as drawn:
             verify_plan(result, workpiece)
             written, files = _write_files(result, workpiece, out, final, no_figures)
+            if history:
+                files["convergence"] = out / "convergence.png"
             drawn()
         result = written
     if final is not None:
@@ -108,8 +115,8 @@ def write_outputs(
 def _write_files(
     result: Plan, workpiece: Workpiece | None, out: Path, final: Path | None, no_figures: bool
 ) -> tuple[Plan, dict[str, Path]]:
-    """The verified plan's plan.json and, unless ``no_figures``, plan.html and
-    convergence.png into ``out``; the plan as written."""
+    """The verified plan's plan.json and, unless ``no_figures``, plan.html into ``out`` (with
+    the figures' names: :func:`write_outputs` draws them beside); the plan as written."""
     from weldpath.outputs.plan_file import write_plan
 
     if final is not None:  # (verified where the files are now; recorded where they go)
@@ -118,23 +125,30 @@ def _write_files(
     if not no_figures:
         from weldpath.outputs.html import write_plan_html
 
-        files["png"] = out / "plan.png"  # (drawn beside: :func:`write_outputs`)
+        files["png"] = out / "plan.png"
         files["html"] = write_plan_html(result, workpiece, out / "plan.html")
-        seq = result.statistics.sequencer
-        history = [h for h in seq.history if h is not None] if seq is not None else []
-        if seq is not None and len(history) > 1:
-            from weldpath.plotting.convergence import plot_convergence
-
-            name = seq.name
-            plot_convergence(
-                {f"{name}: best length": history},
-                out / "convergence.png",
-                title=f"Iterative process of the {name} sequencer (cf. Fig. 11)",
-                xlabel="iteration",
-                ylabel=_history_label(result),
-            )
-            files["convergence"] = out / "convergence.png"
     return result, files
+
+
+def _history(plan: Plan) -> list[float]:
+    """The sequencer's best-so-far history worth a chart (two values or more), else []."""
+    seq = plan.statistics.sequencer
+    history = [h for h in seq.history if h is not None] if seq is not None else []
+    return history if len(history) > 1 else []
+
+
+def _convergence(plan: Plan, history: list[float], path: Path) -> None:
+    from weldpath.plotting.convergence import plot_convergence
+
+    seq = plan.statistics.sequencer
+    assert seq is not None
+    plot_convergence(
+        {f"{seq.name}: best length": history},
+        path,
+        title=f"Iterative process of the {seq.name} sequencer (cf. Fig. 11)",
+        xlabel="iteration",
+        ylabel=_history_label(plan),
+    )
 
 
 def _at_final(plan: Plan, out: Path, final: Path) -> Plan:
