@@ -198,8 +198,8 @@ def grid_frame(
 
 def estimate_memory(shape: tuple[int, int, int]) -> int:
     """Peak bytes of a grid of ``shape`` and its coarse level: 1 byte of flags and 1 of
-    coarse labels per cell (the flood that seals closed sections keeps only its wavefront,
-    :func:`~weldpath.environment.labelling.mark_sealed`)."""
+    coarse labels per cell (sealing closed sections keeps a few words per run of free cells,
+    not per cell: :func:`~weldpath.environment.labelling.mark_sealed`)."""
     return 2 * shape[0] * shape[1] * shape[2]
 
 

@@ -249,14 +249,10 @@ def collision_meshes(model: RobotModel) -> dict[str, Any]:
     are left out. For arm-collision checks (coal / fcl) on :meth:`RobotModel.joint_frames`."""
     import trimesh
 
-    urdf = _yourdfpy().URDF.load(
-        str(model.path), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
-    )
-    by_name = {link.name: link for link in urdf.robot.links}
     out: dict[str, Any] = {}
-    for name in (model.base_link, *model.links):
+    for name, collisions in _chain_collisions(model):
         parts = []
-        for col in by_name[name].collisions:
+        for col in collisions:
             g = col.geometry
             if g.mesh is not None:
                 file = _mesh_file(g.mesh.filename, model.path)
@@ -290,9 +286,6 @@ def collision_key(model: RobotModel) -> tuple[Any, ...]:
     the same meshes, so the geometry made of them may be kept (parsing the URDF for its file
     names takes about 2 ms; reading the meshes and cutting them into convex pieces, 60 ms on
     the built-in robots)."""
-    urdf = _yourdfpy().URDF.load(
-        str(model.path), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
-    )
 
     def stamp(path: Path) -> tuple[str, int, int]:
         try:
@@ -302,13 +295,21 @@ def collision_key(model: RobotModel) -> tuple[Any, ...]:
         return (str(path.resolve()), st.st_size, st.st_mtime_ns)
 
     files = [stamp(Path(model.path))]
-    names = {model.base_link, *model.links}
-    for link in urdf.robot.links:
-        if link.name in names:
-            for col in link.collisions:
-                if col.geometry.mesh is not None:
-                    files.append(stamp(_mesh_file(col.geometry.mesh.filename, model.path)))
+    for _, collisions in _chain_collisions(model):
+        for col in collisions:
+            if col.geometry.mesh is not None:
+                files.append(stamp(_mesh_file(col.geometry.mesh.filename, model.path)))
     return (tuple(files), model.base_link, tuple(model.links))
+
+
+def _chain_collisions(model: RobotModel) -> list[tuple[str, list[Any]]]:
+    """The URDF's ``<collision>`` elements of each chain link (base link, then the six), in
+    that order: what :func:`collision_meshes` reads and :func:`collision_key` stamps."""
+    urdf = _yourdfpy().URDF.load(
+        str(model.path), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
+    )
+    by_name = {link.name: link for link in urdf.robot.links}
+    return [(name, list(by_name[name].collisions)) for name in (model.base_link, *model.links)]
 
 
 def _mesh_file(name: str, urdf: Path) -> Path:
