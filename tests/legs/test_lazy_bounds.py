@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -174,6 +175,69 @@ def test_ellipse_rounds_raise_pairs_to_proven_bounds(
     assert out.stats.ellipse_floods and 0 < out.stats.ellipse_floods <= len(pairs)
     assert out.stats.ellipse_raised and out.stats.ellipse_raised > 0
     assert not np.triu(out.exact, 1).any()  # (no leg planned)
+
+
+def test_ellipse_state_carries_over_between_calls(
+    all_legs: tuple[LegMatrix, RelaxedSpace, list, LegJob],
+) -> None:
+    """A second call with the first call's state floods none of the pairs the first settled,
+    and what it writes is the same proven bounds; without the state it floods them again."""
+    from weldpath.legs.lazy import EllipseState
+
+    planned, _, _, job = all_legs
+    pairs = [(i, j) for i in range(planned.n) for j in range(i + 1, planned.n)][:12]
+    needs = lambda m: dict.fromkeys(pairs, math.nan)  # noqa: E731
+    job = dataclasses.replace(job, params=dataclasses.replace(job.params, bound_ellipse=1))
+
+    def fresh() -> LegMatrix:
+        legs = straight_matrix(planned.points, planned.ids)
+        legs.estimate = planned.dist.copy()
+        return legs
+
+    state = EllipseState()
+    once = ellipse_bound(job, fresh(), needs, state=state)
+    first = once.stats.ellipse_floods
+    assert first and state.final and state.target
+    again = ellipse_bound(job, once, needs, rounds=1, state=state)
+    assert again.stats.ellipse_floods == first  # (stats add up: nothing flooded again)
+    blind = ellipse_bound(job, fresh(), needs)
+    np.testing.assert_array_equal(blind.dist, once.dist)
+    assert (again.dist <= planned.dist + 1e-9).all()
+
+
+def test_bound_rounds_flood_between_rounds(
+    all_legs: tuple[LegMatrix, RelaxedSpace, list, LegJob], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """tighten_bound floods ``ELLIPSE_BETWEEN`` ellipse rounds before every bound round after
+    the first (on one state), and every pair stays at or below the leg the planner finds."""
+    import weldpath.legs.lazy as lazy
+
+    planned, _, _, job = all_legs
+    legs = straight_matrix(planned.points, planned.ids)
+    legs.estimate = planned.dist.copy()
+    pairs = [(i, j) for i in range(planned.n) for j in range(i + 1, planned.n)][:6]
+    calls: list[tuple[int | None, int]] = []
+    real = lazy.ellipse_bound
+
+    def spy(
+        j: LegJob,
+        m: LegMatrix,
+        needs: Callable[[LegMatrix], dict[tuple[int, int], float]],
+        space: RelaxedSpace | None = None,
+        rounds: int | None = None,
+        state: lazy.EllipseState | None = None,
+    ) -> LegMatrix:
+        calls.append((rounds, id(state)))
+        return real(j, m, needs, space, rounds, state)
+
+    monkeypatch.setattr(lazy, "ellipse_bound", spy)
+    job = dataclasses.replace(job, params=dataclasses.replace(job.params, bound_rounds=3))
+    out = lazy.tighten_bound(
+        job, legs, lambda m: m.unplanned(pairs), lambda m: dict.fromkeys(m.unplanned(pairs), 1.0)
+    )
+    assert [r for r, _ in calls] == [None, lazy.ELLIPSE_BETWEEN, lazy.ELLIPSE_BETWEEN][: len(calls)]
+    assert len(calls) >= 2 and len({s for _, s in calls}) == 1
+    assert (out.dist <= planned.dist + 1e-6).all()
 
 
 def test_escape_pairs_cover_every_detour_candidate() -> None:

@@ -21,6 +21,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -317,6 +318,18 @@ ELLIPSE_WORTH = 10.0
 #: largest cap, as a multiple of the estimate (what a leg there is likely to be).
 ELLIPSE_FIRST = 2.0
 ELLIPSE_EST = 1.2
+#: Ellipse rounds before each bound round after the first: the pairs a new 1-tree rests on
+#: are flooded (about 10 ms each) before the legs it still rests on are planned (about 60 ms).
+ELLIPSE_BETWEEN = 2
+
+
+@dataclass
+class EllipseState:
+    """What :func:`ellipse_bound` knows of its pairs between calls: how far each was flooded
+    (``target``) and which are done (``final``: the flood settled or reached its largest cap)."""
+
+    target: dict[Pair, float] = field(default_factory=dict)
+    final: set[Pair] = field(default_factory=set)
 
 
 def ellipse_bound(
@@ -324,6 +337,8 @@ def ellipse_bound(
     legs: LegMatrix,
     bound_needs: Callable[[LegMatrix], dict[Pair, float]],
     space: RelaxedSpace | None = None,
+    rounds: int | None = None,
+    state: EllipseState | None = None,
 ) -> LegMatrix:
     """Raise the unplanned pairs the 1-tree rests on to their ellipse bounds, for
     ``job.params.bound_ellipse`` rounds (no leg is planned).
@@ -335,16 +350,18 @@ def ellipse_bound(
     times farther while the next 1-tree still rests on it, never beyond :data:`ELLIPSE_EST`
     times its estimate; with it, :data:`ELLIPSE_AHEAD` next cheapest unplanned pairs of each
     end. A choice of work only: every value written is a proven bound. ``space``: the job's
-    relaxed space if built already; its floods run here (see :func:`escape_bound`)."""
+    relaxed space if built already; its floods run here (see :func:`escape_bound`).
+    ``rounds``: instead of ``bound_ellipse``; ``state``: what earlier calls flooded (a call
+    then goes on from there instead of flooding those pairs again)."""
     space = space or relaxed_space(job)
-    rounds = job.params.bound_ellipse
+    rounds = job.params.bound_ellipse if rounds is None else rounds
     if space is None or rounds == 0 or legs.estimate is None:
         return legs
     t0 = time.perf_counter()
     stops = zone_stops(job, legs)
     est, pts, cell = legs.estimate, legs.points, space.cell
-    target: dict[Pair, float] = {}
-    final: set[Pair] = set()
+    state = state if state is not None else EllipseState()
+    target, final = state.target, state.final
     floods = raised = cells = done = 0
 
     def goal(pair: Pair, need: float) -> float | None:
@@ -438,18 +455,21 @@ def tighten_bound(
     a bound, since a planned length is never below a lower bound.
     """
     space = relaxed_space(job)  # (one for all three: its clear blocks and memos are shared)
+    state = EllipseState()
     try:
         legs = escape_bound(job, legs, space)
         if bound_needs is not None:
-            legs = ellipse_bound(job, legs, bound_needs, space)
+            legs = ellipse_bound(job, legs, bound_needs, space, state=state)
         legs = relax_bound(job, legs, bound_pairs, bound_needs, space)
+        for k in range(job.params.bound_rounds):
+            if k and bound_needs is not None and ELLIPSE_BETWEEN and job.params.bound_ellipse:
+                legs = ellipse_bound(job, legs, bound_needs, space, ELLIPSE_BETWEEN, state)
+            pairs = bound_pairs(legs)
+            if not pairs:
+                break
+            log.info("bound round %d: the bound rests on %d unplanned legs", k + 1, len(pairs))
+            legs = job.more(legs, pairs, f"legs for the bound, round {k + 1}")
     finally:
         if space is not None:
             space.close()  # (its flooding threads)
-    for k in range(job.params.bound_rounds):
-        pairs = bound_pairs(legs)
-        if not pairs:
-            break
-        log.info("bound round %d: the bound rests on %d unplanned legs", k + 1, len(pairs))
-        legs = job.more(legs, pairs, f"legs for the bound, round {k + 1}")
     return legs

@@ -43,10 +43,12 @@ class LegParams:
         order is then fully planned, so one more round always settles.
     bound_rounds
         Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
-        the 1-tree lower bound rests on before it is reported (default 2; 0 = report the bound
-        on straight lines as it is). See :func:`weldpath.legs.lazy.tighten_bound`. On
-        biw-closed at 300 welds 3 rounds give 8.8 % instead of 9.3 % for about 3 s more
-        (``weldpath plan`` 31.7-32.4 s against 28.8-29.7 s, back to back).
+        the 1-tree lower bound rests on before it is reported (default 8; 0 = report the bound
+        on straight lines as it is), each after a round of ellipse floods on the pairs the new
+        1-tree rests on. See :func:`weldpath.legs.lazy.tighten_bound`. On biw-closed at 300
+        welds (library, 2 workers) 8 rounds give a gap of 4.7 % where 2 gave 9.3 %, for about
+        8 s more; the route too is shorter (29,322 mm instead of 29,984), since the order is
+        sought again on the bound's legs (BENCHMARKS.md, "Scale: the harder body").
     bound_tour
         The bound rounds also plan the unplanned legs of the best order found on the matrix
         of lower bounds, not only those of the 1-tree (default True;
@@ -87,7 +89,9 @@ class LegParams:
     batch_size
         Legs per task; ``None`` picks about four batches per worker (at most 256 legs).
     serial_below
-        Plan in this process when fewer legs than this are left to plan.
+        Plan in this process when fewer legs than this are left to plan (default 8: a bound
+        round plans 10-20 detour legs of about 60 ms each, worth the workers; forking them
+        costs about 15 ms).
     """
 
     straight_first: bool = True
@@ -96,7 +100,7 @@ class LegParams:
     all_pairs_below: int = 60
     max_rounds: int = 100
     explore_rounds: int = 6
-    bound_rounds: int = 2
+    bound_rounds: int = 8
     bound_tour: bool = True
     bound_relaxed: int = 0
     bound_escape: bool = True
@@ -107,7 +111,7 @@ class LegParams:
     cache_dir: str | os.PathLike[str] | None = None
     workers: int | None = None
     batch_size: int | None = None
-    serial_below: int = 24
+    serial_below: int = 8
 
     def __post_init__(self) -> None:
         check_types(self)

@@ -215,6 +215,7 @@ def prove(
         before = int(legs.exact.sum())
         legs = tighten_bound(job, legs, solve.bound_pairs, solve.bound_needs)
         if int(legs.exact.sum()) > before:
+            solve.rounds = 0  # (explore again: the estimates may now lead to legs not tried)
             legs, p2, r2 = sequence(job, legs, solve, lazy)
             if r2.length < result.length - 1e-9:
                 log.info("route after the bound's legs: %.1f (was %.1f)", r2.length, result.length)
