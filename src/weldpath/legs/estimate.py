@@ -14,12 +14,19 @@ planned. Bounds never use them (:class:`~weldpath.legs.matrix.LegMatrix`).
 from __future__ import annotations
 
 import logging
+import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.distance import cdist
 
 from weldpath.environment import Environment
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from weldpath.legs.matrix import LegMatrix, Pair
 
 log = logging.getLogger(__name__)
 
@@ -93,3 +100,47 @@ def nearest_pairs(dist: np.ndarray, k: int) -> list[tuple[int, int]]:
             if np.isfinite(row[j]):
                 pairs.add((min(i, int(j)), max(i, int(j))))
     return sorted(pairs)
+
+
+#: A planned leg corrects the estimates round its ends when it came out at least this much
+#: longer than its estimate, mm (:func:`sharpen_estimates`).
+SHARPEN_EXCESS = 50.0
+
+
+def sharpen_estimates(legs: LegMatrix, pairs: Iterable[Pair]) -> int:
+    """Raise the estimates of the pairs round a planned leg that came out much longer than its
+    estimate; returns how many entries rose.
+
+    The coarse level can miss a detour: on biw-closed a row of welds under the roof and one
+    behind a body side, 1.1 m apart, are estimated at the straight line, and each of their 18
+    pairs, planned, is a 2.1 m detour. A lazy sequencer then tries them one by one, a round
+    each. A planned leg ``k l`` of length ``L`` says, through the triangle inequality with the
+    estimates standing in for the legs, that ``i j`` is about at least
+    ``L - est(i, k) - est(l, j)``; only ``i`` and ``j`` within ``L - est(k, l)`` of the ends can
+    gain. The estimates guide the sequencer and bound nothing, so this changes which orders
+    are tried first, never a bound.
+    """
+    est = legs.estimate
+    if est is None:
+        return 0
+    raised = 0
+    for k, m in pairs:
+        length = float(legs.dist[k, m])
+        excess = length - float(est[k, m])
+        if not legs.exact[k, m] or not math.isfinite(length) or not excess >= SHARPEN_EXCESS:
+            continue
+        near_k = np.flatnonzero(est[k] < excess)
+        near_m = np.flatnonzero(est[m] < excess)
+        block = est[np.ix_(near_k, near_m)]
+        guess = length - est[near_k, k][:, None] - est[m, near_m][None, :]
+        up = guess > block
+        if not up.any():
+            continue
+        raised += int(up.sum())
+        est[np.ix_(near_k, near_m)] = np.maximum(block, guess)
+        back = np.ix_(near_m, near_k)
+        est[back] = np.maximum(est[back], guess.T)
+        both = np.ix_(*(np.union1d(near_k, near_m),) * 2)  # (the two sets may overlap)
+        est[both] = np.maximum(est[both], est[both].T)
+        np.fill_diagonal(est, 0.0)
+    return raised

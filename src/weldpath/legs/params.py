@@ -70,7 +70,8 @@ class LegParams:
         the bound rounds, rounds of raising the unplanned pairs the 1-tree rests on (and the
         next cheapest unplanned pairs of their ends) to their ellipse bounds, one flood of the
         relaxed grid per pair keyed by ``|a x| + |x b|`` (:func:`weldpath.legs.lazy.ellipse_bound`,
-        docs/lower-bound.md), no leg planned (default 4; 0 = off).
+        docs/lower-bound.md), no leg planned (default 2; 0 = off; two more run before every
+        bound round after the first, see ``bound_rounds``).
     escape_radius
         The largest escape radius a flood proves, mm; its bounds reach about twice it. The
         work grows with its cube: on biw-closed at 300 welds 400 mm (default) gave a gap of
@@ -104,7 +105,7 @@ class LegParams:
     bound_tour: bool = True
     bound_relaxed: int = 0
     bound_escape: bool = True
-    bound_ellipse: int = 4
+    bound_ellipse: int = 2
     escape_radius: float = 400.0
     estimates: bool = True
     cache: bool = True

@@ -34,6 +34,7 @@ import numpy as np
 
 from weldpath.environment import Environment
 from weldpath.legs.cache import LegCache, cache_dir, canonical, context_key, leg_key
+from weldpath.legs.estimate import sharpen_estimates
 from weldpath.legs.matrix import LegMatrix, LegRound, Pair, PlannedLeg, straight_matrix
 from weldpath.legs.params import LegParams
 from weldpath.legs.verify import leg_problem
@@ -105,8 +106,11 @@ class LegJob:
     progress: bool = False
 
     def more(self, legs: LegMatrix, pairs: Iterable[Pair] | None, label: str = "legs") -> LegMatrix:
-        """``legs`` with ``pairs`` (``None``: all pairs) planned too."""
-        return plan_legs(
+        """``legs`` with ``pairs`` (``None``: all pairs) planned too; the estimates round a
+        leg that came out much longer than estimated are raised
+        (:func:`~weldpath.legs.estimate.sharpen_estimates`)."""
+        pairs = None if pairs is None else [(min(p), max(p)) for p in pairs]
+        out = plan_legs(
             self.env,
             legs.points,
             legs.ids,
@@ -120,6 +124,9 @@ class LegJob:
             progress=self.progress,
             label=label,
         )
+        if pairs is not None and out.estimate is not None:
+            sharpen_estimates(out, sorted(set(pairs)))
+        return out
 
 
 def plan_legs(
