@@ -46,8 +46,8 @@ class LegParams:
         the 1-tree lower bound rests on before it is reported (default 8; 0 = report the bound
         on straight lines as it is), each after a round of ellipse floods on the pairs the new
         1-tree rests on. See :func:`weldpath.legs.lazy.tighten_bound`. On biw-closed at 300
-        welds (library, 2 workers) 8 rounds give a gap of 4.7 % where 2 gave 9.3 %, for about
-        8 s more; the route too is shorter (29,322 mm instead of 29,984), since the order is
+        welds (library, 2 workers) 8 rounds give a gap of 4.8 % where 2 gave 9.3 %, for about
+        9 s more; the route too is shorter (29,300 mm instead of 29,984), since the order is
         sought again on the bound's legs (BENCHMARKS.md, "Scale: the harder body").
     bound_tour
         The bound rounds also plan the unplanned legs of the best order found on the matrix
