@@ -84,6 +84,27 @@ def test_segment_rule_matches_sampled_distance(a: tuple, b: tuple) -> None:
     assert _accept(e, pa, pb) == (low >= need)
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(coord, coord, st.floats(-5, 5)), min_size=2, max_size=12))
+def test_route_segments_decide_like_the_segment_rule(points: list) -> None:
+    """route_segment_acceptable, keeping the points' distances between tests, gives the
+    verdict of segment_acceptable on every pair of a route, and keeps the exact distances."""
+    from weldpath.environment.clearance import point_min_dist2
+    from weldpath.environment.motion import route_segment_acceptable
+
+    e = _pillar()
+    mesh = e.checker.mesh
+    route = np.array(points, dtype=np.float64)
+    known = np.full(len(route), np.nan)
+    for i in range(len(route)):
+        for j in range(len(route)):
+            if i != j:
+                got = route_segment_acceptable(route, i, j, known, e.clearance, mesh)
+                assert got == segment_acceptable(route[i], route[j], e.clearance, mesh)
+    for k in np.flatnonzero(~np.isnan(known)).tolist():
+        assert known[k] == np.sqrt(point_min_dist2(route[k], mesh))
+
+
 @functools.lru_cache(maxsize=1)
 def _pillar() -> Environment:
     return pillar_env(angle_deg=ANGLE, offset=OFFSET)

@@ -96,6 +96,44 @@ def segment_acceptable(
     return d2 >= tlim2
 
 
+@njit(cache=True)
+def route_point_distance(route: np.ndarray, i: int, known: np.ndarray, mesh: BucketedMesh) -> float:
+    """The distance of ``route[i]`` to the mesh, computed once: ``known`` (k,) holds it from
+    then on (NaN: not computed yet)."""
+    d = known[i]
+    if d != d:
+        d = math.sqrt(point_min_dist2(route[i], mesh))
+        known[i] = d
+    return d
+
+
+@njit(cache=True)
+def route_segment_acceptable(
+    route: np.ndarray, i: int, j: int, known: np.ndarray, clearance: float, mesh: BucketedMesh
+) -> bool:
+    """:func:`segment_acceptable` for ``route[i] route[j]`` with the end distances kept in
+    ``known`` (see :func:`route_point_distance`): the same verdict, computed the same way. A
+    greedy shortcut tests one end against many others, and most of those tests fail, each
+    needing both end distances."""
+    p, q = route[i], route[j]
+    lim = max(clearance - TOL, 0.0)
+    lim2 = max(lim * lim, _TOUCH2)
+    d2 = segment_closer(p, q, lim2, mesh)
+    if d2 >= lim2:
+        return True
+    dp = route_point_distance(route, i, known, mesh)
+    dq = route_point_distance(route, j, known, mesh)
+    t = min(clearance, dp, dq)
+    if t >= clearance:
+        return False
+    tlim = max(t - TOL, 0.0)
+    tlim2 = max(tlim * tlim, _TOUCH2)
+    if d2 < tlim2:
+        return False
+    d2 = segment_closer(p, q, tlim2, mesh)
+    return d2 >= tlim2
+
+
 @njit(cache=True, inline="always")
 def cell_centre(
     out: np.ndarray, origin: np.ndarray, cell: float, i: int, j: int, k: int

@@ -27,7 +27,12 @@ from numba import njit
 
 from weldpath.environment import ClearanceChecker, Environment
 from weldpath.environment.clearance import BucketedMesh, point_min_dist2
-from weldpath.environment.motion import motion_index, polyline_acceptable, segment_acceptable
+from weldpath.environment.motion import (
+    motion_index,
+    polyline_acceptable,
+    route_segment_acceptable,
+    segment_acceptable,
+)
 from weldpath.errors import ParameterError
 from weldpath.local.base import polyline_length
 from weldpath.util.builder import check_types
@@ -125,11 +130,12 @@ def _greedy_pass(route: np.ndarray, clearance: float, mesh: BucketedMesh) -> tup
     m = 1
     tests = 0
     p = 0
+    known = np.full(k, np.nan)  # (the points' distances, each computed once)
     while p < k - 1:
         q = k - 1
         while q > p + 1:
             tests += 1
-            if segment_acceptable(route[p], route[q], clearance, mesh):
+            if route_segment_acceptable(route, p, q, known, clearance, mesh):
                 break
             q -= 1
         out[m] = route[q]
