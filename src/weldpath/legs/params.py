@@ -40,7 +40,8 @@ class LegParams:
         legs (default 6). Estimates are close to the planned lengths, so without this limit a
         heuristic sequencer keeps trading a planned leg for an unplanned one a little shorter
         on paper: on 3,880 car-body welds more than 40 rounds of 4 legs each. The previous
-        order is then fully planned, so one more round always settles.
+        order is then fully planned, so one more round always settles. When the route is
+        sought again on the bound's legs, it gets this many exploring rounds again.
     bound_rounds
         Lazy mode, when the order is not proven optimal: rounds of planning the unplanned legs
         the 1-tree lower bound rests on before it is reported (default 8; 0 = report the bound
