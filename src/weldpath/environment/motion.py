@@ -85,6 +85,22 @@ def segment_acceptable(
     # Closer than the clearance somewhere: allowed only down to the closer end's distance.
     dp = math.sqrt(point_min_dist2(p, mesh))
     dq = math.sqrt(point_min_dist2(q, mesh))
+    return _down_to_ends(p, q, d2, dp, dq, clearance, mesh)
+
+
+@njit(cache=True, inline="always")
+def _down_to_ends(
+    p: np.ndarray,
+    q: np.ndarray,
+    d2: float,
+    dp: float,
+    dq: float,
+    clearance: float,
+    mesh: BucketedMesh,
+) -> bool:
+    """The second half of :func:`segment_acceptable`, once ``pq`` came closer than the
+    clearance (``d2``: the early-exit value there): acceptable when it keeps at least the
+    closer end's distance (``dp``, ``dq``)."""
     t = min(clearance, dp, dq)
     if t >= clearance:
         return False
@@ -123,15 +139,7 @@ def route_segment_acceptable(
         return True
     dp = route_point_distance(route, i, known, mesh)
     dq = route_point_distance(route, j, known, mesh)
-    t = min(clearance, dp, dq)
-    if t >= clearance:
-        return False
-    tlim = max(t - TOL, 0.0)
-    tlim2 = max(tlim * tlim, _TOUCH2)
-    if d2 < tlim2:
-        return False
-    d2 = segment_closer(p, q, tlim2, mesh)
-    return d2 >= tlim2
+    return _down_to_ends(p, q, d2, dp, dq, clearance, mesh)
 
 
 @njit(cache=True, inline="always")

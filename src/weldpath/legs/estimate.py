@@ -138,9 +138,7 @@ def sharpen_estimates(legs: LegMatrix, pairs: Iterable[Pair]) -> int:
             continue
         raised += int(up.sum())
         est[np.ix_(near_k, near_m)] = np.maximum(block, guess)
-        back = np.ix_(near_m, near_k)
-        est[back] = np.maximum(est[back], guess.T)
-        both = np.ix_(*(np.union1d(near_k, near_m),) * 2)  # (the two sets may overlap)
+        both = np.ix_(*(np.union1d(near_k, near_m),) * 2)  # (mirrored; the sets may overlap)
         est[both] = np.maximum(est[both], est[both].T)
         np.fill_diagonal(est, 0.0)
     return raised
