@@ -21,6 +21,7 @@ if __name__ == "__main__":  # python -m weldpath.cli.main: covers the imports be
     _signal.signal(_signal.SIGINT, _early_exit)
 
 import argparse
+import atexit
 import contextlib
 import functools
 import importlib
@@ -240,7 +241,28 @@ def cli() -> None:
                 sys.stdout.flush()
                 sys.stderr.flush()
             os._exit(code)
-    sys.exit(code)
+    _exit_without_teardown(code)
+
+
+def _exit_without_teardown(code: int) -> NoReturn:
+    """End the process as Python's exit would, minus the teardown of its modules.
+
+    Non-daemon threads are joined and every ``atexit`` handler runs (multiprocessing's
+    finalisers, logging's flush, a coverage tool's save), then the process ends. Tearing down
+    the 1,600 modules a plan has imported (Numba's kernels, SciPy, trimesh) takes 0.2-0.4 s
+    on a quiet machine and seconds under load, after every output is written and closed: a
+    Ctrl-C would wait for it, and so would every command. Where this Python lacks the two
+    hooks, the ordinary exit."""
+    join_threads = getattr(threading, "_shutdown", None)
+    run_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if not (callable(join_threads) and callable(run_handlers)):
+        sys.exit(code)
+    join_threads()
+    run_handlers()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
 
 
 def _forget_unhandled_interrupt() -> None:
