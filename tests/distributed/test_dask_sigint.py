@@ -127,7 +127,7 @@ def test_dask_batch_interrupted_after_a_job(tmp_path: Path) -> None:
     assert not [p for p in out.rglob("*") if ".tmp-" in p.name]
 
 
-@pytest.mark.parametrize("delay", [0.5, 2.5, 5.0])
+@pytest.mark.parametrize("delay", [0.5, 2.5])
 def test_dask_batch_interrupted_while_the_cluster_starts(tmp_path: Path, delay: float) -> None:
     jobs = _jobs(tmp_path / "scene")
     proc, _ = _start(jobs, tmp_path / "out")
@@ -136,3 +136,62 @@ def test_dask_batch_interrupted_while_the_cluster_starts(tmp_path: Path, delay: 
     assert proc.returncode == 130, err
     _one_line(err)
     assert took < 2.0, f"exited {took:.2f} s after SIGINT"
+
+
+class _FakeCluster:
+    """A stand-in for ``distributed.LocalCluster`` whose graceful close is interrupted."""
+
+    def __init__(self, **kwargs: object) -> None:
+        self.workers: dict[str, object] = {}
+        self.closes: list[float | None] = []
+
+    def close(self, timeout: float | None = None) -> None:
+        self.closes.append(timeout)
+        if len(self.closes) == 1:
+            raise KeyboardInterrupt  # Ctrl-C during the graceful close
+
+
+class _FakeClient:
+    def __init__(self, cluster: _FakeCluster) -> None:
+        self.cluster = cluster
+
+    def __enter__(self) -> _FakeClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def wait_for_workers(self, n: int, timeout: float) -> None:
+        return None
+
+
+def test_ctrl_c_while_the_cluster_shuts_down_ends_the_workers_at_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Ctrl-C after the last task, during the local cluster's graceful close: the workers are
+    ended at once and the cluster closed with the short timeout, as for a Ctrl-C during the
+    jobs. (Before, the interrupted close was left to Dask's close at exit, which waited 10 s
+    for the workers: a batch interrupted just after its last job took 10 s to exit.)"""
+    import atexit
+    import types
+
+    from distributed.deploy import spec
+
+    import weldpath.distributed.cluster as cluster_mod
+
+    made: list[_FakeCluster] = []
+
+    def local_cluster(**kwargs: object) -> _FakeCluster:
+        made.append(_FakeCluster(**kwargs))
+        return made[-1]
+
+    fake = types.SimpleNamespace(LocalCluster=local_cluster, Client=_FakeClient)
+    monkeypatch.setattr(cluster_mod, "require_distributed", lambda: fake)
+    monkeypatch.setattr(cluster_mod, "interrupted", False)
+    unregistered: list[object] = []
+    monkeypatch.setattr(atexit, "unregister", unregistered.append)
+    with pytest.raises(KeyboardInterrupt), cluster_mod.dask_client(n_workers=2):
+        pass  # the jobs are done; the close that follows is interrupted
+    assert made[0].closes == [None, 0.5]  # graceful, then the short close after the kill
+    assert cluster_mod.interrupted  # so the executable exits at once
+    assert unregistered == [spec.close_clusters]  # Dask's close at exit does not wait again

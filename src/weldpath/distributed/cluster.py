@@ -144,11 +144,22 @@ def dask_client(
             raise
         finally:
             if cluster is not None:
-                if interrupted:
+                if not interrupted:
+                    try:
+                        cluster.close()  # graceful: the workers finish and leave (seconds)
+                    except KeyboardInterrupt:
+                        # Ctrl-C after the last task, while the cluster shuts down: as above.
+                        # (Left to Dask's close at exit, it waited 10 s for the workers.)
+                        interrupted = True
+                        cluster = _kill_workers(cluster, spawned, known)
+                        raise
+                    finally:
+                        if interrupted:
+                            with contextlib.suppress(Exception):
+                                cluster.close(timeout=0.5)
+                else:
                     with contextlib.suppress(Exception):
                         cluster.close(timeout=0.5)
-                else:
-                    cluster.close()
 
 
 #: The warning filter that keeps the resource tracker quiet about the killed workers' semaphores.
