@@ -60,10 +60,11 @@ def test_three_opt_and_lk_improve_a_descent_from_the_same_start() -> None:
 @pytest.mark.parametrize("kick", ["segment-swap", "double-bridge", "segment-bridge"])
 def test_deterministic_under_seed(kick: str) -> None:
     p = random_problem(120, 5)
-    a = solve_sequence(p, "ils", {"kicks": 3000, "kick": kick}, rng=11)
-    b = solve_sequence(p, "ils", {"kicks": 3000, "kick": kick}, rng=11)
+    a = solve_sequence(p, "ils", {"kicks": 1000, "kick": kick}, rng=11)
+    b = solve_sequence(p, "ils", {"kicks": 1000, "kick": kick}, rng=11)
     assert a.order == b.order and a.history == b.history and a.stats == b.stats
-    c = solve_sequence(p, "ils", {"kicks": 3000, "kick": kick}, rng=12)
+    assert int(a.stats["improving_kicks"]) > 0  # the kicks changed the tour: compared above
+    c = solve_sequence(p, "ils", {"kicks": 1000, "kick": kick}, rng=12)
     assert sorted(c.order) == list(range(120))
 
 
@@ -89,15 +90,16 @@ def test_bad_parameters_are_rejected_by_name() -> None:
     ("start", "closed"), [(None, False), (17, False), (None, True), (17, True)]
 )
 def test_route_shapes_close_to_bound(start: int | None, closed: bool, engine: str) -> None:
-    """Every route shape within 4 % of the 1-tree bound on 300 nodes, on 5,000 kicks (they
-    end within 1.4 %; 20,000 kicks gain at most 0.06 % here and cost twice the time)."""
+    """Every route shape within 2 % of the 1-tree bound on 300 nodes, on 2,000 kicks (they
+    end within 1.4 %, as on 5,000 kicks, which took 2.5 times as long; the bar was 4 % at
+    5,000)."""
     p = random_problem(300, 2, start=start, closed=closed)
-    res = solve_sequence(p, "ils", {"kicks": 5_000, "engine": engine}, rng=0)
+    res = solve_sequence(p, "ils", {"kicks": 2_000, "engine": engine}, rng=0)
     if start is not None:
         assert res.order[0] == start
     assert res.length == pytest.approx(path_length(p.dist, res.order, closed))
     lb = lower_bound(p, iterations=200)
-    assert lb.value <= res.length <= 1.04 * lb.value
+    assert lb.value <= res.length <= 1.02 * lb.value
 
 
 def test_small_problems_go_to_exact_and_kernel_handles_them() -> None:
@@ -195,17 +197,17 @@ def test_or_opt_engine_beats_its_own_descent() -> None:
 
 def test_patience_stops_a_stalled_search_reproducibly() -> None:
     p = random_problem(60, 2, closed=True)
-    params = {"kicks": 200_000, "patience": 4000, "chunk": 1000}
+    params = {"kicks": 200_000, "patience": 1500, "chunk": 500}
     a = solve_sequence(p, "ils", params, rng=5)
     assert a.stats["stopped_by"] == "stall" and int(a.stats["kicks"]) < 200_000
     assert a.stats == solve_sequence(p, "ils", params, rng=5).stats
-    full = solve_sequence(p, "ils", {**params, "kicks": 8000, "patience": 0}, rng=5)
-    assert full.stats["stopped_by"] == "kicks" and full.stats["kicks"] == 8000
+    full = solve_sequence(p, "ils", {**params, "kicks": 3000, "patience": 0}, rng=5)
+    assert full.stats["stopped_by"] == "kicks" and full.stats["kicks"] == 3000
 
 
 def test_walk_restarts_are_counted_reproducible_and_keep_the_best() -> None:
     p = random_problem(200, 7, closed=True)
-    params = {"kicks": 6000, "patience": 0, "restart_after": 300}
+    params = {"kicks": 3000, "patience": 0, "restart_after": 300}
     a = solve_sequence(p, "ils", params, rng=2)
     assert int(a.stats["restarts"]) > 0 and a.stats["stopped_by"] == "kicks"
     b = solve_sequence(p, "ils", params, rng=2)
