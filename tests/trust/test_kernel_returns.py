@@ -38,10 +38,16 @@ def _named_tuples(tree: ast.Module) -> set[str]:
 def named_tuple_returns(root: Path = SRC) -> list[str]:
     """``module:function -> Class`` for every public compiled function under ``root``
     returning a named tuple defined there."""
-    trees = {p: ast.parse(p.read_text()) for p in root.rglob("*.py")}
-    nts = set().union(*(_named_tuples(t) for t in trees.values()))
+    # only the files that can hold either (a decorator _compiled counts has "njit" or "hot"
+    # in its text): parsing and walking all of them took 1.5-2.7 s
+    texts = {p: p.read_text() for p in root.rglob("*.py")}
+    kernels = {p for p, t in texts.items() if "njit" in t or "hot" in t}
+    trees = {p: ast.parse(t) for p, t in texts.items() if p in kernels or "NamedTuple" in t}
+    nts = set().union(*(_named_tuples(t) for p, t in trees.items() if "NamedTuple" in texts[p]))
     found = []
     for path, tree in trees.items():
+        if path not in kernels:
+            continue
         for fn in ast.walk(tree):
             if not isinstance(fn, ast.FunctionDef) or fn.name.startswith("_"):
                 continue
