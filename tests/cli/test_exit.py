@@ -48,3 +48,18 @@ def test_exit_runs_handlers_threads_and_keeps_the_code(
         assert len(done.stdout) > len("before ") and (tmp_path / "scene").is_dir()
     else:
         assert "plan file not found" in done.stderr
+
+
+def test_a_profiler_still_gets_its_data(tmp_path: Path) -> None:
+    """Under ``python -m cProfile`` (which writes its data after the program returns) the
+    ordinary exit is kept, so the profile is written."""
+    out = tmp_path / "run.prof"
+    profiled = [sys.executable, "-m", "cProfile", "-o", str(out), "-m", "weldpath.cli.main"]
+    done = subprocess.run(
+        [*profiled, "check", str(tmp_path / "missing.json")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert "plan file not found" in done.stderr  # (cProfile itself decides the exit code)
+    assert out.is_file() and out.stat().st_size > 0

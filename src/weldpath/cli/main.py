@@ -252,10 +252,11 @@ def _exit_without_teardown(code: int) -> NoReturn:
     the 1,600 modules a plan has imported (Numba's kernels, SciPy, trimesh) takes 0.2-0.4 s
     on a quiet machine and seconds under load, after every output is written and closed: a
     Ctrl-C would wait for it, and so would every command. Where this Python lacks the two
-    hooks, the ordinary exit."""
+    hooks, or a profiler or coverage tool watches (they write their data after the program
+    returns, not at exit), the ordinary exit."""
     join_threads = getattr(threading, "_shutdown", None)
     run_handlers = getattr(atexit, "_run_exitfuncs", None)
-    if not (callable(join_threads) and callable(run_handlers)):
+    if not (callable(join_threads) and callable(run_handlers)) or _observed():
         sys.exit(code)
     join_threads()
     run_handlers()
@@ -263,6 +264,17 @@ def _exit_without_teardown(code: int) -> NoReturn:
         with contextlib.suppress(Exception):
             stream.flush()
     os._exit(code)
+
+
+def _observed() -> bool:
+    """Whether a tracer or profiler watches this process (``python -m cProfile``, ``coverage
+    run``: sys.settrace / setprofile, or sys.monitoring from Python 3.12)."""
+    if sys.gettrace() is not None or sys.getprofile() is not None:
+        return True
+    monitoring = getattr(sys, "monitoring", None)
+    return monitoring is not None and any(
+        monitoring.get_tool(tool) is not None for tool in range(6)
+    )
 
 
 def _forget_unhandled_interrupt() -> None:
