@@ -177,8 +177,10 @@ def _exhaustive_choice(
 def test_approach_candidates_given_up_early_change_nothing(
     turn_weight: float, depth: float
 ) -> None:
-    """A candidate is given up at the first sample that rules it out: the choice is the one
-    made with every candidate checked to the end, with and without a preferred direction."""
+    """The candidates are checked in the order of their bounds (the slack at the pre-position)
+    and each is skipped, or given up at the first sample that rules it out: the choice is the
+    one made with every candidate checked to the end in turn, with and without a preferred
+    direction."""
     scene = scene_of(flange_scene(30.0, 50.0, length=150.0, depth=depth))
     params = GunAccessParams(approach=60.0, turn_weight=turn_weight)
     acc = gun_access(scene, ["w"], np.zeros((1, 3)), np.array([[0, 0, 1.0]]), params)[0]

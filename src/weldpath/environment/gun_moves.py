@@ -348,10 +348,12 @@ def approach_move(
         v = v - backoff * z
         cands.append(v / np.linalg.norm(v) * 1.0)
     cands.append(-z)
-    best: ApproachChoice | None = None
-    best_score = -math.inf
     start = _row(pose)
     memo: dict[bytes, tuple[float, float, str, str]] = {}  # (every candidate starts at ``start``)
+    ev = _Evaluator(scene, weld[None], params)
+    pres: list[np.ndarray] = []
+    turns: list[float] = []
+    bounds: list[float] = []
     for k, d in enumerate(cands):
         pre = pose.copy()
         step = params.approach if k == len(cands) - 1 else math.hypot(params.approach, backoff)
@@ -359,18 +361,34 @@ def approach_move(
         turn = 0.0
         if prefer is not None:
             turn = math.degrees(math.acos(max(-1.0, min(1.0, float(d @ prefer)))))
-        # Once a clear candidate is kept, one can win only with a larger score, and a score is
-        # at most the smallest slack seen (capped, less the turn with ``prefer``): a candidate
-        # stops at the first sample that rules it out. The winner is the same as when every
-        # candidate is checked to the end, and its check is complete.
+        # the slack at the pre-position, the move's last sample (kept in the memo for its
+        # check): a candidate's score is at most it
+        top = _memo_slack(ev, memo, interpolate(start, _row(pre), 1.0))[0]
+        if prefer is not None:
+            top = min(top, params.margin_cap) - params.turn_weight * turn
+        pres.append(pre)
+        turns.append(turn)
+        bounds.append(top)
+    best: ApproachChoice | None = None
+    best_score = -math.inf
+    best_k = len(cands)
+    # The candidates in the order of those bounds, so that a good move is found first and the
+    # rest are ruled out at their first samples. The winner is the move with the largest
+    # score (clear ones before the others), the first candidate among equals, whatever the
+    # order: it is the one every candidate checked to the end in turn would give.
+    for k in sorted(range(len(cands)), key=lambda k: (-bounds[k], k)):
+        d, pre, turn = cands[k], pres[k], turns[k]
+        # Once a clear candidate is kept, one can win only with a larger score (or an equal one
+        # and an earlier place), and a score is at most its bound and the smallest slack seen
+        # (capped, less the turn with ``prefer``): a candidate is skipped, or stops at the
+        # first sample that rules it out. Its check, when it wins, is complete.
         abandon_at: float | None = None
         if best is not None and best.direction is not None:
-            if prefer is not None:
-                if params.margin_cap - params.turn_weight * turn <= best_score:
-                    continue
-                abandon_at = best_score + params.turn_weight * turn
-            else:
-                abandon_at = best_score
+            if bounds[k] < best_score or (bounds[k] == best_score and k > best_k):
+                continue
+            line = best_score + (params.turn_weight * turn if prefer is not None else 0.0)
+            # (an earlier candidate wins on an equal score: it stops only below the line)
+            abandon_at = line if k > best_k else math.nextafter(line, -math.inf)
         res = _check_path(
             scene, [start, _row(pre)], weld[None], params, abandon_at=abandon_at, memo=memo
         )
@@ -388,8 +406,8 @@ def approach_move(
         score = res.min_slack
         if prefer is not None and res.ok:
             score = min(res.min_slack, params.margin_cap) - params.turn_weight * turn
-        if best is None or (res.ok, score) > (best.direction is not None, best_score):
-            best, best_score = choice, score
+        if best is None or (res.ok, score, -k) > (best.direction is not None, best_score, -best_k):
+            best, best_score, best_k = choice, score, k
     assert best is not None
     return best
 
