@@ -144,22 +144,19 @@ def dask_client(
             raise
         finally:
             if cluster is not None:
-                if not interrupted:
-                    try:
+                try:
+                    if not interrupted:
                         cluster.close()  # graceful: the workers finish and leave (seconds)
-                    except KeyboardInterrupt:
-                        # Ctrl-C after the last task, while the cluster shuts down: as above.
-                        # (Left to Dask's close at exit, it waited 10 s for the workers.)
-                        interrupted = True
-                        cluster = _kill_workers(cluster, spawned, known)
-                        raise
-                    finally:
-                        if interrupted:
-                            with contextlib.suppress(Exception):
-                                cluster.close(timeout=0.5)
-                else:
-                    with contextlib.suppress(Exception):
-                        cluster.close(timeout=0.5)
+                except KeyboardInterrupt:
+                    # Ctrl-C after the last task, while the cluster shuts down: as above.
+                    # (Left to Dask's close at exit, it waited 10 s for the workers.)
+                    interrupted = True
+                    cluster = _kill_workers(cluster, spawned, known)
+                    raise
+                finally:
+                    if interrupted:
+                        with contextlib.suppress(Exception):
+                            cluster.close(timeout=0.5)
 
 
 #: The warning filter that keeps the resource tracker quiet about the killed workers' semaphores.
