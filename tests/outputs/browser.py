@@ -14,6 +14,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 NAMES = ("chromium", "chromium-browser", "google-chrome")
@@ -74,6 +75,13 @@ class Loaded:
         return [c for c in self.console if "Uncaught" in c]
 
 
+def colours(img: np.ndarray) -> int:
+    """How many distinct RGB colours an (h, w, 3) uint8 image holds (each pixel packed into
+    one integer: 20 times faster than unique rows on a 1280 x 1600 screenshot)."""
+    rgb = img.reshape(-1, 3).astype(np.uint32)
+    return len(np.unique((rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]))
+
+
 def _run(browser: str, *args: str, tmp: Path) -> subprocess.CompletedProcess[str]:
     profile = tmp / "chromium-profile"
     profile.mkdir(parents=True, exist_ok=True)
@@ -82,17 +90,22 @@ def _run(browser: str, *args: str, tmp: Path) -> subprocess.CompletedProcess[str
 
 
 def load(
-    browser: str, page: Path, tmp: Path, screenshot: Path | None = None, size: str = "1280,1600"
+    browser: str,
+    page: Path,
+    tmp: Path,
+    screenshot: Path | None = None,
+    size: str = "1280,1600",
+    fragment: str = "",
 ) -> Loaded:
-    """Load ``page`` (its scripts run) and return its DOM and console messages; with
-    ``screenshot``, the same run also writes a PNG of the page at window ``size`` after its
-    timers have run (up to 20 s of virtual time). One browser start for both: a start costs
-    seconds on 2 cores."""
+    """Load ``page`` (its scripts run; ``fragment``: the URL's ``#...`` part) and return its
+    DOM and console messages; with ``screenshot``, the same run also writes a PNG of the page
+    at window ``size`` after its timers have run (up to 20 s of virtual time). One browser
+    run for all: a report page takes 3-4 s to load on 2 cores."""
     shot = (
         ("--virtual-time-budget=20000", f"--window-size={size}", f"--screenshot={screenshot}")
         if screenshot is not None
         else ()
     )
-    r = _run(browser, "--dump-dom", *shot, page.resolve().as_uri(), tmp=tmp)
+    r = _run(browser, "--dump-dom", *shot, page.resolve().as_uri() + fragment, tmp=tmp)
     console = [line for line in r.stderr.splitlines() if ":CONSOLE" in line]
     return Loaded(r.stdout, console)

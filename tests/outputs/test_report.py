@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-from tests.outputs.browser import load, require_browser
+from tests.outputs.browser import colours, load, require_browser
 from tests.pipeline.scenes import ClampScene, detour_planner, quick_legs, write_clamp_scene
 
 from weldpath.model.plan import CycleTime, Leg, Objective, Plan, PlanJoint, Unreachable
@@ -196,8 +196,8 @@ def test_report_in_a_headless_browser(
     assert "js-plotly-plot" in seen.dom  # plotly drew into the view
     img = np.asarray(Image.open(shot).convert("RGB"))
     assert img.shape[0] > 500 and img.std() > 10
-    colours = len(np.unique(img.reshape(-1, 3), axis=0))
-    assert colours > 200, colours  # text, table and a shaded 3D view, not a blank page
+    n = colours(img)
+    assert n > 200, n  # text, table and a shaded 3D view, not a blank page
     # the 3D view (below the summary) is drawn: many colours in its band
     band = img[int(0.35 * img.shape[0]) : int(0.7 * img.shape[0])]
-    assert len(np.unique(band.reshape(-1, 3), axis=0)) > 100
+    assert colours(band) > 100

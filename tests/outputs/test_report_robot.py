@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.outputs.browser import Loaded, _run, load, require_browser
+from tests.outputs.browser import load, require_browser
 from tests.pipeline.scenes import quick_legs
 from tests.pipeline.test_arm_plan import scene  # noqa: F401 (the module's fixture)
 
@@ -153,8 +153,10 @@ def test_a_report_without_a_robot_has_no_animation(robot_plan: Plan, work: Workp
 def test_the_scripts_step_the_robot_in_node(
     robot_plan: Plan, work: Workpiece, anim: RobotAnimation, tmp_path: Path
 ) -> None:
-    """The page's own robot script, run with stand-ins for the DOM and plotly: each step
-    restyles the two traces to the frames' vertices, and Play steps to the end."""
+    """The page's own robot script, run with stand-ins for the DOM and plotly: opened
+    without a step it shows step 0 as drawn, opened at a step (``#robot=1``) it shows that
+    one, each step restyles the two traces to the frames' vertices, and Play steps to the
+    end."""
     node = shutil.which("node")
     if node is None:
         pytest.skip("node not installed")
@@ -165,7 +167,10 @@ def test_the_scripts_step_the_robot_in_node(
     assert data is not None
     raw = data.group(1).split(">", 1)[1].rsplit("<", 1)[0]
     k = len(anim.labels) // 2
-    js = f"""
+
+    def page(hash_: str) -> str:
+        """The stand-ins, the script, and the view drawn, at ``location.hash``."""
+        return f"""
 var raw={json.dumps(raw)};
 function el(){{return {{value:0,textContent:'',on:{{}},
 addEventListener:function(e,f){{this.on[e]=f}},dataset:{{}}}}}}
@@ -174,10 +179,28 @@ var els={{'robot-data':{{textContent:raw}},'robot-step':el(),'robot-label':el(),
 var calls=[];
 global.document={{getElementById:function(i){{return els[i]}},body:{{dataset:{{}}}}}};
 global.window={{__weldpath:{{}}}};
-global.location={{hash:'#robot=1'}};
+global.location={{hash:{json.dumps(hash_)}}};
 global.Plotly={{restyle:function(gd,u,t){{calls.push([u,t]);return Promise.resolve()}}}};
 {script.group(1)}
 window.__weldpath.afterView();
+"""
+
+    # opened without a step: step 0, the traces as written (nothing restyled)
+    path = tmp_path / "robot0.js"
+    path.write_text(
+        page("")
+        + "console.log(JSON.stringify({first:document.body.dataset.robotStep,"
+        + "calls:calls.length,label:els['robot-label'].textContent}))"
+    )
+    out = subprocess.run([node, str(path)], capture_output=True, text=True, timeout=60, check=True)
+    assert json.loads(out.stdout) == {
+        "first": 0,
+        "calls": 0,
+        "label": f"1 / {len(anim.labels)}: {anim.labels[0]}",
+    }
+    js = (
+        page("#robot=1")
+        + f"""
 var first=document.body.dataset.robotStep;
 window.__weldpath.robot({k});
 var last=calls[calls.length-1],before=calls.length;
@@ -195,6 +218,7 @@ if(els['robot-play'].textContent==='Play'&&calls.length>before){{setTimeout(repo
 if(Date.now()>deadline){{report();return}}
 setTimeout(wait,20)}})();
 """
+    )
     path = tmp_path / "robot.js"
     path.write_text(js)
     out = subprocess.run([node, str(path)], capture_output=True, text=True, timeout=60, check=True)
@@ -212,16 +236,16 @@ setTimeout(wait,20)}})();
 def test_the_robot_report_in_a_headless_browser(
     robot_plan: Plan, work: Workpiece, anim: RobotAnimation, tmp_path: Path
 ) -> None:
+    """The page loads without errors, opened at a step (plan.html#robot=k): the body, the
+    slider's label and the step say so (opened without a step it shows step 0: the node test
+    above, which runs the same script)."""
     browser = require_browser()
     page = write_plan_html(robot_plan, work, tmp_path / "plan.html")
-    seen = load(browser, page, tmp_path)
+    k = len(anim.labels) // 2
+    seen = load(browser, page, tmp_path, fragment=f"#robot={k}")
     assert seen.body("data-report") == "ready", (seen.body("data-report"), seen.console)
     assert seen.body("data-errors") == "0", seen.console
+    assert not seen.uncaught(), seen.uncaught()
     assert seen.body("data-robot-steps") == str(len(anim.labels))
-    assert seen.body("data-robot-step") == "0"
-    # opened at a step (plan.html#robot=k): the label and the body say so
-    k = len(anim.labels) // 2
-    r = _run(browser, "--dump-dom", page.resolve().as_uri() + f"#robot={k}", tmp=tmp_path)
-    at = Loaded(r.stdout, [])
-    assert at.body("data-report") == "ready" and at.body("data-robot-step") == str(k)
-    assert f"{k + 1} / {len(anim.labels)}: {anim.labels[k]}".replace(">", "&gt;") in at.dom
+    assert seen.body("data-robot-step") == str(k)
+    assert f"{k + 1} / {len(anim.labels)}: {anim.labels[k]}".replace(">", "&gt;") in seen.dom

@@ -66,15 +66,22 @@ def _command(folder: Path, out: Path, workers: int) -> list[str]:
 
 
 def _group_alive(pgid: int) -> list[int]:
-    """Processes still in process group ``pgid`` (the run and its workers)."""
+    """Processes still running in process group ``pgid`` (the run and its workers).
+
+    Zombies are not counted: a worker killed at Ctrl-C has ended, and once the run has exited
+    it waits only for init to reap it (this machine's init does so about once a second, so the
+    wait for an empty group was 1-1.5 s per run, and it counted dead processes as left behind)."""
     alive = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
-                if os.getpgid(int(entry.name)) == pgid:
-                    alive.append(int(entry.name))
-            except (ProcessLookupError, PermissionError):
-                pass
+                stat = (entry / "stat").read_text()
+            except OSError:  # (ended meanwhile)
+                continue
+            # pid (comm) state ppid pgrp ...: comm may hold spaces and parentheses
+            fields = stat[stat.rindex(")") + 2 :].split()
+            if fields[0] not in ("Z", "X") and int(fields[2]) == pgid:
+                alive.append(int(entry.name))
     return alive
 
 
