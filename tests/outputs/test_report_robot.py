@@ -201,6 +201,14 @@ window.__weldpath.afterView();
     js = (
         page("#robot=1")
         + f"""
+// a virtual clock: the page's 100 ms Play ticks (and the waits below) run at once, in the
+// order of their times, each after the promises the one before started (as in a browser)
+var realTimeout=setTimeout,now=0,queue=[],seq=0;
+Date.now=function(){{return now}};
+global.setTimeout=function(f,ms){{queue.push([now+(ms||0),seq++,f])}};
+function pump(){{if(!queue.length){{return}}
+queue.sort(function(a,b){{return a[0]-b[0]||a[1]-b[1]}});
+var e=queue.shift();now=Math.max(now,e[0]);e[2]();realTimeout(pump,0)}}
 var first=document.body.dataset.robotStep;
 window.__weldpath.robot({k});
 var last=calls[calls.length-1],before=calls.length;
@@ -217,6 +225,7 @@ var deadline=Date.now()+{200 * len(anim.labels)};
 if(els['robot-play'].textContent==='Play'&&calls.length>before){{setTimeout(report,500);return}}
 if(Date.now()>deadline){{report();return}}
 setTimeout(wait,20)}})();
+realTimeout(pump,0);
 """
     )
     path = tmp_path / "robot.js"
