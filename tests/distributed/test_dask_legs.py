@@ -3,7 +3,6 @@ environment sent once per job, retries and lost workers."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -99,10 +98,11 @@ def test_a_lost_worker_keeps_the_broadcast_environment(dask_client: Any, tmp_pat
     dask_client.wait_for_workers(2, timeout=60)
     ex = DaskLegExecutor(dask_client)
     handle = ex.ship_environment(env)
-    # a copy on both workers, still there after Dask's memory manager would have run (every 2 s
-    # by default, dropping all replicas but one; weldpath's local cluster turns it off)
-    time.sleep(3)
+    # a copy on both workers, and Dask's memory manager, which would drop all replicas but one
+    # (every 2 s by default), not running: weldpath's local cluster turns it off. (Asked of the
+    # scheduler, not waited out: the test slept 3 s for it.)
     assert len(dask_client.who_has([handle])[handle.key]) == 2
+    assert dask_client.amm.running() is False
     fut = ex.submit(_NS["die_once_with"], str(tmp_path / "m"), handle)
     assert fut.result(timeout=120) == len(env.joints)
     assert ex.ship_environment(env) is handle and ex.stats["scatters"] == 1
