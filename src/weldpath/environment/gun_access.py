@@ -24,7 +24,7 @@ import dataclasses
 import logging
 import math
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -147,6 +147,24 @@ class GunScene:
     open_structure: TriangleSet  #: the open gun only (moves between welds)
     open_tips: TriangleSet
     radius: float  #: largest distance of any gun point from the TCP, mm
+    #: Triangle sets of single gun parts (:meth:`gun_part_set`), built once per scene: the
+    #: weld pose check and the closing stroke asked for the same parts at every weld and
+    #: built their BVHs each time (a C-gun plan and its check: about 1,800 builds).
+    _parts: dict[tuple[Any, ...], tuple[object, TriangleSet]] = dataclasses.field(
+        default_factory=dict, repr=False
+    )
+
+    def gun_part_set(
+        self, gun: object, key: tuple[Any, ...], make: Callable[[], TriangleSet]
+    ) -> TriangleSet:
+        """The triangle set ``make()`` builds from ``gun`` (the gun this scene was prepared
+        with) for ``key``, built the first time it is asked for."""
+        kept = self._parts.get(key)
+        if kept is not None and kept[0] is gun:
+            return kept[1]
+        made = make()
+        self._parts[key] = (gun, made)
+        return made
 
 
 def prepare_gun_scene(
@@ -577,6 +595,11 @@ class PoseVerdict:
     distances: dict[str, float]
 
 
+def _part_maker(tri: np.ndarray, i: int, names: tuple[str, ...]) -> Callable[[], TriangleSet]:
+    """A builder of gun part ``i``'s triangle set (for :meth:`GunScene.gun_part_set`)."""
+    return lambda: TriangleSet(tri, np.full(len(tri), i, dtype=np.int32), names)
+
+
 def verify_weld_pose(
     scene: GunScene, gun: object, pose: np.ndarray, weld: np.ndarray, params: GunAccessParams
 ) -> PoseVerdict:
@@ -595,8 +618,10 @@ def verify_weld_pose(
     for i, p in enumerate(gun.parts):
         target = local if p.tip else col
         best, where = math.inf, ""
-        for tri in [open_[p.start : p.stop]] + ([closed[p.start : p.stop]] if p.moving else []):
-            ts = TriangleSet(tri, np.full(len(tri), i, dtype=np.int32), gun.part_names())
+        for state, tri in [("open", open_[p.start : p.stop])] + (
+            [("closed", closed[p.start : p.stop])] if p.moving else []
+        ):
+            ts = scene.gun_part_set(gun, ("part", i, state), _part_maker(tri, i, gun.part_names()))
             d, _, wt = target.distance(ts, pose[None])
             if d[0] < best:
                 best, where = float(d[0]), target.fixed.name_of(int(wt[0])) if wt[0] >= 0 else ""

@@ -468,9 +468,13 @@ def check_closing(
         idx = [(i, p) for i, p in enumerate(gun.parts) if p.moving and p.tip == tip]
         if not idx:
             return None
-        tri = np.concatenate([open_[p.start : p.stop] for _, p in idx])
-        lab = np.concatenate([np.full(p.stop - p.start, i, dtype=np.int32) for i, p in idx])
-        return TriangleSet(tri, lab, names)
+
+        def make() -> TriangleSet:
+            tri = np.concatenate([open_[p.start : p.stop] for _, p in idx])
+            lab = np.concatenate([np.full(p.stop - p.start, i, dtype=np.int32) for i, p in idx])
+            return TriangleSet(tri, lab, names)
+
+        return scene.gun_part_set(gun, ("moving", tip), make)
 
     structure, tips = tset(False), tset(True)
     if structure is None and tips is None:
