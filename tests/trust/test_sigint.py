@@ -65,6 +65,17 @@ def _command(folder: Path, out: Path, workers: int) -> list[str]:
     ]
 
 
+def _kernel_files() -> dict[str, int]:
+    """Numba's cache files for weldpath's kernels, with their times: a run that leaves them as
+    they were compiled nothing."""
+    import numba
+
+    import weldpath
+
+    root = Path(getattr(numba.config, "CACHE_DIR", "") or Path(weldpath.__file__).parent)
+    return {str(f): f.stat().st_mtime_ns for f in root.rglob("*.nb[ic]")}
+
+
 def _group_alive(pgid: int) -> list[int]:
     """Processes still running in process group ``pgid`` (the run and its workers).
 
@@ -138,16 +149,22 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     # a previous complete run in one of the folders: interrupted reruns must keep it whole
     prev = tmp_path / "out-prev"
-    # a first run compiles what a cold Numba cache lacks: timed, it would be several times
-    # longer than the runs it sets the moments for, and most signals would come after them
-    # (in this process: it fills the same Numba cache, and only the runs below need signals)
-    first = run_cli(*_command(folder, prev, 1)[3:])
-    assert first.returncode == 0, first.stderr
-    shutil.rmtree(folder / "cache")
+    # moments are drawn over the length of a whole run. A run that compiles what a cold Numba
+    # cache lacks is several times longer than the runs it sets the moments for (most signals
+    # would come after them): then a second run is timed. (With a warm cache the first one is
+    # the measure: a run less; 0.7 s.)
+    kernels = _kernel_files()
     t0 = time.monotonic()
     subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True, timeout=120)
-    whole = time.monotonic() - t0  # moments are drawn over the length of a whole run
+    whole = time.monotonic() - t0
     shutil.rmtree(folder / "cache")
+    if _kernel_files() != kernels:  # (compiled, or another process did meanwhile)
+        t0 = time.monotonic()
+        subprocess.run(
+            _command(folder, prev, 1), env=env, capture_output=True, check=True, timeout=120
+        )
+        whole = time.monotonic() - t0
+        shutil.rmtree(folder / "cache")
     # Python's own start-up (up to importing runpy and the first line of weldpath.cli.main)
     # runs no code of ours: a signal then gets Python's traceback whatever weldpath does, so
     # the earliest moment is a few times what that start-up takes here, under today's load
