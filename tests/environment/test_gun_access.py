@@ -365,7 +365,9 @@ def test_no_pose_where_none_exists(gap: float, angles: tuple, tilt: float) -> No
     assert not acc.reachable and acc.reason == UNREACHABLE_REASON
 
 
-def test_choice_continues_from_the_previous_pose_and_is_deterministic() -> None:
+def test_choice_continues_from_the_previous_pose_and_is_deterministic(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     rects = flange_scene()
     scene = scene_of(rects)
     params = GunAccessParams(margin_cap=1.0)  # every clear pose counts as roomy enough
@@ -374,11 +376,26 @@ def test_choice_continues_from_the_previous_pose_and_is_deterministic() -> None:
     assert len(roomy) >= 2
     for i in roomy[[0, -1]]:
         assert choose_pose(w, w.candidates.rotations[i], params) == i
-    # the same welds searched in two processes give the same verdicts
+    # the same welds searched in two processes give the same verdicts (4 welds go to the
+    # processes at 2 welds a worker; by default fewer than 4 a worker stay in this process)
+    import weldpath.environment.gun_access as ga
+
+    monkeypatch.setattr(ga, "SERIAL_PER_WORKER", 2)
     pos = np.array([[0.0, 0, 0], [0.0, 50, 0], [0, -50, 0], [0, 100, 0]])
     nor = np.tile([0, 0, 1.0], (4, 1))
     one = search_welds(scene, pos, nor, params)
+    import weldpath.util.pool as pool
+
+    pools: list[object] = []
+    context = pool.pool_context
+
+    def counted() -> object:
+        pools.append(context())
+        return pools[-1]
+
+    monkeypatch.setattr(pool, "pool_context", counted)
     two = search_welds(scene, pos, nor, params, workers=2, gun=builtin_gun("c-gun"))
+    assert pools  # (searched in worker processes)
     for a, b in zip(one, two):
         assert np.array_equal(a.clear, b.clear)
         np.testing.assert_array_equal(a.margin, b.margin)

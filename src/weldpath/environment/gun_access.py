@@ -641,6 +641,12 @@ def verify_weld_pose(
 
 _WORKER: dict[str, object] = {}
 
+#: Below this many welds per worker :func:`search_welds` stays in this process: each worker
+#: rebuilds the workpiece's and the gun's BVHs. On a C-gun flange, 2 cores: 6 welds took
+#: 0.12-0.16 s either way, but 0.13-0.14 s of CPU here against 0.22-0.25 s with 2 workers;
+#: 12 welds 0.43-0.49 s here against 0.30-0.31 s with 2.
+SERIAL_PER_WORKER = 4
+
 
 def _init_worker(
     gun: object, triangles: np.ndarray, mesh_index: np.ndarray | None, names: tuple[str, ...]
@@ -668,7 +674,7 @@ def search_welds(
     BVHs from ``gun`` and the scene's workpiece: coal holds the GIL, so threads do not help).
     The result does not depend on ``workers``."""
     pos, nor = np.asarray(positions, float), np.asarray(normals, float)
-    if workers <= 1 or len(pos) < 2 * workers or gun is None:
+    if workers <= 1 or len(pos) < SERIAL_PER_WORKER * workers or gun is None:
         return [search_weld(scene, p, n, params) for p, n in zip(pos, nor)]
     from concurrent.futures import ProcessPoolExecutor
 
