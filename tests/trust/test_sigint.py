@@ -154,17 +154,15 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
     # would come after them): then a second run is timed. (With a warm cache the first one is
     # the measure: a run less; 0.7 s.)
     kernels = _kernel_files()
-    t0 = time.monotonic()
-    subprocess.run(_command(folder, prev, 1), env=env, capture_output=True, check=True, timeout=120)
-    whole = time.monotonic() - t0
-    shutil.rmtree(folder / "cache")
-    if _kernel_files() != kernels:  # (compiled, or another process did meanwhile)
+    for _ in range(2):
         t0 = time.monotonic()
         subprocess.run(
             _command(folder, prev, 1), env=env, capture_output=True, check=True, timeout=120
         )
         whole = time.monotonic() - t0
         shutil.rmtree(folder / "cache")
+        if _kernel_files() == kernels:  # (else it compiled, or another process did meanwhile)
+            break
     # Python's own start-up (up to importing runpy and the first line of weldpath.cli.main)
     # runs no code of ours: a signal then gets Python's traceback whatever weldpath does, so
     # the earliest moment is a few times what that start-up takes here, under today's load

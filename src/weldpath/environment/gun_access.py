@@ -595,9 +595,16 @@ class PoseVerdict:
     distances: dict[str, float]
 
 
-def _part_maker(tri: np.ndarray, i: int, names: tuple[str, ...]) -> Callable[[], TriangleSet]:
-    """A builder of gun part ``i``'s triangle set (for :meth:`GunScene.gun_part_set`)."""
-    return lambda: TriangleSet(tri, np.full(len(tri), i, dtype=np.int32), names)
+def _part_set(scene: GunScene, gun: Any, i: int, closed: bool) -> TriangleSet:
+    """Gun part ``i``'s triangles in the TCP frame, open or ``closed``, built once per scene
+    (:meth:`GunScene.gun_part_set`)."""
+
+    def make() -> TriangleSet:
+        p = gun.parts[i]
+        tri = gun.in_tcp_frame(closed=closed)[p.start : p.stop]
+        return TriangleSet(tri, np.full(len(tri), i, dtype=np.int32), gun.part_names())
+
+    return scene.gun_part_set(gun, ("part", i, closed), make)
 
 
 def verify_weld_pose(
@@ -609,7 +616,6 @@ def verify_weld_pose(
     from weldpath.inputs.gun import Gun
 
     assert isinstance(gun, Gun)
-    open_, closed = gun.in_tcp_frame(), gun.in_tcp_frame(closed=True)
     col = scene.collider
     local = col.local(
         np.asarray(weld, float), scene.tip_reach + rules.TOUCH + 1.0, params.exempt_radius
@@ -618,11 +624,8 @@ def verify_weld_pose(
     for i, p in enumerate(gun.parts):
         target = local if p.tip else col
         best, where = math.inf, ""
-        for state, tri in [("open", open_[p.start : p.stop])] + (
-            [("closed", closed[p.start : p.stop])] if p.moving else []
-        ):
-            ts = scene.gun_part_set(gun, ("part", i, state), _part_maker(tri, i, gun.part_names()))
-            d, _, wt = target.distance(ts, pose[None])
+        for closed in (False, True) if p.moving else (False,):
+            d, _, wt = target.distance(_part_set(scene, gun, i, closed), pose[None])
             if d[0] < best:
                 best, where = float(d[0]), target.fixed.name_of(int(wt[0])) if wt[0] >= 0 else ""
         dist.append(best)

@@ -461,8 +461,6 @@ def check_closing(
     from weldpath.inputs.gun import Gun
 
     assert isinstance(gun, Gun)
-    open_ = gun.in_tcp_frame()
-    names = gun.part_names()
 
     def tset(tip: bool) -> TriangleSet | None:
         idx = [(i, p) for i, p in enumerate(gun.parts) if p.moving and p.tip == tip]
@@ -470,9 +468,10 @@ def check_closing(
             return None
 
         def make() -> TriangleSet:
+            open_ = gun.in_tcp_frame()
             tri = np.concatenate([open_[p.start : p.stop] for _, p in idx])
             lab = np.concatenate([np.full(p.stop - p.start, i, dtype=np.int32) for i, p in idx])
-            return TriangleSet(tri, lab, names)
+            return TriangleSet(tri, lab, gun.part_names())
 
         return scene.gun_part_set(gun, ("moving", tip), make)
 
