@@ -13,6 +13,7 @@ import re
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -185,15 +186,22 @@ global.Plotly={{restyle:function(gd,u,t){{calls.push([u,t]);return Promise.resol
 window.__weldpath.afterView();
 """
 
+    def run(name: str, js: str) -> Any:
+        """What the script ``js`` (written to ``name``) prints, parsed."""
+        path = tmp_path / name
+        path.write_text(js)
+        done = subprocess.run([node, str(path)], capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout)
+
     # opened without a step: step 0, the traces as written (nothing restyled)
-    path = tmp_path / "robot0.js"
-    path.write_text(
+    opened = run(
+        "robot0.js",
         page("")
         + "console.log(JSON.stringify({first:document.body.dataset.robotStep,"
-        + "calls:calls.length,label:els['robot-label'].textContent}))"
+        + "calls:calls.length,label:els['robot-label'].textContent}))",
     )
-    out = subprocess.run([node, str(path)], capture_output=True, text=True, timeout=60, check=True)
-    assert json.loads(out.stdout) == {
+    assert opened == {
         "first": 0,
         "calls": 0,
         "label": f"1 / {len(anim.labels)}: {anim.labels[0]}",
@@ -228,10 +236,7 @@ setTimeout(wait,20)}})();
 realTimeout(pump,0);
 """
     )
-    path = tmp_path / "robot.js"
-    path.write_text(js)
-    out = subprocess.run([node, str(path)], capture_output=True, text=True, timeout=60, check=True)
-    got = json.loads(out.stdout)
+    got = run("robot.js", js)
     assert got["n"] == len(anim.labels) and got["t"] == [2, 3]
     assert got["first"] == 1  # plan.html#robot=1 opens at step 1
     arm = np.concatenate([placed(anim, k, m) for m in range(7)])
