@@ -6,10 +6,11 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from tests.cli.helpers import run_cli, run_cli_subprocess
+from tests.cli.helpers import run_cli
 from tests.distributed.conftest import strip_timings
 from weldpath.cli.main import main
 from weldpath.distributed import require_distributed
@@ -27,14 +28,19 @@ COMMON = (
 )
 
 
-def test_plan_on_a_local_dask_cluster_matches_the_pool(tmp_path: Path) -> None:
+def test_plan_on_a_dask_scheduler_matches_the_pool(dask_client: Any, tmp_path: Path) -> None:
+    """``--executor dask --scheduler ADDRESS``: the session's cluster, connected to as a user
+    connects to a running one; the plan file is the process pool's. (A local cluster started
+    by the command, with its logging and its Ctrl-C, runs as a real process in
+    tests/distributed/test_dask_sigint.py; ``weldpath plan`` runs as a process in
+    tests/cli/test_plan_cli.py.)"""
     # the paper part with six of its joints (3 -> 7 among them): 15 legs instead of 105
     scene = get_scene("paper")
     rows = scene.joints.read_text(encoding="utf-8").splitlines()
     keep = [r for r in rows[1:] if r.split(",")[0] in ("1", "3", "5", "7", "9", "11")]
     joints = tmp_path / "joints.csv"
     joints.write_text("\n".join([rows[0], *keep]) + "\n", encoding="utf-8")
-    # (serial_below=1: 15 legs go to the pool too, not planned in the main process)
+    # (serial_below=1: 15 legs go to the workers too, not planned in the main process)
     job = (
         "--mesh",
         scene.meshes[0],
@@ -44,16 +50,15 @@ def test_plan_on_a_local_dask_cluster_matches_the_pool(tmp_path: Path) -> None:
         "--set",
         "legs.serial_below=1",
     )
-    # a real process: Dask's own cluster and its logging as a user gets them; the pool run it
-    # is compared with in this process (its workers are processes all the same; `weldpath
-    # plan` runs as a process in tests/cli/test_plan_cli.py)
-    dask = run_cli_subprocess(
-        "plan", *job, "--executor", "dask", "--workers", "2", "--out", tmp_path / "dask"
+    address = dask_client.scheduler.address
+    dask = run_cli(
+        "plan", *job, "--executor", "dask", "--scheduler", address, "--out", tmp_path / "dask"
     )
     assert dask.returncode == 0, dask.stderr
     pool = run_cli("plan", *job, "--workers", "2", "--out", tmp_path / "pool")
     assert pool.returncode == 0, pool.stderr
     a, b = (json.loads((tmp_path / d / "plan.json").read_text()) for d in ("dask", "pool"))
+    assert a["statistics"]["legs"]["planned"] > 0
     assert strip_timings(a) == strip_timings(b)
     assert "INFO" not in dask.stderr  # Dask's chatter stays quiet
 

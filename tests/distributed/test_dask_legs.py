@@ -60,15 +60,10 @@ def fail_once(marker):
     return "ok"
 
 
-def die_once(marker):
+def die_once_with(marker, env):
     if not os.path.exists(marker):
         Path(marker).write_text("died")
         os._exit(1)  # the worker process is lost, as on a machine crash
-    return "ok"
-
-
-def die_once_with(marker, env):
-    die_once(marker)
     return len(env.joints)
 """
 _NS: dict[str, Any] = {"__name__": "weldpath_test_helpers_not_importable"}
@@ -80,16 +75,13 @@ def test_a_failing_task_is_retried(dask_client: Any, tmp_path: Path) -> None:
     assert ex.submit(_NS["fail_once"], str(tmp_path / "m")).result(timeout=60) == "ok"
 
 
-def test_a_lost_worker_does_not_lose_the_job(
-    dask_client: Any,
-    tmp_path: Path,
+def test_a_lost_worker_loses_neither_the_job_nor_the_broadcast_environment(
+    dask_client: Any, tmp_path: Path
 ) -> None:
-    ex = DaskLegExecutor(dask_client)
-    assert ex.submit(_NS["die_once"], str(tmp_path / "m")).result(timeout=120) == "ok"
-    dask_client.wait_for_workers(2, timeout=60)  # the nanny restarts it for the next tests
-
-
-def test_a_lost_worker_keeps_the_broadcast_environment(dask_client: Any, tmp_path: Path) -> None:
+    """A worker process dies (``os._exit``, as on a machine crash) while it runs a task that
+    needs the broadcast environment: the task runs again on the other worker and returns,
+    the environment is not sent again, and the nanny restarts the worker. (One worker lost
+    for both: each restart costs a worker's start-up.)"""
     from weldpath.environment import build_environment
     from weldpath.inputs import load_workpiece, read_joints
 
@@ -105,5 +97,6 @@ def test_a_lost_worker_keeps_the_broadcast_environment(dask_client: Any, tmp_pat
     assert dask_client.amm.running() is False
     fut = ex.submit(_NS["die_once_with"], str(tmp_path / "m"), handle)
     assert fut.result(timeout=120) == len(env.joints)
+    assert (tmp_path / "m").read_text() == "died"  # (a worker was lost: the task ran twice)
     assert ex.ship_environment(env) is handle and ex.stats["scatters"] == 1
     dask_client.wait_for_workers(2, timeout=60)
