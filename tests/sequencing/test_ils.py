@@ -90,11 +90,11 @@ def test_bad_parameters_are_rejected_by_name() -> None:
     ("start", "closed"), [(None, False), (17, False), (None, True), (17, True)]
 )
 def test_route_shapes_close_to_bound(start: int | None, closed: bool, engine: str) -> None:
-    """Every route shape within 2 % of the 1-tree bound on 300 nodes, on 2,000 kicks (they
-    end within 1.4 %, as on 5,000 kicks, which took 2.5 times as long; the bar was 4 % at
-    5,000)."""
+    """Every route shape within 2 % of the 1-tree bound on 300 nodes, on 1,000 kicks (they
+    end within 1.7 %; within 1.4 % on 2,000 kicks, as on 5,000, which took 2.5 times as long;
+    the bar was 4 % at 5,000)."""
     p = random_problem(300, 2, start=start, closed=closed)
-    res = solve_sequence(p, "ils", {"kicks": 2_000, "engine": engine}, rng=0)
+    res = solve_sequence(p, "ils", {"kicks": 1_000, "engine": engine}, rng=0)
     if start is not None:
         assert res.order[0] == start
     assert res.length == pytest.approx(path_length(p.dist, res.order, closed))
@@ -124,7 +124,8 @@ def test_avoidable_missing_legs_are_avoided(engine: str) -> None:
     for i in rng.choice(60, 20, replace=False):  # cut many of the shortest legs
         d[i, nearest[i]] = d[nearest[i], i] = np.inf
     p = SequenceProblem(d, p0.ids, closed=True)
-    res = solve_sequence(p, "ils", {"engine": engine}, rng=0)
+    # (2,000 kicks: the same tour as the default budget's 8,000, in a quarter of the time)
+    res = solve_sequence(p, "ils", {"engine": engine, "kicks": 2000}, rng=0)
     assert res.stats["missing_legs"] == 0 and math.isfinite(res.length)
 
 
@@ -207,7 +208,7 @@ def test_patience_stops_a_stalled_search_reproducibly() -> None:
 
 def test_walk_restarts_are_counted_reproducible_and_keep_the_best() -> None:
     p = random_problem(200, 7, closed=True)
-    params = {"kicks": 3000, "patience": 0, "restart_after": 300}
+    params = {"kicks": 1500, "patience": 0, "restart_after": 300, "chunk": 500}
     a = solve_sequence(p, "ils", params, rng=2)
     assert int(a.stats["restarts"]) > 0 and a.stats["stopped_by"] == "kicks"
     b = solve_sequence(p, "ils", params, rng=2)
@@ -235,10 +236,11 @@ def test_kernel_finds_the_held_karp_optimum_of_small_instances(
     start: int | None, closed: bool
 ) -> None:
     """Brute force: on 11-13 node instances (metric and not) of every route shape the kernel
-    alone (no exact shortcut) ends on the Held-Karp optimum."""
+    alone (no exact shortcut) ends on the Held-Karp optimum within 1,000 kicks (all 24 also
+    within 500)."""
     for seed in range(3):
         for metric in (True, False):
             p = random_problem(11 + seed, seed, start=start, closed=closed, metric=metric)
             opt = solve_sequence(p, "exact").length
-            res = solve_sequence(p, "ils", {"exact_below": 0, "kicks": 3000}, rng=seed)
+            res = solve_sequence(p, "ils", {"exact_below": 0, "kicks": 1000}, rng=seed)
             assert res.length == pytest.approx(opt, rel=1e-9, abs=1e-9), (seed, metric)

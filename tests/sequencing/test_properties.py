@@ -81,12 +81,25 @@ def test_deterministic_sequencers_repeat(name: str) -> None:
 
 @pytest.mark.parametrize("name", [n for n, s in SEQUENCERS.items() if s.deterministic])
 def test_without_a_generator_the_same_call_gives_the_same_order(name: str) -> None:
-    """No ``rng`` means seed 0, never fresh entropy: same seed, same result (issue 10)."""
-    p = random_problem(12 if SEQUENCERS[name].exact else 30, 3)  # (30: seeds give other orders)
-    a, b = solve_sequence(p, name), solve_sequence(p, name)
+    """No ``rng`` means seed 0, never fresh entropy: same seed, same result (issue 10).
+
+    ``ils``: its descent alone (no kicks) from the start the generator draws, on 60 nodes,
+    where other seeds end on other orders, so fresh entropy would show. (On 30 nodes, as
+    before, every seed ends on the same order, with or without kicks: that could not fail.)
+    ``auto``: 17 nodes, the fewest it sends to ``ils`` (with its default budget)."""
+    n, params = (12 if SEQUENCERS[name].exact else 30), None
+    if name == "auto":
+        n = 17
+    if name == "ils":
+        n, params = 60, ILSParams(kicks=0)
+    p = random_problem(n, 3)
+    a, b = solve_sequence(p, name, params), solve_sequence(p, name, params)
     assert (a.order, a.length) == (b.order, b.length)
-    c = SEQUENCERS[name](p, None, None)
+    c = SEQUENCERS[name](p, params, None)
     assert c.order == a.order
+    assert solve_sequence(p, name, params, rng=0).order == a.order
+    if name == "ils":
+        assert any(solve_sequence(p, name, params, rng=s).order != a.order for s in (1, 2, 3))
 
 
 def test_auto_selects_by_size() -> None:
