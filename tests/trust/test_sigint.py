@@ -96,18 +96,32 @@ def _group_alive(pgid: int) -> list[int]:
     return alive
 
 
-def _consistent(out: Path, folder: Path) -> None:
+def _cache(folder: Path) -> tuple[list[Path], list[Path]]:
+    """The leg cache's files, and those being staged (``.NAME.npz.XXXX.npz``: written, then
+    renamed into place, by a run; the run beside the one judged may be writing one now)."""
+    files = sorted((folder / "cache").glob("*.npz"))
+    return [f for f in files if not f.name.startswith(".")], [
+        f for f in files if f.name.startswith(".")
+    ]
+
+
+def _consistent(out: Path, folder: Path, runs_going: bool = False) -> None:
     """The output folder is absent or one complete run; nothing staged is left over; every
-    cache file loads."""
+    cache file loads. ``runs_going``: another run may be staging a cache file meanwhile (it
+    was read half-written: an empty file, 1 run in 3 under load); once no run is going, none
+    may be left."""
     leftovers = [p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.tmp")]
     assert leftovers == []
     if out.exists():
         assert sorted(p.name for p in out.iterdir()) == [".weldpath-manifest.json", "plan.json"]
         json.loads((out / "plan.json").read_text())
         assert json.loads((out / ".weldpath-manifest.json").read_text())["files"] == ["plan.json"]
-    for f in (folder / "cache").glob("*.npz"):
+    files, staged = _cache(folder)
+    for f in files:
         with np.load(f) as z:
             assert len(z["length"]) == len(z["offsets"]) - 1
+    if not runs_going:
+        assert staged == [], f"half-written cache files left behind: {staged}"
 
 
 def _judge(
@@ -119,8 +133,10 @@ def _judge(
     err: str,
     took: float,
     folder: Path,
+    runs_going: bool,
 ) -> int:
-    """Assert what one interrupted run must leave; returns its exit code."""
+    """Assert what one interrupted run must leave (``runs_going``: another run is still
+    going); returns its exit code."""
     where = f"run {k}: delay {delay:.2f} s, {workers} workers: rc {proc.returncode}"
     assert "Traceback" not in err, f"{where}\n{err}"
     if proc.returncode == 0:  # the signal came after the work was done
@@ -134,7 +150,7 @@ def _judge(
     while _group_alive(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _group_alive(proc.pid) == [], f"{where}: orphan processes"
-    _consistent(out, folder)
+    _consistent(out, folder, runs_going)
     return int(proc.returncode)
 
 
@@ -211,14 +227,15 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
             proc.communicate()
             pytest.fail(f"run {k} (delay {delay:.2f} s, {workers} workers) hung")
         took = time.monotonic() - sent
-        outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder))
+        outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder, bool(running)))
     assert outcomes.count(130) >= RUNS // 3  # signals that came while working
     # a rerun succeeds, from exactly the legs the runs above cached (in this process, with its
     # pool of 2 worker processes). How many that is depends on where the signals fell under
     # the machine's load (none at all when every signal came before a leg was finished);
     # that the legs finished before a Ctrl-C are cached is tests/trust/test_cache_trust.py's
+    _consistent(prev, folder)  # (no run going: no staged cache file may be left)
     stored = 0
-    for f in (folder / "cache").glob("*.npz"):
+    for f in _cache(folder)[0]:
         with np.load(f) as z:
             stored += len(z["length"])
     done = run_cli(*_command(folder, prev, 2)[3:], "--json")
