@@ -76,5 +76,13 @@ LONG = (
 )
 
 
+def _rank(item: pytest.Item) -> int:
+    """0: the tests on the shared Dask cluster (tests/distributed/conftest.py: it runs from
+    the first of them to the last), 1: the other long ones, 2: the rest."""
+    if "dask_client" in getattr(item, "fixturenames", ()):
+        return 0
+    return 1 if any(key in item.nodeid for key in LONG) else 2
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    items.sort(key=lambda item: not any(key in item.nodeid for key in LONG))
+    items.sort(key=_rank)

@@ -1,8 +1,14 @@
-"""A loopback Dask cluster shared by the distributed tests (2 worker processes, 1 thread each)."""
+"""A loopback Dask cluster shared by the distributed tests (2 worker processes, 1 thread each).
+
+It is started by the first test that asks for it and closed as soon as the next test on this
+pytest worker does not need it: an idle cluster costs about 0.1 s of CPU a second (the
+scheduler's loop here, the workers' heartbeats), some 16 s over the rest of a 2-core suite.
+The tests that use it run first (tests/conftest.py), so it starts once per run.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import contextlib
 from typing import Any
 
 # distributed is in the test extra (README: pip install ".[test]"): without it these tests fail
@@ -10,14 +16,29 @@ from typing import Any
 import distributed  # noqa: F401
 import pytest
 
+FIXTURE = "dask_client"
 
-@pytest.fixture(scope="session")
-def dask_client() -> Iterator[Any]:
+#: the running cluster's client and the stack that closes it (empty when none runs)
+_RUNNING: dict[str, Any] = {}
+
+
+@pytest.fixture
+def dask_client() -> Any:
     """A ``distributed.Client`` on a 2-worker ``LocalCluster`` bound to 127.0.0.1."""
-    from weldpath.distributed.cluster import dask_client as make_client
+    if "client" not in _RUNNING:
+        from weldpath.distributed.cluster import dask_client as make_client
 
-    with make_client(n_workers=2, threads_per_worker=1) as client:
-        yield client
+        stack = contextlib.ExitStack()
+        _RUNNING["client"] = stack.enter_context(make_client(n_workers=2, threads_per_worker=1))
+        _RUNNING["stack"] = stack
+    return _RUNNING["client"]
+
+
+def _close() -> None:
+    stack = _RUNNING.pop("stack", None)
+    _RUNNING.pop("client", None)
+    if stack is not None:
+        stack.close()
 
 
 #: [legs] keys that say how legs are run, not what they are (recorded in the plan's config)
@@ -40,3 +61,13 @@ def strip_timings(obj: Any) -> Any:
     if isinstance(obj, list):
         return [strip_timings(v) for v in obj]
     return obj
+
+
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> None:
+    """Close the cluster when the next test here does not use it (or none follows)."""
+    if nextitem is None or FIXTURE not in getattr(nextitem, "fixturenames", ()):
+        _close()
+
+
+def pytest_sessionfinish() -> None:
+    _close()
