@@ -36,6 +36,8 @@ from weldpath.inputs.gun import builtin_gun
 FAR = 40.0  #: structure distances above this are not needed (clearance + margin cap + H)
 H = 2.0  #: sample spacing of the brute force, mm: its distances are within H of the truth
 HS = 3.0  #: the same for the gun's structure (the tips use H)
+TIP_FAR = TOUCH + 1.5 * H + 1.0  #: tip distances above this decide nothing (TOUCH + 1.5 H)
+CELL = 10.0  #: mm: the brute force visits the structure's samples in cells this size
 
 # -- scenes made of rectangles ---------------------------------------------------------------
 
@@ -100,6 +102,18 @@ class Oracle:
                 (t if p.tip else s).append(sample_points(tri, H if p.tip else HS))
         self.structure, self.tips = np.concatenate(s), np.concatenate(t)
         self._last: tuple[np.ndarray, cKDTree] | None = None
+        # the structure's samples grouped into CELL-mm cells, each with its centre and radius:
+        # a cell whose centre is farther than the nearest sample so far plus its radius holds
+        # no nearer sample (triangle inequality), so the minimum stays exact
+        keys = np.floor(self.structure / CELL).astype(np.int64)
+        _, cell, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        order = np.argsort(cell.ravel(), kind="stable")
+        self._points = self.structure[order]
+        self._offsets = np.concatenate([[0], np.cumsum(counts)])
+        of = np.repeat(np.arange(len(counts)), counts)
+        self._centres = np.add.reduceat(self._points, self._offsets[:-1]) / counts[:, None]
+        self._radii = np.zeros(len(counts))
+        np.maximum.at(self._radii, of, np.linalg.norm(self._points - self._centres[of], axis=1))
 
     def _tree(self, near: np.ndarray) -> cKDTree:
         """A k-d tree over ``near``, built once for the poses of one weld (the last array)."""
@@ -127,15 +141,31 @@ class Oracle:
     ) -> tuple[float, float]:
         """(structure distance, tip distance to ``near``: :meth:`near_weld`); structure
         distances above :data:`FAR` are reported as ``FAR`` (points farther than that from the
-        scene's bounding box are not measured)."""
-        ps = self.structure @ pose[:3, :3].T + pose[:3, 3]
+        scene's bounding box are not measured), tip distances above :data:`TIP_FAR` as inf.
+        The structure's minimum is over every sample, visited nearest cell first: the cells
+        left unvisited cannot hold a nearer one."""
+        rot, shift = pose[:3, :3].T, pose[:3, 3]
         allp = np.concatenate(rects)
         lo, hi = allp.min(axis=0) - FAR, allp.max(axis=0) + FAR
-        ps = ps[((ps >= lo) & (ps <= hi)).all(axis=1)]
-        ds = min([FAR] + [float(rect_distance(ps, r).min()) for r in rects if len(ps)])
+        centres = self._centres @ rot + shift
+        bound = np.min([rect_distance(centres, r) for r in rects], axis=0) - self._radii - 1e-9
+        ds = FAR
+        for block in np.array_split(np.argsort(bound), max(1, len(bound) // 64)):
+            block = block[bound[block] < ds]
+            if not len(block):
+                break
+            rows = np.concatenate(
+                [np.arange(self._offsets[c], self._offsets[c + 1]) for c in block]
+            )
+            ps = self._points[rows] @ rot + shift
+            ps = ps[((ps >= lo) & (ps <= hi)).all(axis=1)]
+            if len(ps):
+                ds = min([ds] + [float(rect_distance(ps, r).min()) for r in rects])
         pt = self.tips @ pose[:3, :3].T + pose[:3, 3]
         # the closest pair of tip and workpiece samples (the tree over the larger set, once)
-        dt = float(np.min(self._tree(near).query(pt)[0])) if len(near) else math.inf
+        # (tip distances above TIP_FAR come back as inf: every use compares them below it)
+        far = self._tree(near).query(pt, distance_upper_bound=TIP_FAR)[0]
+        dt = float(np.min(far)) if len(near) else math.inf
         return ds, dt
 
 
