@@ -76,13 +76,16 @@ LONG = (
 )
 
 
-def _rank(item: pytest.Item) -> int:
-    """0: the tests on the shared Dask cluster (tests/distributed/conftest.py: it runs from
-    the first of them to the last), 1: the other long ones, 2: the rest."""
-    if "dask_client" in getattr(item, "fixturenames", ()):
-        return 0
-    return 1 if any(key in item.nodeid for key in LONG) else 2
-
-
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    items.sort(key=_rank)
+    """First the tests on the shared Dask cluster (tests/distributed/conftest.py: it runs
+    from the first of them to the last), then the modules that hold a long test, whole (their
+    module fixtures, a planned report say, are then built on one worker, not on both), then
+    the rest."""
+    long = {item.path for item in items if any(key in item.nodeid for key in LONG)}
+
+    def rank(item: pytest.Item) -> int:
+        if "dask_client" in getattr(item, "fixturenames", ()):
+            return 0
+        return 1 if item.path in long else 2
+
+    items.sort(key=rank)
