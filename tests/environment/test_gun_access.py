@@ -105,8 +105,11 @@ class Oracle:
         # the structure's samples grouped into CELL-mm cells, each with its centre and radius:
         # a cell whose centre is farther than the nearest sample so far plus its radius holds
         # no nearer sample (triangle inequality), so the minimum stays exact
-        keys = np.floor(self.structure / CELL).astype(np.int64)
-        _, cell, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        ijk = np.floor(self.structure / CELL).astype(np.int64)
+        ijk -= ijk.min(axis=0)
+        span = ijk.max(axis=0) + 1
+        keys = (ijk[:, 0] * span[1] + ijk[:, 1]) * span[2] + ijk[:, 2]  # (one integer per cell)
+        _, cell, counts = np.unique(keys, return_inverse=True, return_counts=True)
         order = np.argsort(cell.ravel(), kind="stable")
         self._points = self.structure[order]
         self._offsets = np.concatenate([[0], np.cumsum(counts)])
