@@ -167,8 +167,9 @@ class Oracle:
         pt = self.tips @ pose[:3, :3].T + pose[:3, 3]
         # the closest pair of tip and workpiece samples (the tree over the larger set, once)
         # (tip distances above TIP_FAR come back as inf: every use compares them below it)
-        far = self._tree(near).query(pt, distance_upper_bound=TIP_FAR)[0]
-        dt = float(np.min(far)) if len(near) else math.inf
+        dt = math.inf
+        if len(near):
+            dt = float(np.min(self._tree(near).query(pt, distance_upper_bound=TIP_FAR)[0]))
         return ds, dt
 
 
