@@ -29,7 +29,7 @@ COMMON = (
 
 
 def test_plan_on_a_dask_scheduler_matches_the_pool(dask_client: Any, tmp_path: Path) -> None:
-    """``--executor dask --scheduler ADDRESS``: the session's cluster, connected to as a user
+    """``--executor dask --scheduler ADDRESS``: the shared test cluster, connected to as a user
     connects to a running one; the plan file is the process pool's. (A local cluster started
     by the command, with its logging and its Ctrl-C, runs as a real process in
     tests/distributed/test_dask_sigint.py; ``weldpath plan`` runs as a process in
