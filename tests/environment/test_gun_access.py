@@ -164,7 +164,7 @@ class Oracle:
             ps = ps[((ps >= lo) & (ps <= hi)).all(axis=1)]
             if len(ps):
                 ds = min([ds] + [float(rect_distance(ps, r).min()) for r in rects])
-        pt = self.tips @ pose[:3, :3].T + pose[:3, 3]
+        pt = self.tips @ rot + shift
         # the closest pair of tip and workpiece samples (the tree over the larger set, once)
         # (tip distances above TIP_FAR come back as inf: every use compares them below it)
         dt = math.inf

@@ -229,11 +229,11 @@ def test_sigint_at_random_moments(tmp_path: Path) -> None:
         took = time.monotonic() - sent
         outcomes.append(_judge(k, workers, out, delay, proc, err, took, folder, bool(running)))
     assert outcomes.count(130) >= RUNS // 3  # signals that came while working
+    _consistent(prev, folder)  # (no run going: no staged cache file may be left)
     # a rerun succeeds, from exactly the legs the runs above cached (in this process, with its
     # pool of 2 worker processes). How many that is depends on where the signals fell under
     # the machine's load (none at all when every signal came before a leg was finished);
     # that the legs finished before a Ctrl-C are cached is tests/trust/test_cache_trust.py's
-    _consistent(prev, folder)  # (no run going: no staged cache file may be left)
     stored = 0
     for f in _cache(folder)[0]:
         with np.load(f) as z:
